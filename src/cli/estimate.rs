@@ -1,0 +1,111 @@
+//! `ripe estimate LOG...`: every estimator of v(π_e), as a table, JSON or CSV.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use ripe::estimate::{EstimateOptions, EstimateReport, estimate};
+use ripe::estimators::EstimatorKind;
+use ripe::io::Needs;
+
+use super::{Format, LogArgs, load_policy, num};
+
+/// Arguments of `ripe estimate`.
+#[derive(Debug, Args)]
+#[command(after_help = "Estimators: is (ordinary, trajectory-wise importance sampling), wis, pdis, pdwis, dr, wdr, \
+mb (model-based), on_policy_mc. DR, WDR and MB need --eval-policy and discrete states and actions; \
+the others need --eval-policy or an eval_prob column. Conventions: Section 2.2.3 of Hanna (2019); \
+see schemas/trajectory.md.")]
+pub struct EstimateArgs {
+    #[command(flatten)]
+    pub log: LogArgs,
+
+    /// π_e as a policy file (schemas/policy.schema.json).
+    #[arg(long, value_name = "FILE")]
+    pub eval_policy: Option<PathBuf>,
+
+    /// Estimators to run: all, or a comma-separated list (is,wis,pdis,pdwis,dr,wdr,mb,on_policy_mc).
+    #[arg(long, default_value = "all", value_name = "LIST")]
+    pub estimators: String,
+
+    /// Discount γ (default: the log's ripe.gamma, else 1).
+    #[arg(long, value_name = "G")]
+    pub gamma: Option<f64>,
+
+    /// Horizon L (default: the log's ripe.horizon, else the longest episode).
+    #[arg(long, value_name = "L")]
+    pub horizon: Option<usize>,
+
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+}
+
+/// Runs `ripe estimate`.
+pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
+    let estimators = EstimatorKind::parse_list(&args.estimators)?;
+    let eval_policy = load_policy(args.eval_policy.as_ref())?;
+    let log = args.log.open(Needs::default())?;
+    let options = EstimateOptions {
+        estimators,
+        eval_policy,
+        gamma: args.gamma,
+        horizon: args.horizon,
+        batch_size: args.log.batch_size,
+    };
+    let report = estimate(&log, &options)?;
+    let text = match args.format {
+        Format::Json => serde_json::to_string_pretty(&report)? + "\n",
+        Format::Csv => csv(&report),
+        Format::Table => table(&report),
+    };
+    std::io::stdout().lock().write_all(text.as_bytes())?;
+    Ok(())
+}
+
+fn csv(report: &EstimateReport) -> String {
+    let mut out = String::from("estimator,estimate,std_error\n");
+    for (name, value) in &report.estimates {
+        let se = report.diagnostics.std_errors.get(name).map(|s| format!("{s:?}")).unwrap_or_default();
+        out += &format!("{name},{value:?},{se}\n");
+    }
+    out
+}
+
+fn table(report: &EstimateReport) -> String {
+    let d = &report.diagnostics;
+    let mut out = format!(
+        "{} episodes, {} steps, L = {} ({}), gamma = {} ({})\n\n",
+        d.episodes, d.steps, d.horizon, d.horizon_source, d.gamma, d.gamma_source
+    );
+    out += &format!("{:<14}{:>14}{:>14}\n", "estimator", "estimate", "std. error");
+    for kind in EstimatorKind::ALL {
+        if let Some(v) = report.estimates.get(kind.name()) {
+            let se = d.std_errors.get(kind.name()).map(|s| num(*s)).unwrap_or_else(|| "-".into());
+            out += &format!("{:<14}{:>14}{:>14}\n", kind.name(), num(*v), se);
+        }
+    }
+    out += "\n";
+    if let Some(ess) = d.effective_sample_size {
+        out += &format!("effective sample size   {} of {} episodes\n", num(ess), d.episodes);
+    }
+    if let (Some(w), Some(share)) = (d.max_weight, d.max_weight_share) {
+        out += &format!("largest weight          {} ({:.2}% of the total)\n", num(w), 100.0 * share);
+    }
+    if let Some(z) = d.zero_weight_episodes.filter(|&z| z > 0) {
+        out += &format!("zero-weight episodes    {z}\n");
+    }
+    if let (Some(pairs), Some(rare)) = (d.model_pairs, d.rare_pair_share) {
+        out += &format!("model (s,a) pairs       {pairs}, {:.1}% seen once\n", 100.0 * rare);
+    }
+    if let Some(v) = d.true_value {
+        out += &format!("true value (metadata)   {}\n", num(v));
+    }
+    if let Some(src) = &report.input.eval_source {
+        out += &format!("pi_e from               {src}\n");
+    }
+    for (name, why) in &d.unavailable {
+        out += &format!("not run: {name}: {why}\n");
+    }
+    out
+}

@@ -1,0 +1,10 @@
+//! Domains that generate logs with known ground truth: the environments and policies of the
+//! dissertation's experiments.
+//!
+//! - [`gridworld`]: the 4×4 grid world of Appendix F.1.1.
+//! - [`sample`]: running a policy in a tabular domain, one RNG stream per episode.
+//! - [`generate`]: `ripe generate` as a library call: log, policy files and metadata.
+
+pub mod generate;
+pub mod gridworld;
+pub mod sample;

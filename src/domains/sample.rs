@@ -1,0 +1,182 @@
+//! Sampling logs from a tabular domain: one RNG stream per episode, derived from the seed, so
+//! the bytes written do not depend on the thread count.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::io::{Steps, Values};
+use crate::policy::TabularPolicy;
+
+/// Episodes generated per parallel chunk.
+const CHUNK_EPISODES: usize = 8192;
+
+/// An episodic domain with discrete states and actions.
+pub trait TabularDomain: Sync {
+    /// S_0.
+    fn initial_state(&self) -> usize;
+    /// One transition from a uniform draw `u` in [0, 1): (S_{t+1}, R_t, terminal).
+    fn step(&self, state: usize, action: usize, u: f64) -> (usize, f64, bool);
+}
+
+impl TabularDomain for super::gridworld::Gridworld {
+    fn initial_state(&self) -> usize {
+        0
+    }
+
+    fn step(&self, state: usize, action: usize, u: f64) -> (usize, f64, bool) {
+        super::gridworld::Gridworld::step(self, state, action, u)
+    }
+}
+
+/// How many episodes, of what length, from which seed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleOptions {
+    /// Episodes m.
+    pub episodes: u64,
+    /// L: an episode stops after this many steps if it has not terminated.
+    pub horizon: usize,
+    /// The seed every episode's stream derives from.
+    pub seed: u64,
+}
+
+/// The RNG stream of episode `episode` under `seed`.
+pub fn episode_rng(seed: u64, episode: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(episode);
+    rng
+}
+
+/// Draws an index from the distribution `probs` with a uniform `u` in [0, 1).
+pub fn draw(probs: &[f64], u: f64) -> usize {
+    let mut acc = 0.0;
+    for (i, &p) in probs.iter().enumerate() {
+        acc += p;
+        if u < acc {
+            return i;
+        }
+    }
+    probs.iter().rposition(|&p| p > 0.0).unwrap_or(0)
+}
+
+/// Runs `behavior` in `domain` for `options.episodes` episodes and hands the steps to `sink`
+/// in episode order, in chunks. `eval` adds an `eval_prob` column.
+///
+/// # Errors
+/// Whatever `sink` returns.
+pub fn sample<D: TabularDomain>(
+    domain: &D,
+    behavior: &TabularPolicy,
+    eval: Option<&TabularPolicy>,
+    options: &SampleOptions,
+    mut sink: impl FnMut(Steps) -> Result<()>,
+) -> Result<()> {
+    let chunks = options.episodes.div_ceil(CHUNK_EPISODES as u64);
+    let wave = (2 * rayon::current_num_threads()).max(2) as u64;
+    let mut start = 0;
+    while start < chunks {
+        let end = (start + wave).min(chunks);
+        let parts: Vec<Steps> = (start..end)
+            .into_par_iter()
+            .map(|c| {
+                let first = c * CHUNK_EPISODES as u64;
+                let last = (first + CHUNK_EPISODES as u64).min(options.episodes);
+                sample_chunk(domain, behavior, eval, options, first..last)
+            })
+            .collect();
+        for part in parts {
+            sink(part)?;
+        }
+        start = end;
+    }
+    Ok(())
+}
+
+fn sample_chunk<D: TabularDomain>(
+    domain: &D,
+    behavior: &TabularPolicy,
+    eval: Option<&TabularPolicy>,
+    options: &SampleOptions,
+    episodes: std::ops::Range<u64>,
+) -> Steps {
+    let mut out = Steps::default();
+    let mut states = Vec::new();
+    let mut actions = Vec::new();
+    let mut behavior_prob = Vec::new();
+    let mut eval_prob = Vec::new();
+    let mut terminal = Vec::new();
+    for e in episodes {
+        let mut rng = episode_rng(options.seed, e);
+        let mut s = domain.initial_state();
+        for t in 0..options.horizon {
+            let a = draw(behavior.row(s), rng.random::<f64>());
+            let (next, r, done) = domain.step(s, a, rng.random::<f64>());
+            out.episode.push(e as i64);
+            out.step.push(t as i64);
+            out.reward.push(r);
+            states.push(s as i64);
+            actions.push(a as i64);
+            behavior_prob.push(behavior.prob(s, a));
+            if let Some(p) = eval {
+                eval_prob.push(p.prob(s, a));
+            }
+            terminal.push(done);
+            if done {
+                break;
+            }
+            s = next;
+        }
+    }
+    out.state = Some(Values::Discrete(states));
+    out.action = Some(Values::Discrete(actions));
+    out.behavior_prob = Some(behavior_prob);
+    out.eval_prob = eval.map(|_| eval_prob);
+    out.terminal = Some(terminal);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domains::gridworld::Gridworld;
+
+    #[test]
+    fn same_seed_same_steps_whatever_the_threads() {
+        let world = Gridworld::new(0.1).unwrap();
+        let pi = TabularPolicy::from_rows(&vec![vec![0.25; 4]; 16]).unwrap();
+        let options = SampleOptions { episodes: 20_000, horizon: 100, seed: 7 };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut all = Vec::new();
+                sample(&world, &pi, None, &options, |s| {
+                    all.push(s);
+                    Ok(())
+                })
+                .unwrap();
+                all
+            })
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one, two);
+        let total: usize = one.iter().map(Steps::len).sum();
+        assert!(total > 20_000);
+        // A different seed gives different data.
+        let other = SampleOptions { seed: 8, ..options };
+        let mut first = None;
+        sample(&world, &pi, None, &other, |s| {
+            first.get_or_insert(s);
+            Ok(())
+        })
+        .unwrap();
+        assert_ne!(first.as_ref(), one.first());
+    }
+
+    #[test]
+    fn draw_follows_the_distribution() {
+        assert_eq!(draw(&[0.25, 0.75], 0.2), 0);
+        assert_eq!(draw(&[0.25, 0.75], 0.3), 1);
+        assert_eq!(draw(&[0.5, 0.5, 0.0], 0.999_999_999_999), 1);
+    }
+}

@@ -1,0 +1,365 @@
+//! `ripe estimate` as a library call: every requested estimator of v(π_e) over one log, in one
+//! streaming pass (two when a model-based estimator needs the tabular model first).
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::estimators::accumulate::WeightSpread;
+use crate::estimators::{Batch, EstimatorKind, EstimatorState, ModelTerms};
+use crate::io::scan::DEFAULT_BATCH_SIZE;
+use crate::io::{Column, Episodes, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan};
+use crate::models::{LastStep, ModelValues, TabularCounts};
+use crate::policy::TabularPolicy;
+use crate::weights::{EvalSource, StepWeights, check_pairs, discrete_pairs};
+
+/// What to estimate and how.
+#[derive(Debug, Clone)]
+pub struct EstimateOptions {
+    /// The estimators to run.
+    pub estimators: Vec<EstimatorKind>,
+    /// π_e as a table; without it π_e(A_t|S_t) comes from the `eval_prob` column.
+    pub eval_policy: Option<TabularPolicy>,
+    /// γ; default: the log's `ripe.gamma`, else 1.
+    pub gamma: Option<f64>,
+    /// L; default: the log's `ripe.horizon`, else the longest episode.
+    pub horizon: Option<usize>,
+    /// Rows per decoded batch.
+    pub batch_size: usize,
+}
+
+impl Default for EstimateOptions {
+    fn default() -> Self {
+        EstimateOptions {
+            estimators: EstimatorKind::ALL.to_vec(),
+            eval_policy: None,
+            gamma: None,
+            horizon: None,
+            batch_size: DEFAULT_BATCH_SIZE,
+        }
+    }
+}
+
+/// The result of `ripe estimate`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EstimateReport {
+    /// Estimate per estimator name; an estimator that could not run is absent.
+    pub estimates: BTreeMap<String, f64>,
+    /// Everything that qualifies the estimates.
+    pub diagnostics: Diagnostics,
+    /// What was read.
+    pub input: InputSummary,
+}
+
+/// What qualifies the estimates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnostics {
+    /// Episodes m.
+    pub episodes: u64,
+    /// Steps (rows).
+    pub steps: u64,
+    /// The horizon L used.
+    pub horizon: usize,
+    /// Where L came from: `option`, `metadata` or `longest episode`.
+    pub horizon_source: String,
+    /// The discount γ used.
+    pub gamma: f64,
+    /// Where γ came from: `option`, `metadata` or `default`.
+    pub gamma_source: String,
+    /// Shortest and longest episode.
+    pub episode_length: (usize, usize),
+    /// Episodes whose last step is flagged terminal.
+    pub terminal_episodes: u64,
+    /// Standard errors of the estimates that are means of per-episode terms.
+    pub std_errors: BTreeMap<String, f64>,
+    /// (Σρ)² / Σρ² of the full-trajectory weights.
+    pub effective_sample_size: Option<f64>,
+    /// The largest full-trajectory weight.
+    pub max_weight: Option<f64>,
+    /// The largest weight's share of Σρ.
+    pub max_weight_share: Option<f64>,
+    /// Episodes whose full-trajectory weight is 0.
+    pub zero_weight_episodes: Option<u64>,
+    /// Distinct (s, a) pairs in the model.
+    pub model_pairs: Option<usize>,
+    /// Share of those pairs seen fewer than 2 times.
+    pub rare_pair_share: Option<f64>,
+    /// The exact v(π_e) from the log's `ripe.true_value`, when the generator wrote it.
+    pub true_value: Option<f64>,
+    /// Why each absent estimator did not run.
+    pub unavailable: BTreeMap<String, String>,
+}
+
+/// What was read.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InputSummary {
+    /// The files, in order.
+    pub files: Vec<String>,
+    /// Where π_e(A_t|S_t) came from.
+    pub eval_source: Option<String>,
+    /// The `ripe.domain` metadata.
+    pub domain: Option<String>,
+    /// Every `ripe.*` metadata pair.
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// Runs the estimators of `options` over `log`.
+///
+/// # Errors
+/// A usage error when an estimator needs π_e and there is neither a policy nor an `eval_prob`
+/// column; any data error of the scan (see [`crate::io::scan()`]).
+pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateReport> {
+    let kinds = &options.estimators;
+    let weighted = kinds.iter().any(|k| k.needs_weights());
+    let source = match &options.eval_policy {
+        Some(p) => Some(EvalSource::Policy(p)),
+        None if log.all_have(Column::EvalProb) => Some(EvalSource::Column),
+        None => None,
+    };
+    if weighted && source.is_none() {
+        return Err(Error::usage(
+            "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)",
+        ));
+    }
+    if weighted && !log.all_have(Column::BehaviorProb) {
+        return Err(Error::usage(format!(
+            "the importance-sampling estimators need π_b(A_t|S_t): the log has no {} column (use --column behavior_prob=NAME if it is named differently)",
+            log.map.source(Column::BehaviorProb)
+        )));
+    }
+    let mut unavailable = BTreeMap::new();
+    let model_reason = model_unavailable(log, options.eval_policy.as_ref());
+    let mut run: Vec<EstimatorKind> = Vec::new();
+    for &k in kinds {
+        match (&model_reason, k.needs_model()) {
+            (Some(reason), true) => {
+                unavailable.insert(k.name().to_string(), reason.clone());
+            }
+            _ => run.push(k),
+        }
+    }
+    let (gamma, gamma_source) = match (options.gamma, log.metadata.gamma) {
+        (Some(g), _) => (g, "option"),
+        (None, Some(g)) => (g, "metadata"),
+        (None, None) => (1.0, "default"),
+    };
+    if !(0.0..=1.0).contains(&gamma) {
+        return Err(Error::usage(format!("--gamma {gamma} is not in [0, 1]")));
+    }
+    let horizon_hint = options.horizon.or(log.metadata.horizon);
+    let use_model = run.iter().any(|k| k.needs_model());
+    let uses_policy = matches!(source, Some(EvalSource::Policy(_))) && weighted;
+
+    // Pass 1: the tabular model.
+    let mut model: Option<(ModelValues, (usize, usize))> = None;
+    let mut first_stats = None;
+    if use_model {
+        let policy = options
+            .eval_policy
+            .as_ref()
+            .ok_or_else(|| Error::Internal("model without a policy".into()))?;
+        let needs = Needs { state: true, action: true, terminal: true, ..Needs::default() };
+        let scan_options = ScanOptions { needs, batch_size: options.batch_size, horizon: horizon_hint };
+        let pass = ModelPass { log, policy, horizon: horizon_hint, has_terminal: log.all_have(Column::Terminal) };
+        let (counts, stats) = scan(log, &scan_options, &pass)?;
+        let horizon = horizon_hint.unwrap_or(stats.longest);
+        model = Some((counts.solve(policy, gamma, horizon), counts.pair_coverage()));
+        first_stats = Some(stats);
+    }
+
+    // Pass 2: the estimators.
+    let needs = Needs {
+        state: uses_policy || use_model,
+        action: uses_policy || use_model,
+        behavior_prob: weighted,
+        eval_prob: weighted && matches!(source, Some(EvalSource::Column)),
+        terminal: true,
+    };
+    let scan_options = ScanOptions { needs, batch_size: options.batch_size, horizon: horizon_hint };
+    let pass = EstimatePass {
+        log,
+        kinds: &run,
+        source: if weighted { source } else { None },
+        values: model.as_ref().map(|(m, _)| m),
+        gamma,
+    };
+    let (state, stats) = scan(log, &scan_options, &pass)?;
+    if let Some(first) = first_stats
+        && first != stats {
+            return Err(Error::Internal("the two passes saw different data".into()));
+        }
+    let horizon = horizon_hint.unwrap_or(stats.longest);
+    let horizon_source = match (options.horizon, log.metadata.horizon) {
+        (Some(_), _) => "option",
+        (None, Some(_)) => "metadata",
+        (None, None) => "longest episode",
+    };
+
+    let mut estimates = BTreeMap::new();
+    let mut std_errors = BTreeMap::new();
+    for s in &state.states {
+        let name = s.kind().name().to_string();
+        match s.finish() {
+            Some(e) if e.value.is_finite() => {
+                estimates.insert(name.clone(), e.value);
+                if let Some(se) = e.std_error {
+                    std_errors.insert(name, se);
+                }
+            }
+            Some(_) => {
+                unavailable.insert(name, "not finite: an importance weight overflowed f64".into());
+            }
+            None => {
+                unavailable.insert(name, "undefined: every importance weight is zero".into());
+            }
+        }
+    }
+    let spread = weighted.then_some(state.spread);
+    let diagnostics = Diagnostics {
+        episodes: stats.episodes,
+        steps: stats.steps,
+        horizon,
+        horizon_source: horizon_source.into(),
+        gamma,
+        gamma_source: gamma_source.into(),
+        episode_length: (stats.shortest, stats.longest),
+        terminal_episodes: stats.terminal_episodes,
+        std_errors,
+        effective_sample_size: spread.and_then(|s| s.effective_sample_size()),
+        max_weight: spread.map(|s| s.max_weight()),
+        max_weight_share: spread.and_then(|s| s.max_share()),
+        zero_weight_episodes: spread.map(|s| s.zeros()),
+        model_pairs: model.as_ref().map(|(_, (seen, _))| *seen),
+        rare_pair_share: model
+            .as_ref()
+            .map(|(_, (seen, rare))| if *seen == 0 { 0.0 } else { *rare as f64 / *seen as f64 }),
+        true_value: log.metadata.true_value,
+        unavailable,
+    };
+    let eval_source = match (&source, &options.eval_policy) {
+        (Some(EvalSource::Policy(_)), _) => Some("policy file".to_string()),
+        (Some(EvalSource::Column), _) => Some(format!("{} column", log.map.label(Column::EvalProb))),
+        (None, _) => None,
+    };
+    let input = InputSummary {
+        files: log.files.iter().map(|f| f.path.display().to_string()).collect(),
+        eval_source,
+        domain: log.metadata.domain.clone(),
+        metadata: log.metadata.all.iter().cloned().collect(),
+    };
+    Ok(EstimateReport { estimates, diagnostics, input })
+}
+
+/// Why DR/WDR/MB cannot run on `log`, or `None` when they can.
+fn model_unavailable(log: &LogSet, policy: Option<&TabularPolicy>) -> Option<String> {
+    if policy.is_none() {
+        return Some(
+            "needs --eval-policy: the tabular model's values need π_e(a|s) for every action, not only the logged one"
+                .into(),
+        );
+    }
+    let schema = log.schema();
+    if !log.all_have(Column::State) || !log.all_have(Column::Action) {
+        return Some("needs state and action columns".into());
+    }
+    if schema.state_kind != Some(ValueKind::Discrete) || schema.action_kind != Some(ValueKind::Discrete) {
+        return Some("needs discrete (integer) states and actions for the tabular model".into());
+    }
+    None
+}
+
+/// Pass 1: counts for the tabular model.
+struct ModelPass<'a> {
+    log: &'a LogSet,
+    policy: &'a TabularPolicy,
+    horizon: Option<usize>,
+    has_terminal: bool,
+}
+
+impl Visitor for ModelPass<'_> {
+    type State = TabularCounts;
+
+    fn init(&self) -> TabularCounts {
+        TabularCounts::new(self.policy.num_states(), self.policy.num_actions())
+    }
+
+    fn visit(&self, counts: &mut TabularCounts, episodes: &Episodes<'_>) -> Result<()> {
+        let (states, actions) = discrete_pairs(episodes, self.log)?;
+        check_pairs(episodes, self.log, self.policy, states, actions)?;
+        let rewards = episodes.steps.reward;
+        for (i, r) in episodes.ranges().enumerate() {
+            let last = match (self.has_terminal, self.horizon) {
+                (true, _) if episodes.ends_terminal(i) => LastStep::Terminal,
+                (true, _) => LastStep::Unknown,
+                (false, Some(l)) if r.len() < l => LastStep::Terminal,
+                (false, Some(_)) => LastStep::Unknown,
+                (false, None) => LastStep::ByHorizon,
+            };
+            counts.add_episode(&states[r.clone()], &actions[r.clone()], &rewards[r], last);
+        }
+        Ok(())
+    }
+
+    fn merge(&self, into: &mut TabularCounts, other: TabularCounts) {
+        into.merge(&other);
+    }
+}
+
+/// Pass 2: weights, model terms and every estimator.
+struct EstimatePass<'a> {
+    log: &'a LogSet,
+    kinds: &'a [EstimatorKind],
+    source: Option<EvalSource<'a>>,
+    values: Option<&'a ModelValues>,
+    gamma: f64,
+}
+
+/// The running states of pass 2.
+struct EstimateState {
+    states: Vec<EstimatorState>,
+    spread: WeightSpread,
+}
+
+impl Visitor for EstimatePass<'_> {
+    type State = EstimateState;
+
+    fn init(&self) -> EstimateState {
+        EstimateState {
+            states: self.kinds.iter().map(|&k| EstimatorState::new(k)).collect(),
+            spread: WeightSpread::default(),
+        }
+    }
+
+    fn visit(&self, state: &mut EstimateState, episodes: &Episodes<'_>) -> Result<()> {
+        let weights = match self.source {
+            Some(source) => Some(StepWeights::compute(episodes, source, self.log)?),
+            None => None,
+        };
+        if let Some(w) = &weights {
+            for r in episodes.ranges() {
+                state.spread.add(w.log_rho[r.end - 1]);
+            }
+        }
+        let model = match self.values {
+            Some(values) => {
+                let (states, actions) = discrete_pairs(episodes, self.log)?;
+                Some(ModelTerms::compute(episodes, states, actions, values, self.gamma))
+            }
+            None => None,
+        };
+        let batch = Batch { episodes, weights: weights.as_ref(), model: model.as_ref(), gamma: self.gamma };
+        for s in &mut state.states {
+            s.update(&batch);
+        }
+        Ok(())
+    }
+
+    fn merge(&self, into: &mut EstimateState, other: EstimateState) {
+        for (a, b) in into.states.iter_mut().zip(&other.states) {
+            // Both sides come from `init`, so kinds always match.
+            let _ = a.merge(b);
+        }
+        into.spread.merge(&other.spread);
+    }
+}

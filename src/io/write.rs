@@ -1,0 +1,287 @@
+//! Output: Parquet files written to a temporary path beside the destination and renamed into
+//! place when complete (so a failure never leaves a half file), and Arrow IPC streams.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use arrow_array::RecordBatch;
+use arrow_ipc::writer::StreamWriter;
+use arrow_schema::SchemaRef;
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use tempfile::NamedTempFile;
+
+use crate::error::{Error, Result};
+
+/// Parquet compression codecs ripe writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Codec {
+    /// No compression: fastest to read.
+    None,
+    /// Snappy: fast, moderate ratio.
+    #[default]
+    Snappy,
+    /// Zstandard level 3: smaller files, slower to read.
+    Zstd,
+}
+
+/// How a Parquet file is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WriteOptions {
+    /// The codec.
+    pub codec: Codec,
+    /// Rows per row group (the unit of parallel reading).
+    pub row_group_size: usize,
+    /// Key-value metadata (e.g. `ripe.gamma`).
+    pub metadata: Vec<(String, String)>,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions {
+            codec: Codec::Snappy,
+            row_group_size: 1 << 20,
+            metadata: Vec::new(),
+        }
+    }
+}
+
+impl WriteOptions {
+    fn properties(&self) -> WriterProperties {
+        let compression = match self.codec {
+            Codec::None => Compression::UNCOMPRESSED,
+            Codec::Snappy => Compression::SNAPPY,
+            Codec::Zstd => Compression::ZSTD(ZstdLevel::try_new(3).unwrap_or_default()),
+        };
+        let kv: Vec<KeyValue> = self
+            .metadata
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+            .collect();
+        WriterProperties::builder()
+            .set_compression(compression)
+            .set_max_row_group_row_count(Some(self.row_group_size.max(1)))
+            .set_key_value_metadata((!kv.is_empty()).then_some(kv))
+            .build()
+    }
+}
+
+/// A Parquet file being written under a temporary name; [`ParquetSink::finish`] renames it.
+pub struct ParquetSink {
+    dest: PathBuf,
+    writer: ArrowWriter<NamedTempFile>,
+}
+
+impl ParquetSink {
+    /// Starts writing `dest` with `schema`.
+    ///
+    /// # Errors
+    /// An I/O error when the temporary file cannot be created beside `dest`.
+    pub fn create(dest: &Path, schema: SchemaRef, options: &WriteOptions) -> Result<Self> {
+        let dir = match dest.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let tmp = tempfile::Builder::new()
+            .prefix(".ripe-")
+            .suffix(".tmp")
+            .tempfile_in(&dir)
+            .map_err(|e| Error::io(&dir, e))?;
+        let writer = ArrowWriter::try_new(tmp, schema, Some(options.properties()))
+            .map_err(|e| Error::Internal(format!("cannot start a Parquet writer: {e}")))?;
+        Ok(ParquetSink {
+            dest: dest.to_path_buf(),
+            writer,
+        })
+    }
+
+    /// Appends a batch.
+    ///
+    /// # Errors
+    /// An I/O error when the disk write fails.
+    pub fn write(&mut self, batch: &RecordBatch) -> Result<()> {
+        self.writer
+            .write(batch)
+            .map_err(|e| Error::io(&self.dest, std::io::Error::other(e.to_string())))
+    }
+
+    /// Closes the file and renames it to its destination.
+    ///
+    /// # Errors
+    /// An I/O error when closing or renaming fails (the temporary file is then removed).
+    pub fn finish(self) -> Result<()> {
+        let dest = self.dest;
+        let tmp = self
+            .writer
+            .into_inner()
+            .map_err(|e| Error::io(&dest, std::io::Error::other(e.to_string())))?;
+        tmp.as_file().sync_all().map_err(|e| Error::io(&dest, e))?;
+        tmp.persist(&dest).map_err(|e| Error::io(&dest, e.error))?;
+        Ok(())
+    }
+}
+
+/// Where `ripe weights` sends batches: a Parquet file, or Arrow IPC on standard output.
+pub enum BatchSink {
+    /// A Parquet file, renamed into place at the end.
+    Parquet(ParquetSink),
+    /// An Arrow IPC stream on standard output.
+    Ipc(StreamWriter<BufWriter<std::io::Stdout>>),
+}
+
+impl BatchSink {
+    /// A sink for `dest`: `-` is Arrow IPC on standard output, anything else a Parquet file.
+    ///
+    /// # Errors
+    /// As [`ParquetSink::create`].
+    pub fn create(dest: &Path, schema: SchemaRef, options: &WriteOptions) -> Result<Self> {
+        if dest == Path::new("-") {
+            let out = BufWriter::new(std::io::stdout());
+            let writer = StreamWriter::try_new(out, &schema).map_err(ipc_error)?;
+            Ok(BatchSink::Ipc(writer))
+        } else {
+            Ok(BatchSink::Parquet(ParquetSink::create(dest, schema, options)?))
+        }
+    }
+
+    /// Appends a batch.
+    ///
+    /// # Errors
+    /// An I/O error, including a closed pipe.
+    pub fn write(&mut self, batch: &RecordBatch) -> Result<()> {
+        match self {
+            BatchSink::Parquet(p) => p.write(batch),
+            BatchSink::Ipc(w) => w.write(batch).map_err(ipc_error),
+        }
+    }
+
+    /// Completes the output.
+    ///
+    /// # Errors
+    /// As [`ParquetSink::finish`], or an I/O error on standard output.
+    pub fn finish(self) -> Result<()> {
+        match self {
+            BatchSink::Parquet(p) => p.finish(),
+            BatchSink::Ipc(mut w) => {
+                w.finish().map_err(ipc_error)?;
+                w.get_mut().flush().map_err(|e| Error::io("<stdout>", e))
+            }
+        }
+    }
+}
+
+fn ipc_error(e: arrow_schema::ArrowError) -> Error {
+    match e {
+        arrow_schema::ArrowError::IoError(_, source) => Error::io("<stdout>", source),
+        other => Error::io("<stdout>", std::io::Error::other(other.to_string())),
+    }
+}
+
+/// Writes `text` to `dest` atomically (temporary file, then rename).
+///
+/// # Errors
+/// An I/O error when writing or renaming fails.
+pub fn write_text_atomic(dest: &Path, text: &str) -> Result<()> {
+    let dir = match dest.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".ripe-")
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .map_err(|e| Error::io(&dir, e))?;
+    tmp.write_all(text.as_bytes()).map_err(|e| Error::io(dest, e))?;
+    tmp.as_file().sync_all().map_err(|e| Error::io(dest, e))?;
+    tmp.persist(dest).map_err(|e| Error::io(dest, e.error))?;
+    Ok(())
+}
+
+/// Opens `path` for reading, naming it in the error.
+///
+/// # Errors
+/// An I/O error naming `path`.
+pub fn open(path: &Path) -> Result<File> {
+    File::open(path).map_err(|e| Error::io(path, e))
+}
+
+/// The canonical Arrow schema of a trajectory log (`schemas/trajectory.md`): `episode` int64,
+/// `step` int64, `state` and `action` int64 (discrete) or fixed-size lists of float64,
+/// `reward`, `behavior_prob`, optional `eval_prob` float64, optional `terminal` bool.
+pub fn trajectory_schema(steps: &crate::io::Steps) -> arrow_schema::Schema {
+    use arrow_schema::{DataType, Field};
+    let values_type = |v: &crate::io::Values| match v {
+        crate::io::Values::Discrete(_) => DataType::Int64,
+        crate::io::Values::Vector { dim, .. } => DataType::FixedSizeList(
+            std::sync::Arc::new(Field::new("item", DataType::Float64, false)),
+            *dim as i32,
+        ),
+    };
+    let mut fields = vec![
+        Field::new("episode", DataType::Int64, false),
+        Field::new("step", DataType::Int64, false),
+    ];
+    if let Some(v) = &steps.state {
+        fields.push(Field::new("state", values_type(v), false));
+    }
+    if let Some(v) = &steps.action {
+        fields.push(Field::new("action", values_type(v), false));
+    }
+    fields.push(Field::new("reward", DataType::Float64, false));
+    if steps.behavior_prob.is_some() {
+        fields.push(Field::new("behavior_prob", DataType::Float64, false));
+    }
+    if steps.eval_prob.is_some() {
+        fields.push(Field::new("eval_prob", DataType::Float64, false));
+    }
+    if steps.terminal.is_some() {
+        fields.push(Field::new("terminal", DataType::Boolean, false));
+    }
+    arrow_schema::Schema::new(fields)
+}
+
+/// `steps` as a record batch of [`trajectory_schema`].
+///
+/// # Errors
+/// An internal error when the columns disagree in length.
+pub fn steps_to_batch(steps: &crate::io::Steps) -> Result<RecordBatch> {
+    use arrow_array::{ArrayRef, BooleanArray, FixedSizeListArray, Float64Array, Int64Array};
+    use std::sync::Arc;
+    let values_array = |v: &crate::io::Values| -> Result<ArrayRef> {
+        Ok(match v {
+            crate::io::Values::Discrete(x) => Arc::new(Int64Array::from(x.clone())),
+            crate::io::Values::Vector { dim, data } => {
+                let field = Arc::new(arrow_schema::Field::new("item", arrow_schema::DataType::Float64, false));
+                Arc::new(
+                    FixedSizeListArray::try_new(field, *dim as i32, Arc::new(Float64Array::from(data.clone())), None)
+                        .map_err(|e| Error::Internal(format!("vector column: {e}")))?,
+                )
+            }
+        })
+    };
+    let mut columns: Vec<ArrayRef> = vec![
+        Arc::new(Int64Array::from(steps.episode.clone())),
+        Arc::new(Int64Array::from(steps.step.clone())),
+    ];
+    if let Some(v) = &steps.state {
+        columns.push(values_array(v)?);
+    }
+    if let Some(v) = &steps.action {
+        columns.push(values_array(v)?);
+    }
+    columns.push(Arc::new(Float64Array::from(steps.reward.clone())));
+    if let Some(v) = &steps.behavior_prob {
+        columns.push(Arc::new(Float64Array::from(v.clone())));
+    }
+    if let Some(v) = &steps.eval_prob {
+        columns.push(Arc::new(Float64Array::from(v.clone())));
+    }
+    if let Some(v) = &steps.terminal {
+        columns.push(Arc::new(BooleanArray::from(v.clone())));
+    }
+    RecordBatch::try_new(Arc::new(trajectory_schema(steps)), columns)
+        .map_err(|e| Error::Internal(format!("cannot assemble a trajectory batch: {e}")))
+}

@@ -1,0 +1,46 @@
+//! ripe: trustworthy answers from logged reinforcement-learning trajectories — how good would
+//! an untested policy be, and how sure are we?
+//!
+//! Following J. P. Hanna, *Data Efficient Reinforcement Learning with Off-policy and Simulated
+//! Data* (UT Austin, 2019); equation and section numbers in the docs refer to it.
+//!
+//! # Map
+//! - [`io`]: Parquet trajectory logs in (streamed, checked, cut into complete episodes) and
+//!   Parquet / Arrow IPC out.
+//! - [`policy`]: policy files and the tabular form of discrete policies.
+//! - [`weights`]: per-decision importance weights ρ_t.
+//! - [`estimators`]: IS, WIS, PDIS, PDWIS, DR, WDR, MB and on-policy MC, one file each, each a
+//!   state with `update` / `merge` / `finish`.
+//! - [`models`]: the tabular model of the environment and its value functions.
+//! - [`estimate`]: the `ripe estimate` pipeline as a library call.
+//! - [`weights_stage`]: the `ripe weights` pipeline stage.
+//! - [`inspect`]: the `ripe inspect` summary.
+//! - [`domains`]: environments and policies that generate logs with known ground truth.
+//! - `polars` (feature `polars`): polars `DataFrame`s / `LazyFrame`s in and out.
+//!
+//! # Example
+//! ```no_run
+//! use ripe::estimate::{estimate, EstimateOptions};
+//! use ripe::io::{ColumnMap, LogSet, Needs};
+//!
+//! let log = LogSet::open(&["sample_data/gridworld.parquet"], ColumnMap::new(), Needs::all())?;
+//! let report = estimate(&log, &EstimateOptions::default())?;
+//! println!("{:?}", report.estimates);
+//! # Ok::<(), ripe::Error>(())
+//! ```
+
+pub mod domains;
+pub mod error;
+pub mod estimate;
+pub mod estimators;
+pub mod inspect;
+pub mod io;
+pub mod models;
+pub mod policy;
+pub mod weights;
+pub mod weights_stage;
+
+#[cfg(feature = "polars")]
+pub mod polars;
+
+pub use error::{Error, Location, Result};

@@ -1,0 +1,34 @@
+//! The `ripe` binary: parse, dispatch, report errors.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = cli::Cli::parse();
+    match cli::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => exit_for(&err),
+    }
+}
+
+/// Exit 0 on a closed pipe, 2 on a usage error, 1 on anything else; the message goes to stderr.
+fn exit_for(err: &anyhow::Error) -> ExitCode {
+    let ripe_error = err.chain().find_map(|e| e.downcast_ref::<ripe::Error>());
+    let broken_pipe = ripe_error.is_some_and(ripe::Error::is_broken_pipe)
+        || err
+            .chain()
+            .filter_map(|e| e.downcast_ref::<std::io::Error>())
+            .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe);
+    if broken_pipe {
+        return ExitCode::SUCCESS;
+    }
+    eprintln!("ripe: error: {err:#}");
+    if ripe_error.is_some_and(ripe::Error::is_usage) {
+        ExitCode::from(2)
+    } else {
+        ExitCode::from(1)
+    }
+}

@@ -1,0 +1,5 @@
+//! Models of the environment and their value functions.
+
+pub mod tabular;
+
+pub use tabular::{LastStep, ModelValues, TabularCounts};

@@ -1,0 +1,244 @@
+//! Per-decision importance weights: the vectorized kernels behind every estimator and
+//! `ripe weights`.
+//!
+//! # Formula
+//! ratio_t = π_e(A_t|S_t) / π_b(A_t|S_t) and ρ_t = Π_{j=0..t} ratio_j (Section 2.2.3.1),
+//! computed as ln ρ_t = Σ_{j≤t} ln ratio_j so long horizons neither underflow nor overflow the
+//! way products of raw probabilities do; ρ_t = exp(ln ρ_t) for the unnormalised estimators.
+
+use crate::error::{Error, Location, Result};
+use crate::io::{Column, Episodes, LogSet, ValuesRef};
+use crate::policy::TabularPolicy;
+
+/// Where π_e(A_t|S_t) comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum EvalSource<'a> {
+    /// The log's `eval_prob` column.
+    Column,
+    /// A policy file, evaluated at the logged (state, action).
+    Policy(&'a TabularPolicy),
+}
+
+/// The weights of a run of episodes, one entry per step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepWeights {
+    /// π_e(A_t|S_t).
+    pub eval_prob: Vec<f64>,
+    /// π_e / π_b.
+    pub ratio: Vec<f64>,
+    /// ln ρ_t.
+    pub log_rho: Vec<f64>,
+    /// ρ_t (0 after underflow, +∞ after overflow: use `log_rho` where scale matters).
+    pub rho: Vec<f64>,
+}
+
+impl StepWeights {
+    /// Computes the weights of `episodes` (with `behavior_prob`, and `eval_prob` or discrete
+    /// `state`/`action` decoded).
+    ///
+    /// # Errors
+    /// A data error naming file, row, episode and column for a state or action outside the
+    /// policy's range; an internal error when a needed column was not decoded.
+    pub fn compute(episodes: &Episodes<'_>, source: EvalSource<'_>, log: &LogSet) -> Result<Self> {
+        let steps = &episodes.steps;
+        let behavior = steps
+            .behavior_prob
+            .ok_or_else(|| Error::Internal("behavior_prob was not decoded".into()))?;
+        let eval_prob = match source {
+            EvalSource::Column => steps
+                .eval_prob
+                .ok_or_else(|| Error::Internal("eval_prob was not decoded".into()))?
+                .to_vec(),
+            EvalSource::Policy(policy) => {
+                let (states, actions) = discrete_pairs(episodes, log)?;
+                let mut out = Vec::with_capacity(states.len());
+                eval_probs(policy, states, actions, &mut out).map_err(|(row, column, value)| {
+                    out_of_range(episodes, log, row, column, value, policy)
+                })?;
+                out
+            }
+        };
+        let mut weights = StepWeights {
+            ratio: vec![0.0; eval_prob.len()],
+            log_rho: vec![0.0; eval_prob.len()],
+            rho: vec![0.0; eval_prob.len()],
+            eval_prob,
+        };
+        ratios(&weights.eval_prob, behavior, &mut weights.ratio, &mut weights.log_rho);
+        let starts = &episodes.offsets[..episodes.offsets.len().saturating_sub(1)];
+        cumulative_log_rho(&mut weights.log_rho, starts, 0.0);
+        exp_into(&weights.log_rho, &mut weights.rho);
+        Ok(weights)
+    }
+}
+
+/// The discrete (state, action) columns of `episodes`.
+///
+/// # Errors
+/// A usage error when the columns hold vectors; internal when they were not decoded.
+pub fn discrete_pairs<'a>(episodes: &Episodes<'a>, log: &LogSet) -> Result<(&'a [i64], &'a [i64])> {
+    let get = |v: Option<ValuesRef<'a>>, c: Column| -> Result<&'a [i64]> {
+        match v {
+            Some(ValuesRef::Discrete(x)) => Ok(x),
+            Some(ValuesRef::Vector { .. }) => Err(Error::usage(format!(
+                "column {} holds vectors, but a tabular policy needs integer ids",
+                log.map.label(c)
+            ))),
+            None => Err(Error::Internal(format!("column {c} was not decoded"))),
+        }
+    };
+    Ok((get(episodes.steps.state, Column::State)?, get(episodes.steps.action, Column::Action)?))
+}
+
+fn out_of_range(
+    episodes: &Episodes<'_>,
+    log: &LogSet,
+    row: usize,
+    column: Column,
+    value: i64,
+    policy: &TabularPolicy,
+) -> Error {
+    let limit = match column {
+        Column::State => policy.num_states(),
+        _ => policy.num_actions(),
+    };
+    Error::data(
+        Location::file(&log.files[episodes.steps.file].path)
+            .row(episodes.steps.first_row + row as u64)
+            .episode(episodes.steps.episode[row])
+            .column(log.map.label(column)),
+        format!("{column} {value} is outside the evaluation policy's range 0..{limit}"),
+    )
+}
+
+/// Checks that every logged state and action lies in `policy`'s range.
+///
+/// # Errors
+/// A data error naming file, row, episode and column of the first one outside it.
+pub fn check_pairs(
+    episodes: &Episodes<'_>,
+    log: &LogSet,
+    policy: &TabularPolicy,
+    states: &[i64],
+    actions: &[i64],
+) -> Result<()> {
+    let (ns, na) = (policy.num_states() as u64, policy.num_actions() as u64);
+    let bad = states.iter().zip(actions).position(|(&s, &a)| s as u64 >= ns || a as u64 >= na);
+    match bad {
+        None => Ok(()),
+        Some(i) if states[i] as u64 >= ns => Err(out_of_range(episodes, log, i, Column::State, states[i], policy)),
+        Some(i) => Err(out_of_range(episodes, log, i, Column::Action, actions[i], policy)),
+    }
+}
+
+/// π(a_t|s_t) for every step, appended to `out`.
+///
+/// # Errors
+/// `(row, column, value)` of the first state or action outside the policy's range.
+pub fn eval_probs(
+    policy: &TabularPolicy,
+    states: &[i64],
+    actions: &[i64],
+    out: &mut Vec<f64>,
+) -> std::result::Result<(), (usize, Column, i64)> {
+    let (ns, na) = (policy.num_states() as u64, policy.num_actions() as u64);
+    for (i, (&s, &a)) in states.iter().zip(actions).enumerate() {
+        if s as u64 >= ns {
+            return Err((i, Column::State, s));
+        }
+        if a as u64 >= na {
+            return Err((i, Column::Action, a));
+        }
+        out.push(policy.prob(s as usize, a as usize));
+    }
+    Ok(())
+}
+
+/// ratio = π_e / π_b and ln ratio for every step (π_b > 0 is checked on reading).
+pub fn ratios(eval: &[f64], behavior: &[f64], ratio: &mut [f64], log_ratio: &mut [f64]) {
+    for (((r, lr), &pe), &pb) in ratio.iter_mut().zip(log_ratio.iter_mut()).zip(eval).zip(behavior) {
+        let q = pe / pb;
+        *r = q;
+        // ln(pe / pb) unless the quotient left f64's range; then the difference of logs.
+        *lr = if q.is_normal() || q == 0.0 && pe == 0.0 { q.ln() } else { pe.ln() - pb.ln() };
+    }
+}
+
+/// Turns ln ratio into ln ρ in place: a running sum that restarts at every index in `starts`
+/// (sorted); rows before the first start continue the sum `carry`. Returns the running sum at
+/// the end, the carry of a stream that continues in the next batch.
+pub fn cumulative_log_rho(x: &mut [f64], starts: &[usize], carry: f64) -> f64 {
+    let n = x.len();
+    let mut running = carry;
+    let mut from = 0;
+    for bound in starts.iter().copied().chain(std::iter::once(n)) {
+        for v in &mut x[from..bound] {
+            running += *v;
+            *v = running;
+        }
+        if bound < n {
+            running = 0.0;
+        }
+        from = bound;
+    }
+    running
+}
+
+/// exp of every element.
+pub fn exp_into(x: &[f64], out: &mut [f64]) {
+    for (o, &v) in out.iter_mut().zip(x) {
+        *o = v.exp();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn running_product_restarts_per_episode() {
+        // ratios [2, 0.5, 4 | 3, 3]: ρ = [2, 1, 4 | 3, 9].
+        let e = [1.0, 0.25, 1.0, 0.75, 0.75];
+        let b = [0.5, 0.5, 0.25, 0.25, 0.25];
+        let (mut r, mut lr) = (vec![0.0; 5], vec![0.0; 5]);
+        ratios(&e, &b, &mut r, &mut lr);
+        assert_eq!(r, vec![2.0, 0.5, 4.0, 3.0, 3.0]);
+        cumulative_log_rho(&mut lr, &[0, 3], 0.0);
+        let mut rho = vec![0.0; 5];
+        exp_into(&lr, &mut rho);
+        for (got, want) in rho.iter().zip([2.0, 1.0, 4.0, 3.0, 9.0]) {
+            assert!((got - want).abs() < 1e-12, "{rho:?}");
+        }
+    }
+
+    #[test]
+    fn carry_continues_an_episode_across_batches() {
+        let mut a = vec![1.0, 2.0];
+        let c = cumulative_log_rho(&mut a, &[], 0.5);
+        assert_eq!(a, vec![1.5, 3.5]);
+        assert_eq!(c, 3.5);
+        let mut b = vec![1.0, 1.0, 1.0];
+        let c = cumulative_log_rho(&mut b, &[1], c);
+        assert_eq!(b, vec![4.5, 1.0, 2.0]);
+        assert_eq!(c, 2.0);
+    }
+
+    #[test]
+    fn long_horizons_do_not_underflow() {
+        // 2000 steps of ratio 0.5: ρ = 2^-2000 underflows f64, ln ρ does not.
+        let e = vec![0.25; 2000];
+        let b = vec![0.5; 2000];
+        let (mut r, mut lr) = (vec![0.0; 2000], vec![0.0; 2000]);
+        ratios(&e, &b, &mut r, &mut lr);
+        cumulative_log_rho(&mut lr, &[0], 0.0);
+        assert!((lr[1999] - 2000.0 * 0.5f64.ln()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn zero_eval_probability_gives_zero_weight() {
+        let (mut r, mut lr) = (vec![0.0; 2], vec![0.0; 2]);
+        ratios(&[0.0, 1.0], &[0.5, 0.5], &mut r, &mut lr);
+        cumulative_log_rho(&mut lr, &[0], 0.0);
+        assert_eq!(lr[1], f64::NEG_INFINITY);
+    }
+}
