@@ -77,7 +77,7 @@ pub fn inspect(log: &LogSet) -> Result<InspectReport> {
         terminal: true,
     };
     let (state, stats) = scan(log, &ScanOptions::new(needs), &InspectPass)?;
-    let arrow = log.files[0].reader_metadata.schema();
+    let arrow = &log.files[0].arrow_schema;
     let schema = Column::ALL
         .iter()
         .filter_map(|&c| {

@@ -57,9 +57,9 @@ pub fn write_weights(log: &LogSet, options: &WeightsOptions, dest: &Path, write:
             "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log",
         ));
     }
-    let first = log.files[0].reader_metadata.schema().clone();
+    let first = log.files[0].arrow_schema.clone();
     for f in &log.files[1..] {
-        if f.reader_metadata.schema().fields() != first.fields() {
+        if f.arrow_schema.fields() != first.fields() {
             return Err(Error::data(
                 Location::file(&f.path),
                 format!("its columns differ from {}: weights are written as one table", log.files[0].path.display()),

@@ -9,10 +9,6 @@
 //! flight (twice the thread count), never by the log size. The merge order is fixed by the
 //! file layout, so results do not depend on the thread count.
 
-use std::fs::File;
-
-use parquet::arrow::ProjectionMask;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use rayon::prelude::*;
 
 use super::decode::DecodeContext;
@@ -371,18 +367,7 @@ fn scan_row_group<V: Visitor>(
 ) -> Result<UnitOutput<V::State>> {
     let file = &log.files[f];
     let path = &file.path;
-    let group_location = || Location::file(path).row(file.row_groups[g].0);
-    let handle = File::open(path).map_err(|e| Error::io(path, e))?;
-    let mask = ProjectionMask::roots(
-        file.reader_metadata.parquet_schema(),
-        file.schema.projection(options.needs),
-    );
-    let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, file.reader_metadata.clone())
-        .with_row_groups(vec![g])
-        .with_projection(mask)
-        .with_batch_size(options.batch_size.max(1))
-        .build()
-        .map_err(|e| Error::data(group_location(), format!("cannot read row group {g}: {e}")))?;
+    let reader = file.row_group_batches(g, &file.schema.projection(options.needs), options.batch_size)?;
     let ctx = DecodeContext {
         schema: &file.schema,
         map: &log.map,
@@ -404,13 +389,7 @@ fn scan_row_group<V: Visitor>(
     let mut prev: Option<(i64, i64)> = None;
     let mut current: Option<Steps> = None;
     for batch in reader {
-        let batch = batch.map_err(|e| {
-            Error::data(
-                Location::file(path).row(row),
-                format!("cannot decode row group {g} (is the file truncated or corrupt?): {e}"),
-            )
-        })?;
-        let steps = ctx.decode(&batch, row)?;
+        let steps = ctx.decode(&batch?, row)?;
         row += steps.len() as u64;
         if steps.is_empty() {
             continue;
@@ -483,23 +462,14 @@ pub fn for_each_batch(
     let mut stats = ScanStats::default();
     for (index, file) in log.files.iter().enumerate() {
         let path = &file.path;
-        let handle = File::open(path).map_err(|e| Error::io(path, e))?;
-        let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, file.reader_metadata.clone())
-            .with_batch_size(options.batch_size.max(1))
-            .build()
-            .map_err(|e| Error::data(Location::file(path), format!("cannot read: {e}")))?;
+        let reader = file.all_batches(options.batch_size)?;
         let ctx = DecodeContext { schema: &file.schema, map: &log.map, path, file: index };
         let mut row = 0u64;
         let mut prev: Option<(i64, i64)> = None;
         let mut prev_terminal = false;
         let mut current_len = 0usize;
         for batch in reader {
-            let batch = batch.map_err(|e| {
-                Error::data(
-                    Location::file(path).row(row),
-                    format!("cannot decode (is the file truncated or corrupt?): {e}"),
-                )
-            })?;
+            let batch = batch?;
             let steps = ctx.decode(&batch, row)?;
             row += steps.len() as u64;
             if steps.is_empty() {

@@ -2,8 +2,12 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ArrowReaderOptions};
+use arrow_array::RecordBatch;
+use arrow_schema::SchemaRef;
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder};
 
 use super::metadata::LogMetadata;
 use super::schema::{ColumnMap, LogSchema, Needs};
@@ -22,7 +26,85 @@ pub struct LogFile {
     pub rows: u64,
     /// (first row, rows) of each row group.
     pub row_groups: Vec<(u64, u64)>,
-    pub(crate) reader_metadata: ArrowReaderMetadata,
+    /// The Arrow schema as stored.
+    pub arrow_schema: SchemaRef,
+    source: FileSource,
+}
+
+/// Where a log file's rows live.
+#[derive(Debug, Clone)]
+enum FileSource {
+    /// A Parquet file on disk.
+    Parquet(ArrowReaderMetadata),
+    /// Record batches in memory (a polars or pyarrow table); each batch is a row group.
+    Memory(Arc<[RecordBatch]>),
+}
+
+/// Batches of one row group or file, decoded lazily.
+pub(crate) type Batches<'a> = Box<dyn Iterator<Item = Result<RecordBatch>> + Send + 'a>;
+
+impl LogFile {
+    /// Batches of row group `g` with only the columns at `projection`, `batch_size` rows each.
+    pub(crate) fn row_group_batches(&self, g: usize, projection: &[usize], batch_size: usize) -> Result<Batches<'_>> {
+        let batch_size = batch_size.max(1);
+        match &self.source {
+            FileSource::Parquet(meta) => {
+                let handle = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
+                let mask = ProjectionMask::roots(meta.parquet_schema(), projection.iter().copied());
+                let first = self.row_groups[g].0;
+                let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, meta.clone())
+                    .with_row_groups(vec![g])
+                    .with_projection(mask)
+                    .with_batch_size(batch_size)
+                    .build()
+                    .map_err(|e| Error::data(Location::file(&self.path).row(first), format!("cannot read row group {g}: {e}")))?;
+                let path = self.path.clone();
+                Ok(Box::new(reader.map(move |b| {
+                    b.map_err(|e| {
+                        Error::data(
+                            Location::file(&path).row(first),
+                            format!("cannot decode row group {g} (is the file truncated or corrupt?): {e}"),
+                        )
+                    })
+                })))
+            }
+            FileSource::Memory(batches) => {
+                let batch = batches[g]
+                    .project(projection)
+                    .map_err(|e| Error::Internal(format!("cannot project an in-memory batch: {e}")))?;
+                Ok(Box::new(slices(batch, batch_size)))
+            }
+        }
+    }
+
+    /// Every batch of the file in order, all columns.
+    pub(crate) fn all_batches(&self, batch_size: usize) -> Result<Batches<'_>> {
+        let batch_size = batch_size.max(1);
+        match &self.source {
+            FileSource::Parquet(meta) => {
+                let handle = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
+                let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, meta.clone())
+                    .with_batch_size(batch_size)
+                    .build()
+                    .map_err(|e| Error::data(Location::file(&self.path), format!("cannot read: {e}")))?;
+                let path = self.path.clone();
+                Ok(Box::new(reader.map(move |b| {
+                    b.map_err(|e| {
+                        Error::data(Location::file(&path), format!("cannot decode (is the file truncated or corrupt?): {e}"))
+                    })
+                })))
+            }
+            FileSource::Memory(batches) => {
+                Ok(Box::new(batches.iter().cloned().flat_map(move |b| slices(b, batch_size))))
+            }
+        }
+    }
+}
+
+/// Zero-copy slices of `batch` of at most `size` rows.
+fn slices(batch: RecordBatch, size: usize) -> impl Iterator<Item = Result<RecordBatch>> + Send {
+    let n = batch.num_rows();
+    (0..n.div_ceil(size)).map(move |k| Ok(batch.slice(k * size, size.min(n - k * size))))
 }
 
 /// The files of one log, in the order given (globs and folders expanded in name order).
@@ -37,6 +119,54 @@ pub struct LogSet {
 }
 
 impl LogSet {
+    /// A log held in memory as record batches (e.g. a polars or pyarrow table), named `name`
+    /// in messages. Each batch acts as a row group; `metadata` plays the role of the Parquet
+    /// key-value metadata.
+    ///
+    /// # Errors
+    /// As [`LogSet::open`] for the schema, metadata and emptiness checks.
+    pub fn from_batches(
+        name: &str,
+        batches: Vec<RecordBatch>,
+        metadata: &[(String, String)],
+        map: ColumnMap,
+        needs: Needs,
+    ) -> Result<LogSet> {
+        let path = PathBuf::from(name);
+        let Some(first) = batches.first() else {
+            return Err(Error::data(Location::file(&path), "the input holds no rows: expected at least one step"));
+        };
+        let arrow_schema = first.schema();
+        if let Some(b) = batches.iter().find(|b| b.schema().fields() != arrow_schema.fields()) {
+            return Err(Error::data(
+                Location::file(&path),
+                format!("batches have different schemas: {} and {}", arrow_schema, b.schema()),
+            ));
+        }
+        let pairs: Vec<(String, Option<String>)> = metadata.iter().map(|(k, v)| (k.clone(), Some(v.clone()))).collect();
+        let file_metadata = LogMetadata::from_pairs(&pairs, &path)?;
+        let schema = LogSchema::resolve(&arrow_schema, &map, needs, &path)?;
+        let mut row_groups = Vec::new();
+        let mut rows = 0u64;
+        for b in &batches {
+            row_groups.push((rows, b.num_rows() as u64));
+            rows += b.num_rows() as u64;
+        }
+        if rows == 0 {
+            return Err(Error::data(Location::file(&path), "the input holds no rows: expected at least one step"));
+        }
+        let file = LogFile {
+            path,
+            schema,
+            metadata: file_metadata.clone(),
+            rows,
+            row_groups,
+            arrow_schema,
+            source: FileSource::Memory(batches.into()),
+        };
+        Ok(LogSet { files: vec![file], map, metadata: file_metadata })
+    }
+
     /// Opens `inputs`: files, folders (every `*.parquet` inside) or glob patterns.
     ///
     /// # Errors
@@ -175,6 +305,7 @@ fn open_file(path: &Path, map: &ColumnMap, needs: Needs) -> Result<LogFile> {
         metadata,
         rows: first,
         row_groups,
-        reader_metadata,
+        arrow_schema: reader_metadata.schema().clone(),
+        source: FileSource::Parquet(reader_metadata),
     })
 }
