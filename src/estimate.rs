@@ -338,7 +338,7 @@ impl Visitor for EstimatePass<'_> {
         };
         if let Some(w) = &weights {
             for r in episodes.ranges() {
-                state.spread.add(w.log_rho[r.end - 1]);
+                state.spread.add(w.log_rho_at(r.end - 1));
             }
         }
         let model = match self.values {

@@ -19,17 +19,26 @@ pub enum EvalSource<'a> {
     Policy(&'a TabularPolicy),
 }
 
+/// Below this a running product ρ_t is recomputed in log space.
+pub const SAFE_MIN: f64 = 1e-200;
+/// Above this a running product ρ_t is recomputed in log space.
+pub const SAFE_MAX: f64 = 1e200;
+
 /// The weights of a run of episodes, one entry per step.
+///
+/// ρ_t is a running product of ratios — one multiply per step — while it stays within
+/// [`SAFE_MIN`, `SAFE_MAX`] (or is exactly 0 after a zero ratio). A block where it leaves that
+/// range is recomputed exactly in log space and carries `log_rho`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StepWeights {
     /// π_e(A_t|S_t).
     pub eval_prob: Vec<f64>,
     /// π_e / π_b.
     pub ratio: Vec<f64>,
-    /// ln ρ_t.
-    pub log_rho: Vec<f64>,
-    /// ρ_t (0 after underflow, +∞ after overflow: use `log_rho` where scale matters).
+    /// ρ_t (0 after underflow, +∞ after overflow: see `log_rho`).
     pub rho: Vec<f64>,
+    /// ln ρ_t, present only when some ρ_t of the block left the safe range.
+    pub log_rho: Option<Vec<f64>>,
 }
 
 impl StepWeights {
@@ -58,17 +67,44 @@ impl StepWeights {
                 out
             }
         };
-        let mut weights = StepWeights {
-            ratio: vec![0.0; eval_prob.len()],
-            log_rho: vec![0.0; eval_prob.len()],
-            rho: vec![0.0; eval_prob.len()],
-            eval_prob,
-        };
-        ratios(&weights.eval_prob, behavior, &mut weights.ratio, &mut weights.log_rho);
-        let starts = &episodes.offsets[..episodes.offsets.len().saturating_sub(1)];
-        cumulative_log_rho(&mut weights.log_rho, starts, 0.0);
-        exp_into(&weights.log_rho, &mut weights.rho);
-        Ok(weights)
+        Ok(Self::from_probs(eval_prob, behavior, &episodes.offsets))
+    }
+
+    /// The weights of steps with π_e(A_t|S_t) = `eval_prob` and π_b(A_t|S_t) = `behavior`,
+    /// episodes starting at `offsets[..n]`.
+    pub fn from_probs(eval_prob: Vec<f64>, behavior: &[f64], offsets: &[usize]) -> Self {
+        let n = eval_prob.len();
+        let ratio: Vec<f64> = eval_prob.iter().zip(behavior).map(|(&e, &b)| e / b).collect();
+        let mut rho = vec![0.0; n];
+        let mut extreme = false;
+        for w in offsets.windows(2) {
+            let mut running = 1.0f64;
+            for (r, &q) in rho[w[0]..w[1]].iter_mut().zip(&ratio[w[0]..w[1]]) {
+                let next = running * q;
+                // Left the safe range, unless it is an exact zero from a zero ratio (or after one).
+                extreme |= !(next == 0.0 && (q == 0.0 || running == 0.0) || (SAFE_MIN..=SAFE_MAX).contains(&next));
+                running = next;
+                *r = next;
+            }
+        }
+        let log_rho = extreme.then(|| {
+            let mut lr = vec![0.0; n];
+            let mut scratch = vec![0.0; n];
+            ratios(&eval_prob, behavior, &mut scratch, &mut lr);
+            cumulative_log_rho(&mut lr, &offsets[..offsets.len().saturating_sub(1)], 0.0);
+            exp_into(&lr, &mut rho);
+            lr
+        });
+        StepWeights { eval_prob, ratio, rho, log_rho }
+    }
+
+    /// ln ρ at step `i`.
+    #[inline]
+    pub fn log_rho_at(&self, i: usize) -> f64 {
+        match &self.log_rho {
+            Some(l) => l[i],
+            None => self.rho[i].ln(),
+        }
     }
 }
 

@@ -57,19 +57,25 @@ impl MeanVar {
     }
 }
 
-/// Σ w·x and Σ w for weights given as ln w, held as exp(shift)·(num, den) with `shift` the
-/// largest ln w seen, so the ratio Σ w·x / Σ w is exact in scale.
+/// Σ w·x and Σ w, held as exp(shift)·(num, den) so that weights of any magnitude keep the
+/// ratio Σ w·x / Σ w exact in scale. Weights arrive linear ([`WeightedSum::add`], one multiply)
+/// or, where they left f64's comfortable range, as ln w ([`WeightedSum::add_log`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WeightedSum {
     shift: f64,
+    inv_scale: f64,
     num: f64,
     den: f64,
 }
 
+/// A scaled weight above this is rescaled rather than summed, keeping headroom for sums.
+const SCALED_MAX: f64 = 1e250;
+
 impl Default for WeightedSum {
     fn default() -> Self {
         WeightedSum {
-            shift: f64::NEG_INFINITY,
+            shift: 0.0,
+            inv_scale: 1.0,
             num: 0.0,
             den: 0.0,
         }
@@ -77,33 +83,52 @@ impl Default for WeightedSum {
 }
 
 impl WeightedSum {
-    /// Adds w·x and w, with `log_w` = ln w (−∞ for w = 0 adds nothing).
+    /// Adds w·x and w for a finite w ≥ 0.
     #[inline]
-    pub fn add(&mut self, log_w: f64, x: f64) {
+    pub fn add(&mut self, w: f64, x: f64) {
+        let v = w * self.inv_scale;
+        if v <= SCALED_MAX && (v >= f64::MIN_POSITIVE || w == 0.0) {
+            self.num += v * x;
+            self.den += v;
+        } else {
+            self.add_log(w.ln(), x);
+        }
+    }
+
+    /// Adds w·x and w, with `log_w` = ln w (−∞ for w = 0 adds nothing).
+    pub fn add_log(&mut self, log_w: f64, x: f64) {
         if log_w == f64::NEG_INFINITY {
             return;
         }
-        if log_w > self.shift {
-            let scale = (self.shift - log_w).exp();
-            self.num *= scale;
-            self.den *= scale;
-            self.shift = log_w;
+        if log_w > self.shift + 300.0 || self.den == 0.0 {
+            self.rescale(log_w);
         }
         let w = (log_w - self.shift).exp();
         self.num += w * x;
         self.den += w;
     }
 
+    fn rescale(&mut self, shift: f64) {
+        if self.den > 0.0 {
+            let scale = (self.shift - shift).exp();
+            self.num *= scale;
+            self.den *= scale;
+        }
+        self.shift = shift;
+        self.inv_scale = (-shift).exp();
+    }
+
     /// Folds in `other`.
     pub fn merge(&mut self, other: &WeightedSum) {
-        if other.shift == f64::NEG_INFINITY {
+        if other.den == 0.0 {
             return;
         }
-        if other.shift > self.shift {
-            let scale = (self.shift - other.shift).exp();
+        if self.den == 0.0 || other.shift > self.shift {
+            let scale = if self.den == 0.0 { 0.0 } else { (self.shift - other.shift).exp() };
             self.num = self.num * scale + other.num;
             self.den = self.den * scale + other.den;
             self.shift = other.shift;
+            self.inv_scale = other.inv_scale;
         } else {
             let scale = (other.shift - self.shift).exp();
             self.num += other.num * scale;
@@ -114,15 +139,6 @@ impl WeightedSum {
     /// Σ w·x / Σ w, or `None` when every weight was zero.
     pub fn ratio(&self) -> Option<f64> {
         (self.den > 0.0).then(|| self.num / self.den)
-    }
-
-    /// ln Σ w (−∞ when empty).
-    pub fn log_den(&self) -> f64 {
-        if self.den > 0.0 {
-            self.shift + self.den.ln()
-        } else {
-            f64::NEG_INFINITY
-        }
     }
 
     /// Σ w expressed in units of exp(`shift`).
@@ -148,10 +164,11 @@ pub struct PerDecisionWeighted {
 }
 
 impl PerDecisionWeighted {
-    /// Adds one episode: `log_rho[t]` = ln ρ_t and `x[t]` for its steps t = 0..len.
+    /// Adds one episode: `rho[t]` = ρ_t and `x[t]` for its steps t = 0..len; with
+    /// `log_rho`, ρ_t is taken from ln ρ_t instead (for weights outside f64's safe range).
     #[inline]
-    pub fn add_episode(&mut self, log_rho: &[f64], x: impl Iterator<Item = f64>) {
-        let len = log_rho.len();
+    pub fn add_episode(&mut self, rho: &[f64], log_rho: Option<&[f64]>, x: impl Iterator<Item = f64>) {
+        let len = rho.len();
         if len == 0 {
             return;
         }
@@ -159,10 +176,20 @@ impl PerDecisionWeighted {
             self.running.resize(len, WeightedSum::default());
             self.ended.resize(len, WeightedSum::default());
         }
-        for ((slot, &lw), x) in self.running.iter_mut().zip(log_rho).zip(x) {
-            slot.add(lw, x);
+        match log_rho {
+            None => {
+                for ((slot, &w), x) in self.running.iter_mut().zip(rho).zip(x) {
+                    slot.add(w, x);
+                }
+                self.ended[len - 1].add(rho[len - 1], 0.0);
+            }
+            Some(log_rho) => {
+                for ((slot, &lw), x) in self.running.iter_mut().zip(log_rho).zip(x) {
+                    slot.add_log(lw, x);
+                }
+                self.ended[len - 1].add_log(log_rho[len - 1], 0.0);
+            }
         }
-        self.ended[len - 1].add(log_rho[len - 1], 0.0);
     }
 
     /// Folds in `other`.
@@ -310,12 +337,20 @@ mod tests {
         // w = [1, 3], x = [2, 4] -> (2 + 12) / 4 = 3.5, at any common scale.
         for scale in [0.0, 800.0, -800.0] {
             let mut s = WeightedSum::default();
-            s.add(scale, 2.0);
-            s.add(scale + 3f64.ln(), 4.0);
+            s.add_log(scale, 2.0);
+            s.add_log(scale + 3f64.ln(), 4.0);
             assert!((s.ratio().unwrap() - 3.5).abs() < 1e-12, "scale {scale}");
+            // The same weights arriving linear where they fit in f64.
+            let mut lin = WeightedSum::default();
+            lin.add(scale.exp(), 2.0);
+            lin.add(3.0 * scale.exp(), 4.0);
+            if scale.exp().is_normal() {
+                assert!((lin.ratio().unwrap() - 3.5).abs() < 1e-12, "linear, scale {scale}");
+            }
         }
         let mut z = WeightedSum::default();
-        z.add(f64::NEG_INFINITY, 1.0);
+        z.add_log(f64::NEG_INFINITY, 1.0);
+        z.add(0.0, 1.0);
         assert_eq!(z.ratio(), None);
     }
 
@@ -324,9 +359,14 @@ mod tests {
         // Episode 1: ρ = [1, 2], x = [1, 1]; episode 2: ρ = [1], x = [3] (ends at t = 0).
         // t = 0: (1·1 + 1·3) / 2 = 2; t = 1: (2·1 + 0) / (2 + 1) = 2/3.
         let mut p = PerDecisionWeighted::default();
-        p.add_episode(&[0.0, 2f64.ln()], [1.0, 1.0].into_iter());
-        p.add_episode(&[0.0], [3.0].into_iter());
+        p.add_episode(&[1.0, 2.0], None, [1.0, 1.0].into_iter());
+        p.add_episode(&[1.0], None, [3.0].into_iter());
         assert!((p.finish().unwrap() - (2.0 + 2.0 / 3.0)).abs() < 1e-12);
+        // The same in log space.
+        let mut q = PerDecisionWeighted::default();
+        q.add_episode(&[1.0, 2.0], Some(&[0.0, 2f64.ln()]), [1.0, 1.0].into_iter());
+        q.add_episode(&[1.0], Some(&[0.0]), [3.0].into_iter());
+        assert!((q.finish().unwrap() - (2.0 + 2.0 / 3.0)).abs() < 1e-12);
     }
 
     #[test]

@@ -54,7 +54,7 @@ impl Dr {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::super::testing::Fixture;
     use super::super::EstimatorKind;
 

@@ -350,7 +350,6 @@ pub(crate) mod testing {
 
     use super::*;
     use crate::io::{Steps, StepsView};
-    use crate::weights::{cumulative_log_rho, exp_into, ratios};
 
     /// Owned episodes with weights from literal (reward, π_e, π_b) steps.
     pub struct Fixture {
@@ -375,16 +374,7 @@ pub(crate) mod testing {
             }
             let eval: Vec<f64> = episodes.iter().flat_map(|e| e.iter().map(|s| s.1)).collect();
             let behavior: Vec<f64> = episodes.iter().flat_map(|e| e.iter().map(|s| s.2)).collect();
-            let n = eval.len();
-            let mut weights = StepWeights {
-                eval_prob: eval.clone(),
-                ratio: vec![0.0; n],
-                log_rho: vec![0.0; n],
-                rho: vec![0.0; n],
-            };
-            ratios(&eval, &behavior, &mut weights.ratio, &mut weights.log_rho);
-            cumulative_log_rho(&mut weights.log_rho, &offsets[..offsets.len() - 1], 0.0);
-            exp_into(&weights.log_rho, &mut weights.rho);
+            let weights = StepWeights::from_probs(eval.clone(), &behavior, &offsets);
             steps.behavior_prob = Some(behavior);
             steps.eval_prob = Some(eval);
             Fixture { steps, offsets, weights, model: None }
@@ -409,8 +399,8 @@ pub(crate) mod testing {
                 let weights = StepWeights {
                     eval_prob: self.weights.eval_prob[w[0]..w[1]].to_vec(),
                     ratio: self.weights.ratio[w[0]..w[1]].to_vec(),
-                    log_rho: self.weights.log_rho[w[0]..w[1]].to_vec(),
                     rho: self.weights.rho[w[0]..w[1]].to_vec(),
+                    log_rho: self.weights.log_rho.as_ref().map(|l| l[w[0]..w[1]].to_vec()),
                 };
                 let model = self.model.as_ref().map(|m| ModelTerms {
                     delta: m.delta[w[0]..w[1]].to_vec(),

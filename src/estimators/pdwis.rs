@@ -11,8 +11,8 @@
 //! ```
 //! use ripe::estimators::pdwis::Pdwis;
 //! let mut p = Pdwis::default();
-//! p.add_episode(&[1.0, 1.0], &[0.0, 2f64.ln()], 1.0);
-//! p.add_episode(&[3.0], &[0.0], 1.0);
+//! p.add_episode(&[1.0, 1.0], &[1.0, 2.0], None, 1.0);
+//! p.add_episode(&[3.0], &[1.0], None, 1.0);
 //! assert!((p.finish().unwrap().value - 8.0 / 3.0).abs() < 1e-12);
 //! ```
 
@@ -29,15 +29,16 @@ impl Pdwis {
     /// Folds in complete episodes.
     pub fn update(&mut self, batch: &Batch<'_>) {
         let rewards = batch.episodes.steps.reward;
-        let log_rho = &batch.weights().log_rho;
+        let weights = batch.weights();
         for r in batch.episodes.ranges() {
-            self.add_episode(&rewards[r.clone()], &log_rho[r], batch.gamma);
+            let log_rho = weights.log_rho.as_ref().map(|l| &l[r.clone()]);
+            self.add_episode(&rewards[r.clone()], &weights.rho[r], log_rho, batch.gamma);
         }
     }
 
-    /// Adds one episode's rewards and ln ρ_t.
-    pub fn add_episode(&mut self, rewards: &[f64], log_rho: &[f64], gamma: f64) {
-        self.acc.add_episode(log_rho, discounted(rewards, gamma));
+    /// Adds one episode's rewards and ρ_t (with ln ρ_t where ρ left f64's safe range).
+    pub fn add_episode(&mut self, rewards: &[f64], rho: &[f64], log_rho: Option<&[f64]>, gamma: f64) {
+        self.acc.add_episode(rho, log_rho, discounted(rewards, gamma));
     }
 
     /// Folds in `other`.

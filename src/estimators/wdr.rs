@@ -11,8 +11,8 @@
 //! ```
 //! use ripe::estimators::wdr::Wdr;
 //! let mut wdr = Wdr::default();
-//! wdr.add_episode(1.0, &[2.0], &[0.0], 1.0);
-//! wdr.add_episode(3.0, &[-2.0], &[3f64.ln()], 1.0);
+//! wdr.add_episode(1.0, &[2.0], &[1.0], None, 1.0);
+//! wdr.add_episode(3.0, &[-2.0], &[3.0], None, 1.0);
 //! assert!((wdr.finish().unwrap().value - 1.0).abs() < 1e-12);
 //! ```
 
@@ -30,16 +30,18 @@ impl Wdr {
     /// Folds in complete episodes.
     pub fn update(&mut self, batch: &Batch<'_>) {
         let model = batch.model();
-        let log_rho = &batch.weights().log_rho;
+        let weights = batch.weights();
         for (i, r) in batch.episodes.ranges().enumerate() {
-            self.add_episode(model.v0[i], &model.delta[r.clone()], &log_rho[r], batch.gamma);
+            let log_rho = weights.log_rho.as_ref().map(|l| &l[r.clone()]);
+            self.add_episode(model.v0[i], &model.delta[r.clone()], &weights.rho[r], log_rho, batch.gamma);
         }
     }
 
-    /// Adds one episode: v̂(S_0, 0), its δ_t and its ln ρ_t.
-    pub fn add_episode(&mut self, v0: f64, delta: &[f64], log_rho: &[f64], gamma: f64) {
+    /// Adds one episode: v̂(S_0, 0), its δ_t and its ρ_t (with ln ρ_t where ρ left f64's
+    /// safe range).
+    pub fn add_episode(&mut self, v0: f64, delta: &[f64], rho: &[f64], log_rho: Option<&[f64]>, gamma: f64) {
         self.baseline.add(v0);
-        self.corrections.add_episode(log_rho, discounted(delta, gamma));
+        self.corrections.add_episode(rho, log_rho, discounted(delta, gamma));
     }
 
     /// Folds in `other`.

@@ -28,16 +28,16 @@ impl Wis {
     /// Folds in complete episodes.
     pub fn update(&mut self, batch: &Batch<'_>) {
         let rewards = batch.episodes.steps.reward;
-        let log_rho = &batch.weights().log_rho;
+        let weights = batch.weights();
         for r in batch.episodes.ranges() {
             let g = discounted_sum(&rewards[r.clone()], batch.gamma);
-            self.add(log_rho[r.end - 1], g);
+            self.add(weights.log_rho_at(r.end - 1), g);
         }
     }
 
     /// Adds one episode with full weight exp(`log_w`) and return `g`.
     pub fn add(&mut self, log_w: f64, g: f64) {
-        self.sum.add(log_w, g);
+        self.sum.add_log(log_w, g);
     }
 
     /// Folds in `other`.

@@ -42,7 +42,7 @@ impl DecodeContext<'_> {
         let ep = |i: usize| episode.get(i).copied();
         let (r, a) = required(Column::Step)?;
         let step = self.ints(Column::Step, r, a, first_row, Some(&episode))?;
-        if let Some(i) = step.iter().position(|&s| s < 0) {
+        if let Some(i) = step.iter().fold(false, |acc, &s| acc | (s < 0)).then(|| step.iter().position(|&s| s < 0)).flatten() {
             return Err(self.error(
                 Column::Step,
                 first_row + i as u64,
@@ -52,7 +52,12 @@ impl DecodeContext<'_> {
         }
         let (r, a) = required(Column::Reward)?;
         let reward = self.floats(Column::Reward, r, a, first_row, &episode)?;
-        if let Some(i) = reward.iter().position(|x| !x.is_finite()) {
+        if let Some(i) = reward
+            .iter()
+            .fold(false, |acc, x| acc | !x.is_finite())
+            .then(|| reward.iter().position(|x| !x.is_finite()))
+            .flatten()
+        {
             return Err(self.error(
                 Column::Reward,
                 first_row + i as u64,
@@ -173,14 +178,13 @@ impl DecodeContext<'_> {
         first_row: u64,
         episode: &[i64],
     ) -> Result<()> {
-        let bad = |&x: &f64| {
-            let low_ok = if zero_ok { x >= 0.0 } else { x > 0.0 };
-            let high_ok = if discrete { x <= 1.0 } else { x.is_finite() };
-            !(low_ok && high_ok)
-        };
-        let Some(i) = p.iter().position(bad) else {
+        let (low, high) = (if zero_ok { 0.0 } else { f64::MIN_POSITIVE }, if discrete { 1.0 } else { f64::MAX });
+        // Branch-free scan first (the common case: everything valid), then find the culprit.
+        let bad = |x: f64| !(x >= low && x <= high);
+        if !p.iter().fold(false, |acc, &x| acc | bad(x)) {
             return Ok(());
-        };
+        }
+        let i = p.iter().position(|&x| bad(x)).unwrap_or(0);
         let expected = match (discrete, zero_ok) {
             (true, false) => "a probability in (0, 1]: a logged action must have positive probability under the behavior policy",
             (true, true) => "a probability in [0, 1]",

@@ -18,7 +18,7 @@ use super::steps::{Episodes, Steps, StepsView};
 use crate::error::{Error, Location, Result};
 
 /// Rows per decoded batch unless told otherwise.
-pub const DEFAULT_BATCH_SIZE: usize = 65_536;
+pub const DEFAULT_BATCH_SIZE: usize = 8192;
 
 /// What a scan reads and checks.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,7 +1,6 @@
 //! Output: Parquet files written to a temporary path beside the destination and renamed into
 //! place when complete (so a failure never leaves a half file), and Arrow IPC streams.
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -118,9 +117,7 @@ impl ParquetSink {
             .writer
             .into_inner()
             .map_err(|e| Error::io(&dest, std::io::Error::other(e.to_string())))?;
-        tmp.as_file().sync_all().map_err(|e| Error::io(&dest, e))?;
-        tmp.persist(&dest).map_err(|e| Error::io(&dest, e.error))?;
-        Ok(())
+        publish(tmp, &dest)
     }
 }
 
@@ -195,17 +192,21 @@ pub fn write_text_atomic(dest: &Path, text: &str) -> Result<()> {
         .tempfile_in(&dir)
         .map_err(|e| Error::io(&dir, e))?;
     tmp.write_all(text.as_bytes()).map_err(|e| Error::io(dest, e))?;
+    publish(tmp, dest)
+}
+
+/// Syncs a finished temporary file, gives it ordinary permissions and renames it to `dest`.
+fn publish(tmp: NamedTempFile, dest: &Path) -> Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .map_err(|e| Error::io(dest, e))?;
+    }
     tmp.as_file().sync_all().map_err(|e| Error::io(dest, e))?;
     tmp.persist(dest).map_err(|e| Error::io(dest, e.error))?;
     Ok(())
-}
-
-/// Opens `path` for reading, naming it in the error.
-///
-/// # Errors
-/// An I/O error naming `path`.
-pub fn open(path: &Path) -> Result<File> {
-    File::open(path).map_err(|e| Error::io(path, e))
 }
 
 /// The canonical Arrow schema of a trajectory log (`schemas/trajectory.md`): `episode` int64,

@@ -12,25 +12,23 @@
 //! q̂(s,a,t) = r̂(s,a) + γ Σ_s' P̂(s'|s,a) v̂(s',t+1),  v̂(s,t) = Σ_a π_e(a|s) q̂(s,a,t),
 //! for t = L−1 down to 0 with v̂(·, L) = 0.
 
-use std::collections::HashMap;
-
+use super::counts::KeyCounts;
 use crate::policy::TabularPolicy;
 
-/// Id of the absorbing state s_∞ in transition keys.
-const ABSORBING: u32 = u32::MAX;
 /// Marker of a pair with no entry in the compact pair index.
 const NO_PAIR: u32 = u32::MAX;
 
 /// Mergeable counts of (s, a, r, s') tuples.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TabularCounts {
     num_states: usize,
     num_actions: usize,
     visits: Vec<u64>,
     reward_sum: Vec<f64>,
-    transitions: HashMap<(u32, u32), u64>,
+    /// (pair, next state) -> count, with next state `num_states` for the absorbing s_∞.
+    transitions: KeyCounts,
     /// Last steps whose fate depends on L: (pair, episode length) -> count.
-    undecided_last: HashMap<(u32, u32), u64>,
+    undecided_last: KeyCounts,
     initial: Vec<u64>,
 }
 
@@ -53,8 +51,8 @@ impl TabularCounts {
             num_actions,
             visits: vec![0; num_states * num_actions],
             reward_sum: vec![0.0; num_states * num_actions],
-            transitions: HashMap::new(),
-            undecided_last: HashMap::new(),
+            transitions: KeyCounts::new(num_states * num_actions, num_states + 1),
+            undecided_last: KeyCounts::new(num_states * num_actions, 0),
             initial: vec![0; num_states],
         }
     }
@@ -66,18 +64,19 @@ impl TabularCounts {
             return;
         }
         self.initial[states[0] as usize] += 1;
+        let absorbing = self.num_states as u32;
         for t in 0..n {
             let pair = states[t] as usize * self.num_actions + actions[t] as usize;
             self.visits[pair] += 1;
             self.reward_sum[pair] += rewards[t];
             let key = pair as u32;
             if t + 1 < n {
-                *self.transitions.entry((key, states[t + 1] as u32)).or_default() += 1;
+                self.transitions.add(key, states[t + 1] as u32, 1);
             } else {
                 match last {
-                    LastStep::Terminal => *self.transitions.entry((key, ABSORBING)).or_default() += 1,
+                    LastStep::Terminal => self.transitions.add(key, absorbing, 1),
                     LastStep::Unknown => {}
-                    LastStep::ByHorizon => *self.undecided_last.entry((key, n as u32)).or_default() += 1,
+                    LastStep::ByHorizon => self.undecided_last.add(key, n as u32, 1),
                 }
             }
         }
@@ -94,12 +93,8 @@ impl TabularCounts {
         for (a, b) in self.initial.iter_mut().zip(&other.initial) {
             *a += b;
         }
-        for (k, v) in &other.transitions {
-            *self.transitions.entry(*k).or_default() += v;
-        }
-        for (k, v) in &other.undecided_last {
-            *self.undecided_last.entry(*k).or_default() += v;
-        }
+        self.transitions.merge(&other.transitions);
+        self.undecided_last.merge(&other.undecided_last);
     }
 
     /// Distinct (s, a) pairs seen, and how many of them were seen fewer than 2 times.
@@ -121,10 +116,11 @@ impl TabularCounts {
             }
         }
         // Transitions per pair, sorted for a deterministic order of summation.
-        let mut keys: Vec<((u32, u32), u64)> = self.transitions.iter().map(|(k, v)| (*k, *v)).collect();
-        for (&(pair, len), &count) in &self.undecided_last {
+        let absorbing = ns as u32;
+        let mut keys = self.transitions.sorted();
+        for ((pair, len), count) in self.undecided_last.sorted() {
             if (len as usize) < horizon {
-                keys.push(((pair, ABSORBING), count));
+                keys.push(((pair, absorbing), count));
             }
         }
         keys.sort_unstable();
@@ -171,7 +167,7 @@ impl TabularCounts {
                 } else {
                     succ[start[i]..start[i + 1]]
                         .iter()
-                        .map(|&(sn, prob)| if sn == ABSORBING { 0.0 } else { prob * v_next[sn as usize] })
+                        .map(|&(sn, prob)| if sn == absorbing { 0.0 } else { prob * v_next[sn as usize] })
                         .sum()
                 };
                 q_t[i] = reward[i] + gamma * expected_next;
@@ -189,6 +185,7 @@ impl TabularCounts {
             num_states: ns,
             num_actions: na,
             horizon,
+            num_pairs: np,
             gamma,
             v,
             q,
@@ -204,6 +201,7 @@ pub struct ModelValues {
     num_states: usize,
     num_actions: usize,
     horizon: usize,
+    num_pairs: usize,
     gamma: f64,
     v: Vec<f64>,
     q: Vec<f64>,
@@ -225,7 +223,7 @@ impl ModelValues {
         if idx == NO_PAIR {
             self.gamma * self.v(s, t + 1)
         } else {
-            self.q[t * (self.q.len() / self.horizon.max(1)) + idx as usize]
+            self.q[t * self.num_pairs + idx as usize]
         }
     }
 
