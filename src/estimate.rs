@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::estimators::accumulate::WeightSpread;
 use crate::estimators::{Batch, EstimatorKind, EstimatorState, ModelTerms};
 use crate::io::scan::DEFAULT_BATCH_SIZE;
-use crate::io::{Column, Episodes, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan};
+use crate::io::{Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan};
 use crate::models::{LastStep, ModelValues, TabularCounts};
 use crate::policy::TabularPolicy;
 use crate::weights::{EvalSource, StepWeights, check_pairs, discrete_pairs};
@@ -38,6 +38,17 @@ impl Default for EstimateOptions {
             horizon: None,
             batch_size: DEFAULT_BATCH_SIZE,
         }
+    }
+}
+
+impl EstimateOptions {
+    /// The columns a log must have for these options: `behavior_prob` for any weighted
+    /// estimator, `state` and `action` when π_e is a policy file. Open the log with these so
+    /// a missing column is reported as the data error it is, naming the file.
+    pub fn needs(&self) -> Needs {
+        let weighted = self.estimators.iter().any(|k| k.needs_weights());
+        let tabular = self.eval_policy.is_some() && self.estimators.iter().any(|k| k.needs_weights() || k.needs_model());
+        Needs { state: tabular, action: tabular, behavior_prob: weighted, ..Needs::default() }
     }
 }
 
@@ -122,11 +133,9 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
             "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)",
         ));
     }
-    if weighted && !log.all_have(Column::BehaviorProb) {
-        return Err(Error::usage(format!(
-            "the importance-sampling estimators need π_b(A_t|S_t): the log has no {} column (use --column behavior_prob=NAME if it is named differently)",
-            log.map.source(Column::BehaviorProb)
-        )));
+    let required = options.needs();
+    for file in &log.files {
+        LogSchema::resolve(&file.arrow_schema, &log.map, required, &file.path)?;
     }
     let mut unavailable = BTreeMap::new();
     let model_reason = model_unavailable(log, options.eval_policy.as_ref());

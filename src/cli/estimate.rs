@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use clap::Args;
 use ripe::estimate::{EstimateOptions, EstimateReport, estimate};
 use ripe::estimators::EstimatorKind;
-use ripe::io::Needs;
 
 use super::{Format, LogArgs, load_policy, num};
 
@@ -45,7 +44,6 @@ pub struct EstimateArgs {
 pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
     let estimators = EstimatorKind::parse_list(&args.estimators)?;
     let eval_policy = load_policy(args.eval_policy.as_ref())?;
-    let log = args.log.open(Needs::default())?;
     let options = EstimateOptions {
         estimators,
         eval_policy,
@@ -53,6 +51,7 @@ pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
         horizon: args.horizon,
         batch_size: args.log.batch_size,
     };
+    let log = args.log.open(options.needs())?;
     let report = estimate(&log, &options)?;
     let text = match args.format {
         Format::Json => serde_json::to_string_pretty(&report)? + "\n",

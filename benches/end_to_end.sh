@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# End-to-end timing of the ripe binary on a ~11-million-step log (the numbers in README.md).
+# Usage: benches/end_to_end.sh [EPISODES]   (needs a release build: cargo build --release)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+episodes=${1:-400000}
+bin=target/release/ripe
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+"$bin" generate gridworld --episodes "$episodes" --slip 0.1 --seed 3 -o "$dir/log.parquet" >/dev/null
+steps=$("$bin" inspect "$dir/log.parquet" --format json | python3 -c 'import json,sys; print(json.load(sys.stdin)["steps"])')
+echo "log: $episodes episodes, $steps steps, $(du -h "$dir/log.parquet" | cut -f1) (snappy)"
+run() {
+  local label=$1; shift
+  local best=""
+  for _ in 1 2 3; do
+    local t0=$EPOCHREALTIME
+    "$bin" "$@" >/dev/null
+    local t1=$EPOCHREALTIME
+    best=$(python3 -c "t=$t1-$t0; b='$best'; print(t if b=='' else min(t, float(b)))")
+  done
+  python3 -c "print(f'{\"$label\":<44} {$best:6.3f} s  {$steps/$best/1e6:6.1f} M steps/s')"
+}
+run "decode + on_policy_mc" estimate "$dir/log.parquet" --estimators on_policy_mc
+run "IS, WIS, PDIS, PDWIS (eval_prob column)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis
+run "IS, WIS, PDIS, PDWIS (policy file)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json"
+run "all 8 estimators (two passes)" estimate "$dir/log.parquet" --eval-policy "$dir/log.eval_policy.json"
+run "weights stage to Parquet" weights "$dir/log.parquet" -o "$dir/weights.parquet"
