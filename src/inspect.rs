@@ -76,7 +76,8 @@ pub fn inspect(log: &LogSet) -> Result<InspectReport> {
         eval_prob: log.all_have(Column::EvalProb),
         terminal: true,
     };
-    let (state, stats) = scan(log, &ScanOptions::new(needs), &InspectPass)?;
+    let options = ScanOptions { horizon: log.metadata.horizon, ..ScanOptions::new(needs) };
+    let (state, stats) = scan(log, &options, &InspectPass)?;
     let arrow = &log.files[0].arrow_schema;
     let schema = Column::ALL
         .iter()

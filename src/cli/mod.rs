@@ -102,7 +102,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 
 /// Formats a number for a table: up to 6 significant digits, plain notation where readable.
 pub fn num(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e7).contains(&x.abs()) {
+    if x == 0.0 {
+        "0".to_string()
+    } else if (1e-4..1e7).contains(&x.abs()) {
         let digits = (6 - (x.abs().log10().floor() as i32 + 1)).clamp(0, 10) as usize;
         format!("{x:.digits$}")
     } else {

@@ -32,24 +32,9 @@ impl DecodeContext<'_> {
             let resolved = self.schema.get(c)?;
             batch.column_by_name(&resolved.source).map(|a| (resolved, a))
         };
-        let required = |c: Column| {
-            column(c).ok_or_else(|| {
-                Error::Internal(format!("column {c} was not decoded"))
-            })
-        };
-        let (r, episode_array) = required(Column::Episode)?;
-        let episode = self.ints(Column::Episode, r, episode_array, first_row, None)?;
+        let required = |c: Column| column(c).ok_or_else(|| Error::Internal(format!("column {c} was not decoded")));
+        let (episode, step) = self.decode_keys(batch, first_row)?;
         let ep = |i: usize| episode.get(i).copied();
-        let (r, a) = required(Column::Step)?;
-        let step = self.ints(Column::Step, r, a, first_row, Some(&episode))?;
-        if let Some(i) = step.iter().fold(false, |acc, &s| acc | (s < 0)).then(|| step.iter().position(|&s| s < 0)).flatten() {
-            return Err(self.error(
-                Column::Step,
-                first_row + i as u64,
-                ep(i),
-                format!("step {} is negative; steps start at 0", step[i]),
-            ));
-        }
         let (r, a) = required(Column::Reward)?;
         let reward = self.floats(Column::Reward, r, a, first_row, &episode)?;
         if let Some(i) = reward
@@ -112,6 +97,31 @@ impl DecodeContext<'_> {
             eval_prob,
             terminal,
         })
+    }
+
+    /// Decodes only the `episode` and `step` columns (checked for nulls and negative steps).
+    pub fn decode_keys(&self, batch: &RecordBatch, first_row: u64) -> Result<(Vec<i64>, Vec<i64>)> {
+        let get = |c: Column| -> Result<(&ResolvedColumn, &ArrayRef)> {
+            let resolved = self.schema.get(c).ok_or_else(|| Error::Internal(format!("column {c} is not resolved")))?;
+            let array = batch
+                .column_by_name(&resolved.source)
+                .ok_or_else(|| Error::Internal(format!("column {c} was not decoded")))?;
+            Ok((resolved, array))
+        };
+        let (r, a) = get(Column::Episode)?;
+        let episode = self.ints(Column::Episode, r, a, first_row, None)?;
+        let (r, a) = get(Column::Step)?;
+        let step = self.ints(Column::Step, r, a, first_row, Some(&episode))?;
+        if step.iter().fold(false, |acc, &s| acc | (s < 0)) {
+            let i = step.iter().position(|&s| s < 0).unwrap_or(0);
+            return Err(self.error(
+                Column::Step,
+                first_row + i as u64,
+                episode.get(i).copied(),
+                format!("step {} is negative; steps start at 0", step[i]),
+            ));
+        }
+        Ok((episode, step))
     }
 
     fn no_nulls(&self, column: Column, array: &dyn Array, first_row: u64, episode: &[i64]) -> Result<()> {

@@ -298,6 +298,42 @@ fn episode_starts(
     Ok(starts)
 }
 
+/// Decodes `batch` (first row `row`) and finds its episode starts, reporting the first problem
+/// in row order: a row-order error before the first bad value wins over it.
+fn decode_in_order(
+    ctx: &DecodeContext<'_>,
+    batch: &arrow_array::RecordBatch,
+    row: u64,
+    prev: Option<(i64, i64)>,
+    log: &LogSet,
+) -> Result<(Steps, Vec<usize>)> {
+    match ctx.decode(batch, row) {
+        Ok(steps) => {
+            let starts = episode_starts(&steps, prev, log)?;
+            Ok((steps, starts))
+        }
+        Err(value_error) => {
+            let bad_row = match &value_error {
+                Error::Data { location, .. } => location.row,
+                _ => None,
+            };
+            if let (Some(bad_row), Ok((episode, step))) = (bad_row, ctx.decode_keys(batch, row)) {
+                let keys = Steps { file: ctx.file, first_row: row, episode, step, ..Steps::default() };
+                if let Err(order_error) = episode_starts(&keys, prev, log) {
+                    let order_row = match &order_error {
+                        Error::Data { location, .. } => location.row,
+                        _ => None,
+                    };
+                    if order_row.is_some_and(|r| r < bad_row) {
+                        return Err(order_error);
+                    }
+                }
+            }
+            Err(value_error)
+        }
+    }
+}
+
 fn check_length(log: &LogSet, options: &ScanOptions, steps: &Steps, from: usize) -> Result<()> {
     if let Some(horizon) = options.horizon
         && steps.len() - from > horizon {
@@ -389,7 +425,7 @@ fn scan_row_group<V: Visitor>(
     let mut prev: Option<(i64, i64)> = None;
     let mut current: Option<Steps> = None;
     for batch in reader {
-        let steps = ctx.decode(&batch?, row)?;
+        let (steps, starts) = decode_in_order(&ctx, &batch?, row, prev, log)?;
         row += steps.len() as u64;
         if steps.is_empty() {
             continue;
@@ -406,7 +442,6 @@ fn scan_row_group<V: Visitor>(
         if out.first.is_none() {
             out.first = Some(((f, steps.episode[0], steps.step[0]), steps.first_row));
         }
-        let starts = episode_starts(&steps, prev, log)?;
         let n = steps.len();
         prev = Some((steps.episode[n - 1], steps.step[n - 1]));
         let first_start = starts.first().copied().unwrap_or(n);
@@ -470,7 +505,7 @@ pub fn for_each_batch(
         let mut current_len = 0usize;
         for batch in reader {
             let batch = batch?;
-            let steps = ctx.decode(&batch, row)?;
+            let (steps, starts) = decode_in_order(&ctx, &batch, row, prev, log)?;
             row += steps.len() as u64;
             if steps.is_empty() {
                 continue;
@@ -481,7 +516,6 @@ pub fn for_each_batch(
                     format!("the file's first episode starts at step {}; steps start at 0", steps.step[0]),
                 ));
             }
-            let starts = episode_starts(&steps, prev, log)?;
             let mut next_start = starts.iter().peekable();
             for i in 0..steps.len() {
                 let starts_here = next_start.next_if(|&&s| s == i).is_some();

@@ -125,8 +125,14 @@ impl ParquetSink {
 pub enum BatchSink {
     /// A Parquet file, renamed into place at the end.
     Parquet(ParquetSink),
-    /// An Arrow IPC stream on standard output.
-    Ipc(StreamWriter<BufWriter<std::io::Stdout>>),
+    /// An Arrow IPC stream on standard output, started at the first batch (or at the end), so
+    /// a failure before any row leaves standard output empty.
+    Ipc {
+        /// The stream's schema.
+        schema: SchemaRef,
+        /// The writer, once started.
+        writer: Option<StreamWriter<BufWriter<std::io::Stdout>>>,
+    },
 }
 
 impl BatchSink {
@@ -136,9 +142,7 @@ impl BatchSink {
     /// As [`ParquetSink::create`].
     pub fn create(dest: &Path, schema: SchemaRef, options: &WriteOptions) -> Result<Self> {
         if dest == Path::new("-") {
-            let out = BufWriter::new(std::io::stdout());
-            let writer = StreamWriter::try_new(out, &schema).map_err(ipc_error)?;
-            Ok(BatchSink::Ipc(writer))
+            Ok(BatchSink::Ipc { schema, writer: None })
         } else {
             Ok(BatchSink::Parquet(ParquetSink::create(dest, schema, options)?))
         }
@@ -151,7 +155,7 @@ impl BatchSink {
     pub fn write(&mut self, batch: &RecordBatch) -> Result<()> {
         match self {
             BatchSink::Parquet(p) => p.write(batch),
-            BatchSink::Ipc(w) => w.write(batch).map_err(ipc_error),
+            BatchSink::Ipc { schema, writer } => start_ipc(writer, schema)?.write(batch).map_err(ipc_error),
         }
     }
 
@@ -162,12 +166,22 @@ impl BatchSink {
     pub fn finish(self) -> Result<()> {
         match self {
             BatchSink::Parquet(p) => p.finish(),
-            BatchSink::Ipc(mut w) => {
+            BatchSink::Ipc { schema, mut writer } => {
+                let w = start_ipc(&mut writer, &schema)?;
                 w.finish().map_err(ipc_error)?;
                 w.get_mut().flush().map_err(|e| Error::io("<stdout>", e))
             }
         }
     }
+}
+
+type IpcWriter = StreamWriter<BufWriter<std::io::Stdout>>;
+
+fn start_ipc<'a>(writer: &'a mut Option<IpcWriter>, schema: &SchemaRef) -> Result<&'a mut IpcWriter> {
+    if writer.is_none() {
+        *writer = Some(StreamWriter::try_new(BufWriter::new(std::io::stdout()), schema).map_err(ipc_error)?);
+    }
+    writer.as_mut().ok_or_else(|| Error::Internal("the IPC writer did not start".into()))
 }
 
 fn ipc_error(e: arrow_schema::ArrowError) -> Error {

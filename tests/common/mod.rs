@@ -20,8 +20,16 @@ pub fn ripe() -> assert_cmd::Command {
 
 /// Writes `batches` to `path` as Parquet with row groups of `row_group_size` rows and the
 /// given key-value metadata.
-pub fn write_batches(path: &Path, batches: &[RecordBatch], row_group_size: usize, metadata: &[(&str, &str)]) {
-    let kv: Vec<KeyValue> = metadata.iter().map(|(k, v)| KeyValue::new(k.to_string(), v.to_string())).collect();
+pub fn write_batches(
+    path: &Path,
+    batches: &[RecordBatch],
+    row_group_size: usize,
+    metadata: &[(&str, &str)],
+) {
+    let kv: Vec<KeyValue> = metadata
+        .iter()
+        .map(|(k, v)| KeyValue::new(k.to_string(), v.to_string()))
+        .collect();
     let props = WriterProperties::builder()
         .set_max_row_group_row_count(Some(row_group_size))
         .set_key_value_metadata((!kv.is_empty()).then_some(kv))
@@ -47,11 +55,18 @@ pub struct Rows {
     pub terminal: Option<Vec<bool>>,
 }
 
+/// One step as (state, action, reward, behavior_prob, eval_prob).
+pub type Step = (i64, i64, f64, f64, f64);
+
 impl Rows {
     /// Rows from episodes of (state, action, reward, behavior_prob, eval_prob) steps; the last
     /// step of each episode is flagged terminal.
-    pub fn from_episodes(episodes: &[&[(i64, i64, f64, f64, f64)]]) -> Rows {
-        let mut r = Rows { eval_prob: Some(vec![]), terminal: Some(vec![]), ..Rows::default() };
+    pub fn from_episodes(episodes: &[&[Step]]) -> Rows {
+        let mut r = Rows {
+            eval_prob: Some(vec![]),
+            terminal: Some(vec![]),
+            ..Rows::default()
+        };
         for (e, ep) in episodes.iter().enumerate() {
             for (t, &(s, a, rew, pb, pe)) in ep.iter().enumerate() {
                 r.episode.push(e as i64);
@@ -104,13 +119,23 @@ impl Rows {
 
 /// Generates a grid-world log in `dir` via the library; returns (log, behavior policy, eval
 /// policy, exact v(π_e)).
-pub fn gridworld(dir: &Path, name: &str, episodes: u64, slip: f64, seed: u64, row_group_size: usize) -> (PathBuf, PathBuf, PathBuf, f64) {
+pub fn gridworld(
+    dir: &Path,
+    name: &str,
+    episodes: u64,
+    slip: f64,
+    seed: u64,
+    row_group_size: usize,
+) -> (PathBuf, PathBuf, PathBuf, f64) {
     let out = dir.join(format!("{name}.parquet"));
     let options = GridworldOptions {
         episodes,
         slip,
         seed,
-        write: WriteOptions { row_group_size, ..WriteOptions::default() },
+        write: WriteOptions {
+            row_group_size,
+            ..WriteOptions::default()
+        },
         ..GridworldOptions::default()
     };
     let s = generate_gridworld(&options, &out).unwrap();
