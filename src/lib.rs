@@ -8,6 +8,7 @@
 //! - [`io`]: Parquet trajectory logs in (streamed, checked, cut into complete episodes) and
 //!   Parquet / Arrow IPC out.
 //! - [`policy`]: policy files and the tabular form of discrete policies.
+//! - [`policies`]: the policy classes (π, sampling, ∇θ ln π) behind policy files.
 //! - [`weights`]: per-decision importance weights ρ_t.
 //! - [`estimators`]: IS, WIS, PDIS, PDWIS, DR, WDR, MB and on-policy MC, one file each, each a
 //!   state with `update` / `merge` / `finish`.
@@ -36,6 +37,7 @@ pub mod estimators;
 pub mod inspect;
 pub mod io;
 pub mod models;
+pub mod policies;
 pub mod policy;
 pub mod weights;
 pub mod weights_stage;

@@ -6,11 +6,13 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
+use super::env::exact_value;
 use super::gridworld::{self, Gridworld};
 use super::sample::{SampleOptions, sample};
 use crate::error::{Error, Result};
 use crate::io::metadata;
 use crate::io::write::{ParquetSink, WriteOptions, steps_to_batch, trajectory_schema};
+use crate::policies::Policy;
 use crate::policy::PolicySpec;
 
 /// Options of `ripe generate gridworld`.
@@ -88,8 +90,8 @@ pub fn generate_gridworld(options: &GridworldOptions, out: &Path) -> Result<Gene
     let (behavior, eval) = (table(&behavior_spec)?, table(&eval_spec)?);
     let gamma = 1.0;
     let horizon = gridworld::HORIZON;
-    let true_value = world.value(&eval, gamma, horizon);
-    let behavior_value = world.value(&behavior, gamma, horizon);
+    let true_value = exact_value(&world, &eval, gamma, horizon);
+    let behavior_value = exact_value(&world, &behavior, gamma, horizon);
 
     let mut write = options.write.clone();
     write.metadata.extend([
@@ -104,7 +106,8 @@ pub fn generate_gridworld(options: &GridworldOptions, out: &Path) -> Result<Gene
     let sample_options = SampleOptions { episodes: options.episodes, horizon, seed: options.seed };
     let mut sink: Option<ParquetSink> = None;
     let mut steps = 0u64;
-    sample(&world, &behavior, options.eval_prob_column.then_some(&eval), &sample_options, |part| {
+    let eval_policy: Option<&dyn Policy> = if options.eval_prob_column { Some(&eval) } else { None };
+    sample(&world, &behavior, eval_policy, &sample_options, |part| {
         if sink.is_none() {
             sink = Some(ParquetSink::create(out, Arc::new(trajectory_schema(&part)), &write)?);
         }

@@ -10,7 +10,10 @@
 //! the goal (down, right) with θ = 1, and π_b is the same preference at half strength, θ = 0.5:
 //! an improved policy and an earlier, more exploratory one, as in Section 3.5.1.
 
-use crate::policy::{PolicySpec, TabularPolicy};
+use rand::RngExt;
+
+use super::env::{EnvInfo, EnvRng, Environment, Outcome, Point, Space, TabularMdp, Transition};
+use crate::policy::PolicySpec;
 
 /// Cells per side.
 pub const SIDE: usize = 4;
@@ -79,7 +82,7 @@ impl Gridworld {
     }
 
     /// One step from a uniform draw `u` in [0, 1): (next cell, reward, terminal).
-    pub fn step(&self, cell: usize, action: usize, u: f64) -> (usize, f64, bool) {
+    pub fn step_with(&self, cell: usize, action: usize, u: f64) -> (usize, f64, bool) {
         let mut next = cell;
         let mut acc = 0.0;
         for (s, p) in self.transitions(cell, action) {
@@ -91,28 +94,64 @@ impl Gridworld {
         }
         (next, Self::reward(next), next == GOAL)
     }
+}
 
-    /// v(π) from (0, 0) by finite-horizon dynamic programming over t = L−1 … 0.
-    pub fn value(&self, policy: &TabularPolicy, gamma: f64, horizon: usize) -> f64 {
-        let mut v_next = [0.0; NUM_STATES];
-        for _ in 0..horizon {
-            let mut v = [0.0; NUM_STATES];
-            for (s, vs) in v.iter_mut().enumerate().take(GOAL) {
-                for (a, &pa) in policy.row(s).iter().enumerate() {
-                    let q: f64 = self
-                        .transitions(s, a)
-                        .iter()
-                        .map(|&(n, p)| {
-                            let future = if n == GOAL { 0.0 } else { gamma * v_next[n] };
-                            p * (Self::reward(n) + future)
-                        })
-                        .sum();
-                    *vs += pa * q;
-                }
-            }
-            v_next = v;
+impl Environment for Gridworld {
+    type State = usize;
+
+    fn info(&self) -> EnvInfo {
+        EnvInfo {
+            name: "gridworld".into(),
+            observation: Space::Discrete { n: NUM_STATES },
+            action: Space::Discrete { n: NUM_ACTIONS },
+            horizon: HORIZON,
+            gamma: 1.0,
+            constants: vec![
+                ("size".into(), format!("{SIDE}x{SIDE}")),
+                ("slip".into(), self.slip.to_string()),
+                ("rewards".into(), "+10 terminal (3,3), -10 (1,1), +1 (1,3), -1 else".into()),
+            ],
         }
-        v_next[0]
+    }
+
+    fn reset(&self, _rng: &mut EnvRng) -> usize {
+        0
+    }
+
+    fn observe(&self, state: &usize, out: &mut Point) {
+        *out = Point::Discrete(*state);
+    }
+
+    fn step(&self, state: &mut usize, action: &Point, rng: &mut EnvRng) -> Transition {
+        let a = action.as_discrete().unwrap_or(0) % NUM_ACTIONS;
+        let (next, reward, terminal) = self.step_with(*state, a, rng.random::<f64>());
+        *state = next;
+        Transition { reward, terminal }
+    }
+}
+
+impl TabularMdp for Gridworld {
+    fn num_states(&self) -> usize {
+        NUM_STATES
+    }
+
+    fn num_actions(&self) -> usize {
+        NUM_ACTIONS
+    }
+
+    fn initial(&self) -> Vec<(usize, f64)> {
+        vec![(0, 1.0)]
+    }
+
+    fn outcomes(&self, state: usize, action: usize) -> Vec<Outcome> {
+        if state == GOAL {
+            return vec![Outcome { next: GOAL, prob: 1.0, reward: 0.0, terminal: true }];
+        }
+        self.transitions(state, action)
+            .iter()
+            .filter(|(_, p)| *p > 0.0)
+            .map(|&(next, prob)| Outcome { next, prob, reward: Self::reward(next), terminal: next == GOAL })
+            .collect()
     }
 }
 
@@ -130,6 +169,8 @@ pub fn toward_goal(strength: f64) -> PolicySpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::domains::env::exact_value;
+    use crate::policy::TabularPolicy;
 
     #[test]
     fn moves_and_walls() {
@@ -151,9 +192,9 @@ mod tests {
         }
         let p = TabularPolicy::from_rows(&rows).unwrap();
         let w = Gridworld::new(0.0).unwrap();
-        assert!((w.value(&p, 1.0, HORIZON) - 7.0).abs() < 1e-12);
+        assert!((exact_value(&w, &p, 1.0, HORIZON) - 7.0).abs() < 1e-12);
         // With L = 3 the episode is cut after cells 1, 2, 3: v = −3.
-        assert!((w.value(&p, 1.0, 3) + 3.0).abs() < 1e-12);
+        assert!((exact_value(&w, &p, 1.0, 3) + 3.0).abs() < 1e-12);
     }
 
     #[test]

@@ -1,34 +1,18 @@
-//! Sampling logs from a tabular domain: one RNG stream per episode, derived from the seed, so
-//! the bytes written do not depend on the thread count.
+//! Sampling logs from any [`Environment`] with any [`Policy`]: one RNG stream per episode,
+//! derived from the seed and the episode index, so the bytes written do not depend on the
+//! thread count.
 
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
+use super::env::{Environment, Point, Space};
 use crate::error::Result;
 use crate::io::{Steps, Values};
-use crate::policy::TabularPolicy;
+use crate::policies::Policy;
 
 /// Episodes generated per parallel chunk.
 const CHUNK_EPISODES: usize = 8192;
-
-/// An episodic domain with discrete states and actions.
-pub trait TabularDomain: Sync {
-    /// S_0.
-    fn initial_state(&self) -> usize;
-    /// One transition from a uniform draw `u` in [0, 1): (S_{t+1}, R_t, terminal).
-    fn step(&self, state: usize, action: usize, u: f64) -> (usize, f64, bool);
-}
-
-impl TabularDomain for super::gridworld::Gridworld {
-    fn initial_state(&self) -> usize {
-        0
-    }
-
-    fn step(&self, state: usize, action: usize, u: f64) -> (usize, f64, bool) {
-        super::gridworld::Gridworld::step(self, state, action, u)
-    }
-}
 
 /// How many episodes, of what length, from which seed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,15 +44,15 @@ pub fn draw(probs: &[f64], u: f64) -> usize {
     probs.iter().rposition(|&p| p > 0.0).unwrap_or(0)
 }
 
-/// Runs `behavior` in `domain` for `options.episodes` episodes and hands the steps to `sink`
-/// in episode order, in chunks. `eval` adds an `eval_prob` column.
+/// Runs `behavior` in `env` for `options.episodes` episodes and hands the steps to `sink` in
+/// episode order, in chunks. `eval` adds an `eval_prob` column.
 ///
 /// # Errors
 /// Whatever `sink` returns.
-pub fn sample<D: TabularDomain>(
-    domain: &D,
-    behavior: &TabularPolicy,
-    eval: Option<&TabularPolicy>,
+pub fn sample<E: Environment>(
+    env: &E,
+    behavior: &dyn Policy,
+    eval: Option<&dyn Policy>,
     options: &SampleOptions,
     mut sink: impl FnMut(Steps) -> Result<()>,
 ) -> Result<()> {
@@ -82,7 +66,7 @@ pub fn sample<D: TabularDomain>(
             .map(|c| {
                 let first = c * CHUNK_EPISODES as u64;
                 let last = (first + CHUNK_EPISODES as u64).min(options.episodes);
-                sample_chunk(domain, behavior, eval, options, first..last)
+                sample_chunk(env, behavior, eval, options, first..last)
             })
             .collect();
         for part in parts {
@@ -93,43 +77,63 @@ pub fn sample<D: TabularDomain>(
     Ok(())
 }
 
-fn sample_chunk<D: TabularDomain>(
-    domain: &D,
-    behavior: &TabularPolicy,
-    eval: Option<&TabularPolicy>,
+/// A column of observations or actions being filled.
+fn column_for(space: &Space) -> Values {
+    match space {
+        Space::Discrete { .. } => Values::Discrete(Vec::new()),
+        Space::Box { low, .. } => Values::Vector { dim: low.len(), data: Vec::new() },
+    }
+}
+
+fn push(column: &mut Values, point: &Point) {
+    match (column, point) {
+        (Values::Discrete(v), Point::Discrete(i)) => v.push(*i as i64),
+        (Values::Vector { data, .. }, Point::Vector(x)) => data.extend_from_slice(x),
+        (Values::Vector { data, .. }, Point::Discrete(i)) => data.push(*i as f64),
+        (Values::Discrete(v), Point::Vector(x)) => v.push(x.first().map_or(0, |&f| f as i64)),
+    }
+}
+
+fn sample_chunk<E: Environment>(
+    env: &E,
+    behavior: &dyn Policy,
+    eval: Option<&dyn Policy>,
     options: &SampleOptions,
     episodes: std::ops::Range<u64>,
 ) -> Steps {
+    let info = env.info();
     let mut out = Steps::default();
-    let mut states = Vec::new();
-    let mut actions = Vec::new();
+    let mut states = column_for(&info.observation);
+    let mut actions = column_for(&info.action);
     let mut behavior_prob = Vec::new();
     let mut eval_prob = Vec::new();
     let mut terminal = Vec::new();
+    let mut obs = info.observation.point();
+    let mut action = info.action.point();
     for e in episodes {
         let mut rng = episode_rng(options.seed, e);
-        let mut s = domain.initial_state();
+        let mut state = env.reset(&mut rng);
         for t in 0..options.horizon {
-            let a = draw(behavior.row(s), rng.random::<f64>());
-            let (next, r, done) = domain.step(s, a, rng.random::<f64>());
+            env.observe(&state, &mut obs);
+            behavior.sample(&obs, &mut rng, &mut action);
+            behavior_prob.push(behavior.prob(&obs, &action));
+            if let Some(p) = eval {
+                eval_prob.push(p.prob(&obs, &action));
+            }
+            let tr = env.step(&mut state, &action, &mut rng);
             out.episode.push(e as i64);
             out.step.push(t as i64);
-            out.reward.push(r);
-            states.push(s as i64);
-            actions.push(a as i64);
-            behavior_prob.push(behavior.prob(s, a));
-            if let Some(p) = eval {
-                eval_prob.push(p.prob(s, a));
-            }
-            terminal.push(done);
-            if done {
+            out.reward.push(tr.reward);
+            push(&mut states, &obs);
+            push(&mut actions, &action);
+            terminal.push(tr.terminal);
+            if tr.terminal {
                 break;
             }
-            s = next;
         }
     }
-    out.state = Some(Values::Discrete(states));
-    out.action = Some(Values::Discrete(actions));
+    out.state = Some(states);
+    out.action = Some(actions);
     out.behavior_prob = Some(behavior_prob);
     out.eval_prob = eval.map(|_| eval_prob);
     out.terminal = Some(terminal);
@@ -140,6 +144,7 @@ fn sample_chunk<D: TabularDomain>(
 mod tests {
     use super::*;
     use crate::domains::gridworld::Gridworld;
+    use crate::policy::TabularPolicy;
 
     #[test]
     fn same_seed_same_steps_whatever_the_threads() {
