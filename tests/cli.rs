@@ -618,7 +618,7 @@ fn inspect_table() {
             "no {column}:\n{text}"
         );
     }
-    assert!(text.contains("ripe.domain           gridworld"), "{text}");
+    assert!(text.contains("ripe.domain             gridworld"), "{text}");
 }
 
 #[test]

@@ -344,7 +344,7 @@ fn on_policy_importance_sampling_is_the_average_return() {
         ..GridworldOptions::default()
     };
     let summary = generate_gridworld(&options, &out).unwrap();
-    assert_eq!(summary.true_value, summary.behavior_value);
+    assert_eq!(Some(summary.true_value), summary.behavior_value);
     let (_, policy) = PolicySpec::load(&summary.eval_policy).unwrap();
     // π_e(A_t|S_t) from the eval_prob column, then from the policy file.
     for (label, policy) in [("eval_prob column", None), ("policy file", Some(&policy))] {

@@ -78,14 +78,15 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         }
     };
     println!(
-        "wrote {} episodes ({} steps) to {}\npolicies: {} (behavior), {} (evaluation)\nv(pi_e) = {} exactly; v(pi_b) = {}",
+        "wrote {} episodes ({} steps) to {}\npolicies: {} (behavior), {} (evaluation)\nv(pi_e) = {}{}; v(pi_b) = {}",
         summary.episodes,
         summary.steps,
         summary.log.display(),
         summary.behavior_policy.display(),
         summary.eval_policy.display(),
         summary.true_value,
-        summary.behavior_value
+        summary.true_value_se.map(|se| format!(" ± {se}")).unwrap_or_else(|| " exactly".into()),
+        summary.behavior_value.map(|v| v.to_string()).unwrap_or_else(|| "unknown".into())
     );
     Ok(())
 }

@@ -78,7 +78,7 @@ fn table(r: &InspectReport) -> String {
     out += &counts("states", &r.states);
     out += &counts("actions", &r.actions);
     for (k, v) in &r.metadata {
-        out += &format!("{k:<22}{v}\n");
+        out += &format!("{k:<23} {v}\n");
     }
     out
 }
