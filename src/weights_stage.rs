@@ -50,38 +50,50 @@ pub fn needs(policy: bool) -> Needs {
 /// # Errors
 /// A usage error without π_e; a data error when files' schemas differ or any check of the
 /// scan fails; an I/O error on output (a Parquet destination is never left half-written).
-pub fn write_weights(log: &LogSet, options: &WeightsOptions, dest: &Path, write: &WriteOptions) -> Result<WeightsSummary> {
-    let policy = options.eval_policy.as_ref();
-    if policy.is_none() && !log.all_have(Column::EvalProb) {
-        return Err(Error::usage(
-            "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log",
-        ));
-    }
-    let first = log.files[0].arrow_schema.clone();
-    for f in &log.files[1..] {
-        if f.arrow_schema.fields() != first.fields() {
-            return Err(Error::data(
-                Location::file(&f.path),
-                format!("its columns differ from {}: weights are written as one table", log.files[0].path.display()),
-            ));
-        }
-    }
-    // Input columns the stage rewrites: earlier weights, and eval_prob when a policy replaces it.
-    let eval_index = policy.and_then(|_| log.schema().get(Column::EvalProb).map(|c| c.index));
-    let replaced: Vec<usize> = first
-        .fields()
-        .iter()
-        .enumerate()
-        .filter(|(i, f)| Some(*i) == eval_index || ADDED.contains(&f.name().as_str()))
-        .map(|(i, _)| i)
-        .collect();
-    let output_schema = output_schema(&first, &replaced, policy.is_some());
+pub fn write_weights(
+    log: &LogSet,
+    options: &WeightsOptions,
+    dest: &Path,
+    write: &WriteOptions,
+) -> Result<WeightsSummary> {
+    let schema = weights_schema(log, options)?;
     let mut write = write.clone();
     write.metadata.extend(log.metadata.all.iter().cloned());
-    let mut sink = BatchSink::create(dest, output_schema.clone(), &write)?;
+    let mut sink = BatchSink::create(dest, schema, &write)?;
+    let summary = weights_batches(log, options, |batch| sink.write(&batch))?;
+    sink.finish()?;
+    Ok(summary)
+}
+
+/// The schema of the batches [`weights_batches`] produces: the input's columns less those it
+/// rewrites, then `eval_prob` (from a policy), `ratio`, `rho`, `log_rho`.
+///
+/// # Errors
+/// As [`weights_batches`] before it reads any row.
+pub fn weights_schema(log: &LogSet, options: &WeightsOptions) -> Result<SchemaRef> {
+    Ok(plan(log, options)?.1)
+}
+
+/// Streams `log` with the weight columns added to `sink`, one record batch at a time in the
+/// input's row order (each batch has the schema of [`weights_schema`]).
+///
+/// # Errors
+/// A usage error without π_e; a data error when files' schemas differ or any check of the
+/// scan fails; any error `sink` returns, which stops the stream.
+pub fn weights_batches(
+    log: &LogSet,
+    options: &WeightsOptions,
+    mut sink: impl FnMut(RecordBatch) -> Result<()>,
+) -> Result<WeightsSummary> {
+    let policy = options.eval_policy.as_ref();
+    let (replaced, output_schema) = plan(log, options)?;
     let scan_options = ScanOptions {
         needs: needs(policy.is_some()),
-        batch_size: if options.batch_size == 0 { DEFAULT_BATCH_SIZE } else { options.batch_size },
+        batch_size: if options.batch_size == 0 {
+            DEFAULT_BATCH_SIZE
+        } else {
+            options.batch_size
+        },
         horizon: options.horizon.or(log.metadata.horizon),
     };
     let mut carry = 0.0;
@@ -89,9 +101,14 @@ pub fn write_weights(log: &LogSet, options: &WeightsOptions, dest: &Path, write:
         let view = steps.as_view();
         let eval = match policy {
             Some(p) => policy_probs(log, &view, p)?,
-            None => view.eval_prob.ok_or_else(|| Error::Internal("eval_prob not decoded".into()))?.to_vec(),
+            None => view
+                .eval_prob
+                .ok_or_else(|| Error::Internal("eval_prob not decoded".into()))?
+                .to_vec(),
         };
-        let behavior = view.behavior_prob.ok_or_else(|| Error::Internal("behavior_prob not decoded".into()))?;
+        let behavior = view
+            .behavior_prob
+            .ok_or_else(|| Error::Internal("behavior_prob not decoded".into()))?;
         let n = eval.len();
         let (mut ratio, mut log_rho, mut rho) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         ratios(&eval, behavior, &mut ratio, &mut log_rho);
@@ -112,10 +129,45 @@ pub fn write_weights(log: &LogSet, options: &WeightsOptions, dest: &Path, write:
         columns.push(Arc::new(Float64Array::from(log_rho)));
         let out = RecordBatch::try_new(output_schema.clone(), columns)
             .map_err(|e| Error::Internal(format!("cannot assemble the weights batch: {e}")))?;
-        sink.write(&out)
+        sink(out)
     })?;
-    sink.finish()?;
-    Ok(WeightsSummary { rows: stats.steps, episodes: stats.episodes })
+    Ok(WeightsSummary {
+        rows: stats.steps,
+        episodes: stats.episodes,
+    })
+}
+
+/// The input columns the stage rewrites, and the output schema; checks π_e and the files.
+fn plan(log: &LogSet, options: &WeightsOptions) -> Result<(Vec<usize>, SchemaRef)> {
+    let policy = options.eval_policy.as_ref();
+    if policy.is_none() && !log.all_have(Column::EvalProb) {
+        return Err(Error::usage(
+            "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log",
+        ));
+    }
+    let first = log.files[0].arrow_schema.clone();
+    for f in &log.files[1..] {
+        if f.arrow_schema.fields() != first.fields() {
+            return Err(Error::data(
+                Location::file(&f.path),
+                format!(
+                    "its columns differ from {}: weights are written as one table",
+                    log.files[0].path.display()
+                ),
+            ));
+        }
+    }
+    // Input columns the stage rewrites: earlier weights, and eval_prob when a policy replaces it.
+    let eval_index = policy.and_then(|_| log.schema().get(Column::EvalProb).map(|c| c.index));
+    let replaced: Vec<usize> = first
+        .fields()
+        .iter()
+        .enumerate()
+        .filter(|(i, f)| Some(*i) == eval_index || ADDED.contains(&f.name().as_str()))
+        .map(|(i, _)| i)
+        .collect();
+    let schema = output_schema(&first, &replaced, policy.is_some());
+    Ok((replaced, schema))
 }
 
 fn policy_probs(log: &LogSet, view: &StepsView<'_>, policy: &TabularPolicy) -> Result<Vec<f64>> {
