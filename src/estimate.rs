@@ -9,7 +9,9 @@ use crate::error::{Error, Result};
 use crate::estimators::accumulate::WeightSpread;
 use crate::estimators::{Batch, EstimatorKind, EstimatorState, ModelTerms};
 use crate::io::scan::DEFAULT_BATCH_SIZE;
-use crate::io::{Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan};
+use crate::io::{
+    Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan,
+};
 use crate::models::{LastStep, ModelValues, TabularCounts};
 use crate::policy::TabularPolicy;
 use crate::weights::{EvalSource, StepWeights, check_pairs, discrete_pairs};
@@ -47,8 +49,17 @@ impl EstimateOptions {
     /// a missing column is reported as the data error it is, naming the file.
     pub fn needs(&self) -> Needs {
         let weighted = self.estimators.iter().any(|k| k.needs_weights());
-        let tabular = self.eval_policy.is_some() && self.estimators.iter().any(|k| k.needs_weights() || k.needs_model());
-        Needs { state: tabular, action: tabular, behavior_prob: weighted, ..Needs::default() }
+        let tabular = self.eval_policy.is_some()
+            && self
+                .estimators
+                .iter()
+                .any(|k| k.needs_weights() || k.needs_model());
+        Needs {
+            state: tabular,
+            action: tabular,
+            behavior_prob: weighted,
+            ..Needs::default()
+        }
     }
 }
 
@@ -168,9 +179,23 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
             .eval_policy
             .as_ref()
             .ok_or_else(|| Error::Internal("model without a policy".into()))?;
-        let needs = Needs { state: true, action: true, terminal: true, ..Needs::default() };
-        let scan_options = ScanOptions { needs, batch_size: options.batch_size, horizon: horizon_hint };
-        let pass = ModelPass { log, policy, horizon: horizon_hint, has_terminal: log.all_have(Column::Terminal) };
+        let needs = Needs {
+            state: true,
+            action: true,
+            terminal: true,
+            ..Needs::default()
+        };
+        let scan_options = ScanOptions {
+            needs,
+            batch_size: options.batch_size,
+            horizon: horizon_hint,
+        };
+        let pass = ModelPass {
+            log,
+            policy,
+            horizon: horizon_hint,
+            has_terminal: log.all_have(Column::Terminal),
+        };
         let (counts, stats) = scan(log, &scan_options, &pass)?;
         let horizon = horizon_hint.unwrap_or(stats.longest);
         model = Some((counts.solve(policy, gamma, horizon), counts.pair_coverage()));
@@ -185,7 +210,11 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         eval_prob: weighted && matches!(source, Some(EvalSource::Column)),
         terminal: true,
     };
-    let scan_options = ScanOptions { needs, batch_size: options.batch_size, horizon: horizon_hint };
+    let scan_options = ScanOptions {
+        needs,
+        batch_size: options.batch_size,
+        horizon: horizon_hint,
+    };
     let pass = EstimatePass {
         log,
         kinds: &run,
@@ -195,9 +224,10 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
     };
     let (state, stats) = scan(log, &scan_options, &pass)?;
     if let Some(first) = first_stats
-        && first != stats {
-            return Err(Error::Internal("the two passes saw different data".into()));
-        }
+        && first != stats
+    {
+        return Err(Error::Internal("the two passes saw different data".into()));
+    }
     let horizon = horizon_hint.unwrap_or(stats.longest);
     let horizon_source = match (options.horizon, log.metadata.horizon) {
         (Some(_), _) => "option",
@@ -217,7 +247,10 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
                 }
             }
             Some(_) => {
-                unavailable.insert(name, "not finite: an importance weight overflowed f64".into());
+                unavailable.insert(
+                    name,
+                    "not finite: an importance weight overflowed f64".into(),
+                );
             }
             None => {
                 unavailable.insert(name, "undefined: every importance weight is zero".into());
@@ -240,24 +273,38 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         max_weight_share: spread.and_then(|s| s.max_share()),
         zero_weight_episodes: spread.map(|s| s.zeros()),
         model_pairs: model.as_ref().map(|(_, (seen, _))| *seen),
-        rare_pair_share: model
-            .as_ref()
-            .map(|(_, (seen, rare))| if *seen == 0 { 0.0 } else { *rare as f64 / *seen as f64 }),
+        rare_pair_share: model.as_ref().map(|(_, (seen, rare))| {
+            if *seen == 0 {
+                0.0
+            } else {
+                *rare as f64 / *seen as f64
+            }
+        }),
         true_value: log.metadata.true_value,
         unavailable,
     };
     let eval_source = match (&source, &options.eval_policy) {
         (Some(EvalSource::Policy(_)), _) => Some("policy file".to_string()),
-        (Some(EvalSource::Column), _) => Some(format!("{} column", log.map.label(Column::EvalProb))),
+        (Some(EvalSource::Column), _) => {
+            Some(format!("{} column", log.map.label(Column::EvalProb)))
+        }
         (None, _) => None,
     };
     let input = InputSummary {
-        files: log.files.iter().map(|f| f.path.display().to_string()).collect(),
+        files: log
+            .files
+            .iter()
+            .map(|f| f.path.display().to_string())
+            .collect(),
         eval_source,
         domain: log.metadata.domain.clone(),
         metadata: log.metadata.all.iter().cloned().collect(),
     };
-    Ok(EstimateReport { estimates, diagnostics, input })
+    Ok(EstimateReport {
+        estimates,
+        diagnostics,
+        input,
+    })
 }
 
 /// Why DR/WDR/MB cannot run on `log`, or `None` when they can.
@@ -272,7 +319,9 @@ fn model_unavailable(log: &LogSet, policy: Option<&TabularPolicy>) -> Option<Str
     if !log.all_have(Column::State) || !log.all_have(Column::Action) {
         return Some("needs state and action columns".into());
     }
-    if schema.state_kind != Some(ValueKind::Discrete) || schema.action_kind != Some(ValueKind::Discrete) {
+    if schema.state_kind != Some(ValueKind::Discrete)
+        || schema.action_kind != Some(ValueKind::Discrete)
+    {
         return Some("needs discrete (integer) states and actions for the tabular model".into());
     }
     None
@@ -353,11 +402,18 @@ impl Visitor for EstimatePass<'_> {
         let model = match self.values {
             Some(values) => {
                 let (states, actions) = discrete_pairs(episodes, self.log)?;
-                Some(ModelTerms::compute(episodes, states, actions, values, self.gamma))
+                Some(ModelTerms::compute(
+                    episodes, states, actions, values, self.gamma,
+                ))
             }
             None => None,
         };
-        let batch = Batch { episodes, weights: weights.as_ref(), model: model.as_ref(), gamma: self.gamma };
+        let batch = Batch {
+            episodes,
+            weights: weights.as_ref(),
+            model: model.as_ref(),
+            gamma: self.gamma,
+        };
         for s in &mut state.states {
             s.update(&batch);
         }

@@ -76,21 +76,32 @@ pub fn inspect(log: &LogSet) -> Result<InspectReport> {
         eval_prob: log.all_have(Column::EvalProb),
         terminal: true,
     };
-    let options = ScanOptions { horizon: log.metadata.horizon, ..ScanOptions::new(needs) };
+    let options = ScanOptions {
+        horizon: log.metadata.horizon,
+        ..ScanOptions::new(needs)
+    };
     let (state, stats) = scan(log, &options, &InspectPass)?;
     let arrow = &log.files[0].arrow_schema;
     let schema = Column::ALL
         .iter()
         .filter_map(|&c| {
             let r = log.schema().get(c)?;
-            Some((c.name().to_string(), r.source.clone(), arrow.field(r.index).data_type().to_string()))
+            Some((
+                c.name().to_string(),
+                r.source.clone(),
+                arrow.field(r.index).data_type().to_string(),
+            ))
         })
         .collect();
     Ok(InspectReport {
         files: log
             .files
             .iter()
-            .map(|f| FileSummary { path: f.path.display().to_string(), rows: f.rows, row_groups: f.row_groups.len() })
+            .map(|f| FileSummary {
+                path: f.path.display().to_string(),
+                rows: f.rows,
+                row_groups: f.row_groups.len(),
+            })
             .collect(),
         schema,
         episodes: stats.episodes,
@@ -115,7 +126,11 @@ fn counts(map: &HashMap<i64, u64>) -> Option<ValueCounts> {
     all.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
     let lo = map.keys().min().copied().unwrap_or(0);
     let hi = map.keys().max().copied().unwrap_or(0);
-    Some(ValueCounts { distinct: all.len(), range: (lo, hi), top: all.into_iter().take(TOP_VALUES).collect() })
+    Some(ValueCounts {
+        distinct: all.len(),
+        range: (lo, hi),
+        top: all.into_iter().take(TOP_VALUES).collect(),
+    })
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -193,7 +208,8 @@ impl Visitor for InspectPass {
             x.iter().for_each(|v| *s.states.entry(*v).or_default() += 1);
         }
         if let Some(ValuesRef::Discrete(x)) = steps.action {
-            x.iter().for_each(|v| *s.actions.entry(*v).or_default() += 1);
+            x.iter()
+                .for_each(|v| *s.actions.entry(*v).or_default() += 1);
         }
         Ok(())
     }

@@ -16,6 +16,7 @@
 //! - [`estimate`]: the `ripe estimate` pipeline as a library call.
 //! - [`weights_stage`]: the `ripe weights` pipeline stage.
 //! - [`inspect`]: the `ripe inspect` summary.
+//! - [`learn`]: REINFORCE and the cross-entropy method, which make the domains' policies.
 //! - [`domains`]: environments and policies that generate logs with known ground truth.
 //! - `polars` (feature `polars`): polars `DataFrame`s / `LazyFrame`s in and out.
 //!
@@ -36,6 +37,7 @@ pub mod estimate;
 pub mod estimators;
 pub mod inspect;
 pub mod io;
+pub mod learn;
 pub mod models;
 pub mod policies;
 pub mod policy;

@@ -74,7 +74,11 @@ impl StepWeights {
     /// episodes starting at `offsets[..n]`.
     pub fn from_probs(eval_prob: Vec<f64>, behavior: &[f64], offsets: &[usize]) -> Self {
         let n = eval_prob.len();
-        let ratio: Vec<f64> = eval_prob.iter().zip(behavior).map(|(&e, &b)| e / b).collect();
+        let ratio: Vec<f64> = eval_prob
+            .iter()
+            .zip(behavior)
+            .map(|(&e, &b)| e / b)
+            .collect();
         let mut rho = vec![0.0; n];
         let mut extreme = false;
         for w in offsets.windows(2) {
@@ -82,7 +86,8 @@ impl StepWeights {
             for (r, &q) in rho[w[0]..w[1]].iter_mut().zip(&ratio[w[0]..w[1]]) {
                 let next = running * q;
                 // Left the safe range, unless it is an exact zero from a zero ratio (or after one).
-                extreme |= !(next == 0.0 && (q == 0.0 || running == 0.0) || (SAFE_MIN..=SAFE_MAX).contains(&next));
+                extreme |= !(next == 0.0 && (q == 0.0 || running == 0.0)
+                    || (SAFE_MIN..=SAFE_MAX).contains(&next));
                 running = next;
                 *r = next;
             }
@@ -95,7 +100,12 @@ impl StepWeights {
             exp_into(&lr, &mut rho);
             lr
         });
-        StepWeights { eval_prob, ratio, rho, log_rho }
+        StepWeights {
+            eval_prob,
+            ratio,
+            rho,
+            log_rho,
+        }
     }
 
     /// ln ρ at step `i`.
@@ -123,7 +133,10 @@ pub fn discrete_pairs<'a>(episodes: &Episodes<'a>, log: &LogSet) -> Result<(&'a 
             None => Err(Error::Internal(format!("column {c} was not decoded"))),
         }
     };
-    Ok((get(episodes.steps.state, Column::State)?, get(episodes.steps.action, Column::Action)?))
+    Ok((
+        get(episodes.steps.state, Column::State)?,
+        get(episodes.steps.action, Column::Action)?,
+    ))
 }
 
 fn out_of_range(
@@ -159,11 +172,28 @@ pub fn check_pairs(
     actions: &[i64],
 ) -> Result<()> {
     let (ns, na) = (policy.num_states() as u64, policy.num_actions() as u64);
-    let bad = states.iter().zip(actions).position(|(&s, &a)| s as u64 >= ns || a as u64 >= na);
+    let bad = states
+        .iter()
+        .zip(actions)
+        .position(|(&s, &a)| s as u64 >= ns || a as u64 >= na);
     match bad {
         None => Ok(()),
-        Some(i) if states[i] as u64 >= ns => Err(out_of_range(episodes, log, i, Column::State, states[i], policy)),
-        Some(i) => Err(out_of_range(episodes, log, i, Column::Action, actions[i], policy)),
+        Some(i) if states[i] as u64 >= ns => Err(out_of_range(
+            episodes,
+            log,
+            i,
+            Column::State,
+            states[i],
+            policy,
+        )),
+        Some(i) => Err(out_of_range(
+            episodes,
+            log,
+            i,
+            Column::Action,
+            actions[i],
+            policy,
+        )),
     }
 }
 
@@ -192,11 +222,20 @@ pub fn eval_probs(
 
 /// ratio = π_e / π_b and ln ratio for every step (π_b > 0 is checked on reading).
 pub fn ratios(eval: &[f64], behavior: &[f64], ratio: &mut [f64], log_ratio: &mut [f64]) {
-    for (((r, lr), &pe), &pb) in ratio.iter_mut().zip(log_ratio.iter_mut()).zip(eval).zip(behavior) {
+    for (((r, lr), &pe), &pb) in ratio
+        .iter_mut()
+        .zip(log_ratio.iter_mut())
+        .zip(eval)
+        .zip(behavior)
+    {
         let q = pe / pb;
         *r = q;
         // ln(pe / pb) unless the quotient left f64's range; then the difference of logs.
-        *lr = if q.is_normal() || q == 0.0 && pe == 0.0 { q.ln() } else { pe.ln() - pb.ln() };
+        *lr = if q.is_normal() || q == 0.0 && pe == 0.0 {
+            q.ln()
+        } else {
+            pe.ln() - pb.ln()
+        };
     }
 }
 

@@ -41,7 +41,13 @@ pub struct WeightsSummary {
 
 /// The columns the stage needs to decode.
 pub fn needs(policy: bool) -> Needs {
-    Needs { state: policy, action: policy, behavior_prob: true, eval_prob: !policy, terminal: true }
+    Needs {
+        state: policy,
+        action: policy,
+        behavior_prob: true,
+        eval_prob: !policy,
+        terminal: true,
+    }
 }
 
 /// Streams `log` to `dest` (Parquet, or Arrow IPC on standard output for `-`) with the weight
@@ -171,11 +177,15 @@ fn plan(log: &LogSet, options: &WeightsOptions) -> Result<(Vec<usize>, SchemaRef
 }
 
 fn policy_probs(log: &LogSet, view: &StepsView<'_>, policy: &TabularPolicy) -> Result<Vec<f64>> {
-    let episodes = crate::io::Episodes { steps: *view, offsets: vec![0, view.len()] };
+    let episodes = crate::io::Episodes {
+        steps: *view,
+        offsets: vec![0, view.len()],
+    };
     let (states, actions) = crate::weights::discrete_pairs(&episodes, log)?;
     crate::weights::check_pairs(&episodes, log, policy, states, actions)?;
     let mut out = Vec::with_capacity(states.len());
-    eval_probs(policy, states, actions, &mut out).map_err(|_| Error::Internal("pair check missed a value".into()))?;
+    eval_probs(policy, states, actions, &mut out)
+        .map_err(|_| Error::Internal("pair check missed a value".into()))?;
     Ok(out)
 }
 

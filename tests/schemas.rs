@@ -19,7 +19,10 @@ fn root() -> &'static Path {
 #[test]
 fn worked_example_of_trajectory_md() {
     // The table of schemas/trajectory.md, "Worked example".
-    let rows = Rows::from_episodes(&[&[(0, 1, 1.0, 0.5, 0.8), (1, 0, 2.0, 0.5, 0.4)], &[(0, 0, 0.0, 0.5, 0.2)]]);
+    let rows = Rows::from_episodes(&[
+        &[(0, 1, 1.0, 0.5, 0.8), (1, 0, 2.0, 0.5, 0.4)],
+        &[(0, 0, 0.0, 0.5, 0.2)],
+    ]);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("example.parquet");
     rows.write(&path, 1024);
@@ -32,8 +35,16 @@ fn worked_example_of_trajectory_md() {
     assert!((e["pdwis"] - (0.8 + 2.56 / 1.68)).abs() < 1e-12, "{e:?}");
     // The document states 2.2857… and 2.3238… to four places.
     let doc = std::fs::read_to_string(root().join("schemas/trajectory.md")).unwrap();
-    assert!(doc.contains(&format!("{:.4}", e["wis"])), "WIS {} is not in the document", e["wis"]);
-    assert!(doc.contains(&format!("{:.4}", e["pdwis"])), "PDWIS {} is not in the document", e["pdwis"]);
+    assert!(
+        doc.contains(&format!("{:.4}", e["wis"])),
+        "WIS {} is not in the document",
+        e["wis"]
+    );
+    assert!(
+        doc.contains(&format!("{:.4}", e["pdwis"])),
+        "PDWIS {} is not in the document",
+        e["pdwis"]
+    );
 }
 
 /// The Arrow type named by one field of Arrow's JSON schema representation.
@@ -61,9 +72,20 @@ fn arrow_schema_document_matches_generated_logs() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|f| (f["name"].as_str().unwrap().to_string(), json_type(&f["type"]), f["nullable"].as_bool().unwrap()))
+        .map(|f| {
+            (
+                f["name"].as_str().unwrap().to_string(),
+                json_type(&f["type"]),
+                f["nullable"].as_bool().unwrap(),
+            )
+        })
         .collect();
-    let log = LogSet::open(&[root().join("sample_data/gridworld.parquet")], ColumnMap::new(), Needs::all()).unwrap();
+    let log = LogSet::open(
+        &[root().join("sample_data/gridworld.parquet")],
+        ColumnMap::new(),
+        Needs::all(),
+    )
+    .unwrap();
     let written: Vec<(String, DataType, bool)> = log.files[0]
         .arrow_schema
         .fields()
@@ -75,22 +97,37 @@ fn arrow_schema_document_matches_generated_logs() {
 
 #[test]
 fn bundled_policy_files_are_valid_and_of_documented_kinds() {
-    let schema: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(root().join("schemas/policy.schema.json")).unwrap()).unwrap();
+    let schema: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("schemas/policy.schema.json")).unwrap(),
+    )
+    .unwrap();
     let kinds: Vec<&str> = schema["oneOf"]
         .as_array()
         .unwrap()
         .iter()
         .map(|k| k["properties"]["kind"]["const"].as_str().unwrap())
         .collect();
-    assert_eq!(kinds, ["tabular", "softmax"]);
+    assert_eq!(
+        kinds,
+        [
+            "tabular",
+            "softmax",
+            "linear_softmax",
+            "gaussian_linear",
+            "gaussian_mlp"
+        ]
+    );
     let mut seen = 0;
     for entry in std::fs::read_dir(root().join("sample_data")).unwrap() {
         let path = entry.unwrap().path();
         if path.to_string_lossy().ends_with("_policy.json") {
             let (spec, table) = PolicySpec::load(&path).unwrap();
             let value = serde_json::to_value(&spec).unwrap();
-            assert!(kinds.contains(&value["kind"].as_str().unwrap()), "{}", path.display());
+            assert!(
+                kinds.contains(&value["kind"].as_str().unwrap()),
+                "{}",
+                path.display()
+            );
             assert_eq!(table.num_states(), 16);
             seen += 1;
         }

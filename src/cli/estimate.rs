@@ -11,10 +11,12 @@ use super::{Format, LogArgs, load_policy, num};
 
 /// Arguments of `ripe estimate`.
 #[derive(Debug, Args)]
-#[command(after_help = "Estimators: is (ordinary, trajectory-wise importance sampling), wis, pdis, pdwis, dr, wdr, \
+#[command(
+    after_help = "Estimators: is (ordinary, trajectory-wise importance sampling), wis, pdis, pdwis, dr, wdr, \
 mb (model-based), on_policy_mc. DR, WDR and MB need --eval-policy and discrete states and actions; \
 the others need --eval-policy or an eval_prob column. Conventions: Section 2.2.3 of Hanna (2019); \
-see schemas/trajectory.md.")]
+see schemas/trajectory.md."
+)]
 pub struct EstimateArgs {
     #[command(flatten)]
     pub log: LogArgs,
@@ -65,7 +67,12 @@ pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
 fn csv(report: &EstimateReport) -> String {
     let mut out = String::from("estimator,estimate,std_error\n");
     for (name, value) in &report.estimates {
-        let se = report.diagnostics.std_errors.get(name).map(|s| format!("{s:?}")).unwrap_or_default();
+        let se = report
+            .diagnostics
+            .std_errors
+            .get(name)
+            .map(|s| format!("{s:?}"))
+            .unwrap_or_default();
         out += &format!("{name},{value:?},{se}\n");
     }
     out
@@ -77,25 +84,43 @@ fn table(report: &EstimateReport) -> String {
         "{} episodes, {} steps, L = {} ({}), gamma = {} ({})\n\n",
         d.episodes, d.steps, d.horizon, d.horizon_source, d.gamma, d.gamma_source
     );
-    out += &format!("{:<14}{:>14}{:>14}\n", "estimator", "estimate", "std. error");
+    out += &format!(
+        "{:<14}{:>14}{:>14}\n",
+        "estimator", "estimate", "std. error"
+    );
     for kind in EstimatorKind::ALL {
         if let Some(v) = report.estimates.get(kind.name()) {
-            let se = d.std_errors.get(kind.name()).map(|s| num(*s)).unwrap_or_else(|| "-".into());
+            let se = d
+                .std_errors
+                .get(kind.name())
+                .map(|s| num(*s))
+                .unwrap_or_else(|| "-".into());
             out += &format!("{:<14}{:>14}{:>14}\n", kind.name(), num(*v), se);
         }
     }
     out += "\n";
     if let Some(ess) = d.effective_sample_size {
-        out += &format!("effective sample size   {} of {} episodes\n", num(ess), d.episodes);
+        out += &format!(
+            "effective sample size   {} of {} episodes\n",
+            num(ess),
+            d.episodes
+        );
     }
     if let (Some(w), Some(share)) = (d.max_weight, d.max_weight_share) {
-        out += &format!("largest weight          {} ({:.2}% of the total)\n", num(w), 100.0 * share);
+        out += &format!(
+            "largest weight          {} ({:.2}% of the total)\n",
+            num(w),
+            100.0 * share
+        );
     }
     if let Some(z) = d.zero_weight_episodes.filter(|&z| z > 0) {
         out += &format!("zero-weight episodes    {z}\n");
     }
     if let (Some(pairs), Some(rare)) = (d.model_pairs, d.rare_pair_share) {
-        out += &format!("model (s,a) pairs       {pairs}, {:.1}% seen once\n", 100.0 * rare);
+        out += &format!(
+            "model (s,a) pairs       {pairs}, {:.1}% seen once\n",
+            100.0 * rare
+        );
     }
     if let Some(v) = d.true_value {
         out += &format!("true value (metadata)   {}\n", num(v));

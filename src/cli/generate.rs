@@ -85,8 +85,14 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         summary.behavior_policy.display(),
         summary.eval_policy.display(),
         summary.true_value,
-        summary.true_value_se.map(|se| format!(" ± {se}")).unwrap_or_else(|| " exactly".into()),
-        summary.behavior_value.map(|v| v.to_string()).unwrap_or_else(|| "unknown".into())
+        summary
+            .true_value_se
+            .map(|se| format!(" ± {se}"))
+            .unwrap_or_else(|| " exactly".into()),
+        summary
+            .behavior_value
+            .map(|v| v.to_string())
+            .unwrap_or_else(|| "unknown".into())
     );
     Ok(())
 }

@@ -32,14 +32,20 @@ pub fn run(args: InspectArgs) -> anyhow::Result<()> {
 }
 
 fn range(r: Option<(f64, f64)>) -> String {
-    r.map(|(a, b)| format!("{} .. {}", num(a), num(b))).unwrap_or_else(|| "-".into())
+    r.map(|(a, b)| format!("{} .. {}", num(a), num(b)))
+        .unwrap_or_else(|| "-".into())
 }
 
 fn counts(label: &str, c: &Option<ValueCounts>) -> String {
     match c {
         None => String::new(),
         Some(c) => {
-            let top: Vec<String> = c.top.iter().take(8).map(|(v, n)| format!("{v}:{n}")).collect();
+            let top: Vec<String> = c
+                .top
+                .iter()
+                .take(8)
+                .map(|(v, n)| format!("{v}:{n}"))
+                .collect();
             format!(
                 "{label:<16}{} distinct in {}..={}; most frequent {}\n",
                 c.distinct,
@@ -54,14 +60,24 @@ fn counts(label: &str, c: &Option<ValueCounts>) -> String {
 fn table(r: &InspectReport) -> String {
     let mut out = String::new();
     for f in &r.files {
-        out += &format!("file            {} ({} rows, {} row groups)\n", f.path, f.rows, f.row_groups);
+        out += &format!(
+            "file            {} ({} rows, {} row groups)\n",
+            f.path, f.rows, f.row_groups
+        );
     }
     out += "columns\n";
     for (canonical, source, ty) in &r.schema {
-        let named = if canonical == source { String::new() } else { format!(" <- {source}") };
+        let named = if canonical == source {
+            String::new()
+        } else {
+            format!(" <- {source}")
+        };
         out += &format!("  {canonical:<14}{ty}{named}\n");
     }
-    out += &format!("episodes        {} ({} terminal)\n", r.episodes, r.terminal_episodes);
+    out += &format!(
+        "episodes        {} ({} terminal)\n",
+        r.episodes, r.terminal_episodes
+    );
     out += &format!("steps           {}\n", r.steps);
     out += "episode lengths\n";
     let buckets = bucket(&r.length_histogram);
@@ -70,7 +86,11 @@ fn table(r: &InspectReport) -> String {
         let bar = "#".repeat(((n as f64 / max as f64) * 40.0).ceil() as usize);
         out += &format!("  {label:>9} {n:>9} {bar}\n");
     }
-    out += &format!("reward          {} (mean {})\n", range(r.reward_range), r.reward_mean.map(num).unwrap_or_default());
+    out += &format!(
+        "reward          {} (mean {})\n",
+        range(r.reward_range),
+        r.reward_mean.map(num).unwrap_or_default()
+    );
     out += &format!("behavior_prob   {}\n", range(r.behavior_prob_range));
     if r.eval_prob_range.is_some() {
         out += &format!("eval_prob       {}\n", range(r.eval_prob_range));
@@ -88,7 +108,10 @@ fn bucket(h: &std::collections::BTreeMap<usize, u64>) -> Vec<(String, u64)> {
     if h.len() <= 12 {
         return h.iter().map(|(k, v)| (k.to_string(), *v)).collect();
     }
-    let (lo, hi) = (*h.keys().next().unwrap_or(&0), *h.keys().last().unwrap_or(&0));
+    let (lo, hi) = (
+        *h.keys().next().unwrap_or(&0),
+        *h.keys().last().unwrap_or(&0),
+    );
     let width = (hi - lo + 1).div_ceil(12);
     let mut out: Vec<(String, u64)> = Vec::new();
     for (k, v) in h {

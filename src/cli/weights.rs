@@ -35,11 +35,23 @@ pub struct WeightsArgs {
 pub fn run(args: WeightsArgs) -> anyhow::Result<()> {
     let eval_policy = load_policy(args.eval_policy.as_ref())?;
     let log = args.log.open(needs(eval_policy.is_some()))?;
-    let options = WeightsOptions { eval_policy, horizon: args.horizon, batch_size: args.log.batch_size };
-    let write = WriteOptions { codec: args.compression, ..WriteOptions::default() };
+    let options = WeightsOptions {
+        eval_policy,
+        horizon: args.horizon,
+        batch_size: args.log.batch_size,
+    };
+    let write = WriteOptions {
+        codec: args.compression,
+        ..WriteOptions::default()
+    };
     let summary = write_weights(&log, &options, &args.output, &write)?;
     if args.output.as_os_str() != "-" {
-        println!("wrote {} rows ({} episodes) to {}", summary.rows, summary.episodes, args.output.display());
+        println!(
+            "wrote {} rows ({} episodes) to {}",
+            summary.rows,
+            summary.episodes,
+            args.output.display()
+        );
     }
     Ok(())
 }

@@ -169,7 +169,12 @@ pub trait TabularMdp {
 
 /// v(π) = Σ_s d_0(s) v(s, 0) by finite-horizon dynamic programming over t = L−1 … 0, with
 /// v(·, L) = 0 and no future after a terminal outcome (Section 2.1).
-pub fn exact_value(mdp: &impl TabularMdp, policy: &TabularPolicy, gamma: f64, horizon: usize) -> f64 {
+pub fn exact_value(
+    mdp: &impl TabularMdp,
+    policy: &TabularPolicy,
+    gamma: f64,
+    horizon: usize,
+) -> f64 {
     let (ns, na) = (mdp.num_states(), mdp.num_actions());
     let outcomes: Vec<Vec<Outcome>> = (0..ns * na).map(|i| mdp.outcomes(i / na, i % na)).collect();
     let mut v_next = vec![0.0; ns];
@@ -184,7 +189,15 @@ pub fn exact_value(mdp: &impl TabularMdp, policy: &TabularPolicy, gamma: f64, ho
                     .map(|(a, &pa)| {
                         let q: f64 = outcomes[s * na + a]
                             .iter()
-                            .map(|o| o.prob * (o.reward + if o.terminal { 0.0 } else { gamma * v_next[o.next] }))
+                            .map(|o| {
+                                o.prob
+                                    * (o.reward
+                                        + if o.terminal {
+                                            0.0
+                                        } else {
+                                            gamma * v_next[o.next]
+                                        })
+                            })
                             .sum();
                         pa * q
                     })

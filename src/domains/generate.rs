@@ -78,7 +78,10 @@ pub struct GenerateSummary {
 
 /// The policy files written beside `log`: `NAME.behavior_policy.json`, `NAME.eval_policy.json`.
 pub fn policy_paths(log: &Path) -> (PathBuf, PathBuf) {
-    let stem = log.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "log".into());
+    let stem = log
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "log".into());
     let dir = log.parent().unwrap_or(Path::new(""));
     (
         dir.join(format!("{stem}.behavior_policy.json")),
@@ -108,36 +111,63 @@ pub fn generate<E: Environment>(
     let info = env.info();
     let horizon = options.horizon.unwrap_or(info.horizon);
     let (behavior_path, eval_path) = policy_paths(out);
-    let file_name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
     let mut write = options.write.clone();
     write.metadata.extend([
         (metadata::GAMMA.to_string(), info.gamma.to_string()),
         (metadata::HORIZON.to_string(), horizon.to_string()),
-        (metadata::TRUE_VALUE.to_string(), format!("{:?}", truth.value)),
+        (
+            metadata::TRUE_VALUE.to_string(),
+            format!("{:?}", truth.value),
+        ),
         (metadata::DOMAIN.to_string(), info.name.clone()),
         ("ripe.true_value_method".to_string(), truth.method.clone()),
         ("ripe.seed".to_string(), options.seed.to_string()),
         ("ripe.episodes".to_string(), options.episodes.to_string()),
-        ("ripe.behavior_policy".to_string(), file_name(&behavior_path)),
+        (
+            "ripe.behavior_policy".to_string(),
+            file_name(&behavior_path),
+        ),
         ("ripe.eval_policy".to_string(), file_name(&eval_path)),
-        ("ripe.version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        (
+            "ripe.version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
     ]);
     if let Some(se) = truth.std_error {
-        write.metadata.push(("ripe.true_value_se".to_string(), format!("{se:?}")));
+        write
+            .metadata
+            .push(("ripe.true_value_se".to_string(), format!("{se:?}")));
     }
     if let Some(v) = behavior_value {
-        write.metadata.push(("ripe.behavior_value".to_string(), format!("{v:?}")));
+        write
+            .metadata
+            .push(("ripe.behavior_value".to_string(), format!("{v:?}")));
     }
     for (k, v) in &info.constants {
-        write.metadata.push((format!("ripe.constant.{k}"), v.clone()));
+        write
+            .metadata
+            .push((format!("ripe.constant.{k}"), v.clone()));
     }
-    let sample_options = SampleOptions { episodes: options.episodes, horizon, seed: options.seed };
+    let sample_options = SampleOptions {
+        episodes: options.episodes,
+        horizon,
+        seed: options.seed,
+    };
     let mut sink: Option<ParquetSink> = None;
     let mut steps = 0u64;
     let eval_column = options.eval_prob_column.then_some(eval);
     sample(env, behavior, eval_column, &sample_options, |part| {
         if sink.is_none() {
-            sink = Some(ParquetSink::create(out, Arc::new(trajectory_schema(&part)), &write)?);
+            sink = Some(ParquetSink::create(
+                out,
+                Arc::new(trajectory_schema(&part)),
+                &write,
+            )?);
         }
         steps += part.len() as u64;
         match sink.as_mut() {
@@ -203,7 +233,10 @@ pub fn generate_gridworld(options: &GridworldOptions, out: &Path) -> Result<Gene
     let world = Gridworld::new(options.slip).map_err(Error::usage)?;
     let behavior_spec = gridworld::toward_goal(options.behavior_strength);
     let eval_spec = gridworld::toward_goal(options.eval_strength);
-    let table = |spec: &PolicySpec| spec.to_table().map_err(|m| Error::usage(format!("invalid policy strength: {m}")));
+    let table = |spec: &PolicySpec| {
+        spec.to_table()
+            .map_err(|m| Error::usage(format!("invalid policy strength: {m}")))
+    };
     let (gamma, horizon) = (1.0, gridworld::HORIZON);
     let truth = Truth {
         value: exact_value(&world, &table(&eval_spec)?, gamma, horizon),
@@ -232,7 +265,9 @@ pub fn generate_gridworld(options: &GridworldOptions, out: &Path) -> Result<Gene
 /// The softmax policy of a `softmax` policy file.
 fn softmax_of(spec: &PolicySpec) -> Result<SoftmaxPolicy> {
     match spec {
-        PolicySpec::Softmax { theta, temperature } => SoftmaxPolicy::new(theta, *temperature).map_err(Error::usage),
+        PolicySpec::Softmax { theta, temperature } => {
+            SoftmaxPolicy::new(theta, *temperature).map_err(Error::usage)
+        }
         _ => Err(Error::Internal("expected a softmax policy".into())),
     }
 }

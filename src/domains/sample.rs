@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::env::{Environment, Point, Space};
+use super::env::{Environment, Point, Space, Transition};
 use crate::error::Result;
 use crate::io::{Steps, Values};
 use crate::policies::Policy;
@@ -42,6 +42,31 @@ pub fn draw(probs: &[f64], u: f64) -> usize {
         }
     }
     probs.iter().rposition(|&p| p > 0.0).unwrap_or(0)
+}
+
+/// Runs one episode of `policy` in `env`, at most `horizon` steps, drawing from `rng`, and calls
+/// `visit(S_t, A_t, transition)` after every step. `obs` and `action` are reusable buffers.
+/// Every episode ripe simulates goes through here, so logs, rollouts and Monte Carlo truths of
+/// the same seed draw the same numbers in the same order: reset, then per step the policy's
+/// draws and the environment's.
+pub fn run_episode<E: Environment>(
+    env: &E,
+    policy: &dyn Policy,
+    horizon: usize,
+    rng: &mut ChaCha8Rng,
+    (obs, action): (&mut Point, &mut Point),
+    mut visit: impl FnMut(&Point, &Point, Transition),
+) {
+    let mut state = env.reset(rng);
+    for _ in 0..horizon {
+        env.observe(&state, obs);
+        policy.sample(obs, rng, action);
+        let tr = env.step(&mut state, action, rng);
+        visit(obs, action, tr);
+        if tr.terminal {
+            break;
+        }
+    }
 }
 
 /// Runs `behavior` in `env` for `options.episodes` episodes and hands the steps to `sink` in
@@ -81,7 +106,10 @@ pub fn sample<E: Environment>(
 fn column_for(space: &Space) -> Values {
     match space {
         Space::Discrete { .. } => Values::Discrete(Vec::new()),
-        Space::Box { low, .. } => Values::Vector { dim: low.len(), data: Vec::new() },
+        Space::Box { low, .. } => Values::Vector {
+            dim: low.len(),
+            data: Vec::new(),
+        },
     }
 }
 
@@ -112,25 +140,27 @@ fn sample_chunk<E: Environment>(
     let mut action = info.action.point();
     for e in episodes {
         let mut rng = episode_rng(options.seed, e);
-        let mut state = env.reset(&mut rng);
-        for t in 0..options.horizon {
-            env.observe(&state, &mut obs);
-            behavior.sample(&obs, &mut rng, &mut action);
-            behavior_prob.push(behavior.prob(&obs, &action));
-            if let Some(p) = eval {
-                eval_prob.push(p.prob(&obs, &action));
-            }
-            let tr = env.step(&mut state, &action, &mut rng);
-            out.episode.push(e as i64);
-            out.step.push(t as i64);
-            out.reward.push(tr.reward);
-            push(&mut states, &obs);
-            push(&mut actions, &action);
-            terminal.push(tr.terminal);
-            if tr.terminal {
-                break;
-            }
-        }
+        let mut t = 0;
+        run_episode(
+            env,
+            behavior,
+            options.horizon,
+            &mut rng,
+            (&mut obs, &mut action),
+            |obs, action, tr| {
+                behavior_prob.push(behavior.prob(obs, action));
+                if let Some(p) = eval {
+                    eval_prob.push(p.prob(obs, action));
+                }
+                out.episode.push(e as i64);
+                out.step.push(t);
+                out.reward.push(tr.reward);
+                push(&mut states, obs);
+                push(&mut actions, action);
+                terminal.push(tr.terminal);
+                t += 1;
+            },
+        );
     }
     out.state = Some(states);
     out.action = Some(actions);
@@ -150,9 +180,16 @@ mod tests {
     fn same_seed_same_steps_whatever_the_threads() {
         let world = Gridworld::new(0.1).unwrap();
         let pi = TabularPolicy::from_rows(&vec![vec![0.25; 4]; 16]).unwrap();
-        let options = SampleOptions { episodes: 20_000, horizon: 100, seed: 7 };
+        let options = SampleOptions {
+            episodes: 20_000,
+            horizon: 100,
+            seed: 7,
+        };
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             pool.install(|| {
                 let mut all = Vec::new();
                 sample(&world, &pi, None, &options, |s| {

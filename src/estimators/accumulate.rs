@@ -124,7 +124,11 @@ impl WeightedSum {
             return;
         }
         if self.den == 0.0 || other.shift > self.shift {
-            let scale = if self.den == 0.0 { 0.0 } else { (self.shift - other.shift).exp() };
+            let scale = if self.den == 0.0 {
+                0.0
+            } else {
+                (self.shift - other.shift).exp()
+            };
             self.num = self.num * scale + other.num;
             self.den = self.den * scale + other.den;
             self.shift = other.shift;
@@ -167,7 +171,12 @@ impl PerDecisionWeighted {
     /// Adds one episode: `rho[t]` = ρ_t and `x[t]` for its steps t = 0..len; with
     /// `log_rho`, ρ_t is taken from ln ρ_t instead (for weights outside f64's safe range).
     #[inline]
-    pub fn add_episode(&mut self, rho: &[f64], log_rho: Option<&[f64]>, x: impl Iterator<Item = f64>) {
+    pub fn add_episode(
+        &mut self,
+        rho: &[f64],
+        log_rho: Option<&[f64]>,
+        x: impl Iterator<Item = f64>,
+    ) {
         let len = rho.len();
         if len == 0 {
             return;
@@ -195,7 +204,8 @@ impl PerDecisionWeighted {
     /// Folds in `other`.
     pub fn merge(&mut self, other: &PerDecisionWeighted) {
         if self.running.len() < other.running.len() {
-            self.running.resize(other.running.len(), WeightedSum::default());
+            self.running
+                .resize(other.running.len(), WeightedSum::default());
             self.ended.resize(other.ended.len(), WeightedSum::default());
         }
         for (a, b) in self.running.iter_mut().zip(&other.running) {
@@ -278,7 +288,11 @@ impl WeightSpread {
         if other.shift == f64::NEG_INFINITY {
             return;
         }
-        let (hi, lo) = if other.shift > self.shift { (*other, *self) } else { (*self, *other) };
+        let (hi, lo) = if other.shift > self.shift {
+            (*other, *self)
+        } else {
+            (*self, *other)
+        };
         let scale = (lo.shift - hi.shift).exp();
         self.s1 = hi.s1 + lo.s1 * scale;
         self.s2 = hi.s2 + lo.s2 * scale * scale;
@@ -345,7 +359,10 @@ mod tests {
             lin.add(scale.exp(), 2.0);
             lin.add(3.0 * scale.exp(), 4.0);
             if scale.exp().is_normal() {
-                assert!((lin.ratio().unwrap() - 3.5).abs() < 1e-12, "linear, scale {scale}");
+                assert!(
+                    (lin.ratio().unwrap() - 3.5).abs() < 1e-12,
+                    "linear, scale {scale}"
+                );
             }
         }
         let mut z = WeightedSum::default();

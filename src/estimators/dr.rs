@@ -36,7 +36,8 @@ impl Dr {
 
     /// Adds one episode: v̂(S_0, 0), its δ_t and its ρ_t.
     pub fn add_episode(&mut self, v0: f64, delta: &[f64], rho: &[f64], gamma: f64) {
-        self.terms.add(v0 + discounted_weighted_sum(delta, rho, gamma));
+        self.terms
+            .add(v0 + discounted_weighted_sum(delta, rho, gamma));
     }
 
     /// Folds in `other`.
@@ -55,8 +56,8 @@ impl Dr {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use super::super::testing::Fixture;
     use super::super::EstimatorKind;
+    use super::super::testing::Fixture;
 
     pub(crate) fn fixture() -> Fixture {
         // The fixture of is.rs with model terms δ = [.5, −1 | 1 | 0, 2, −1], v̂(S_0) = [1, 2, 3].

@@ -57,8 +57,8 @@ impl Is {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::Fixture;
     use super::super::EstimatorKind;
+    use super::super::testing::Fixture;
 
     #[test]
     fn hand_computed() {

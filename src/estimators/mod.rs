@@ -80,7 +80,10 @@ impl EstimatorKind {
 
     /// True for DR, WDR and MB, which need the tabular model and a policy file.
     pub fn needs_model(self) -> bool {
-        matches!(self, EstimatorKind::Dr | EstimatorKind::Wdr | EstimatorKind::Mb)
+        matches!(
+            self,
+            EstimatorKind::Dr | EstimatorKind::Wdr | EstimatorKind::Mb
+        )
     }
 
     /// True for every estimator that weights by π_e / π_b.
@@ -165,7 +168,13 @@ pub struct ModelTerms {
 
 impl ModelTerms {
     /// δ and v̂(S_0) for `episodes`, whose states and actions are in the model's range.
-    pub fn compute(episodes: &Episodes<'_>, states: &[i64], actions: &[i64], values: &ModelValues, gamma: f64) -> Self {
+    pub fn compute(
+        episodes: &Episodes<'_>,
+        states: &[i64],
+        actions: &[i64],
+        values: &ModelValues,
+        gamma: f64,
+    ) -> Self {
         let mut delta = vec![0.0; states.len()];
         let mut v0 = Vec::with_capacity(episodes.count());
         let rewards = episodes.steps.reward;
@@ -174,7 +183,11 @@ impl ModelTerms {
             for i in r.clone() {
                 let t = i - r.start;
                 let (s, a) = (states[i] as usize, actions[i] as usize);
-                let next = if i + 1 < r.end { values.v(states[i + 1] as usize, t + 1) } else { 0.0 };
+                let next = if i + 1 < r.end {
+                    values.v(states[i + 1] as usize, t + 1)
+                } else {
+                    0.0
+                };
                 delta[i] = rewards[i] - values.q(s, a, t) + gamma * next;
             }
         }
@@ -198,11 +211,13 @@ pub struct Batch<'a> {
 
 impl<'a> Batch<'a> {
     pub(crate) fn weights(&self) -> &'a StepWeights {
-        self.weights.expect("weights are computed whenever a weighted estimator runs")
+        self.weights
+            .expect("weights are computed whenever a weighted estimator runs")
     }
 
     pub(crate) fn model(&self) -> &'a ModelTerms {
-        self.model.expect("model terms are computed whenever a model estimator runs")
+        self.model
+            .expect("model terms are computed whenever a model estimator runs")
     }
 }
 
@@ -372,12 +387,23 @@ pub(crate) mod testing {
                 }
                 offsets.push(steps.len());
             }
-            let eval: Vec<f64> = episodes.iter().flat_map(|e| e.iter().map(|s| s.1)).collect();
-            let behavior: Vec<f64> = episodes.iter().flat_map(|e| e.iter().map(|s| s.2)).collect();
+            let eval: Vec<f64> = episodes
+                .iter()
+                .flat_map(|e| e.iter().map(|s| s.1))
+                .collect();
+            let behavior: Vec<f64> = episodes
+                .iter()
+                .flat_map(|e| e.iter().map(|s| s.2))
+                .collect();
             let weights = StepWeights::from_probs(eval.clone(), &behavior, &offsets);
             steps.behavior_prob = Some(behavior);
             steps.eval_prob = Some(eval);
-            Fixture { steps, offsets, weights, model: None }
+            Fixture {
+                steps,
+                offsets,
+                weights,
+                model: None,
+            }
         }
 
         /// Sets the model terms δ (per step) and v̂(S_0) (per episode) directly.
@@ -389,30 +415,53 @@ pub(crate) mod testing {
         /// Runs `kind` over the fixture in one update, and again split episode by episode
         /// with merges, checks both agree, and returns the estimate.
         pub fn run(&self, kind: EstimatorKind, gamma: f64) -> Option<Estimate> {
-            let whole = Episodes { steps: self.steps.as_view(), offsets: self.offsets.clone() };
+            let whole = Episodes {
+                steps: self.steps.as_view(),
+                offsets: self.offsets.clone(),
+            };
             let mut state = EstimatorState::new(kind);
-            state.update(&Batch { episodes: &whole, weights: Some(&self.weights), model: self.model.as_ref(), gamma });
+            state.update(&Batch {
+                episodes: &whole,
+                weights: Some(&self.weights),
+                model: self.model.as_ref(),
+                gamma,
+            });
             let mut merged = EstimatorState::new(kind);
             for w in self.offsets.windows(2) {
                 let view: StepsView<'_> = self.steps.view(w[0]..w[1]);
-                let one = Episodes { steps: view, offsets: vec![0, w[1] - w[0]] };
+                let one = Episodes {
+                    steps: view,
+                    offsets: vec![0, w[1] - w[0]],
+                };
                 let weights = StepWeights {
                     eval_prob: self.weights.eval_prob[w[0]..w[1]].to_vec(),
                     ratio: self.weights.ratio[w[0]..w[1]].to_vec(),
                     rho: self.weights.rho[w[0]..w[1]].to_vec(),
-                    log_rho: self.weights.log_rho.as_ref().map(|l| l[w[0]..w[1]].to_vec()),
+                    log_rho: self
+                        .weights
+                        .log_rho
+                        .as_ref()
+                        .map(|l| l[w[0]..w[1]].to_vec()),
                 };
                 let model = self.model.as_ref().map(|m| ModelTerms {
                     delta: m.delta[w[0]..w[1]].to_vec(),
                     v0: vec![m.v0[self.offsets.iter().position(|&o| o == w[0]).unwrap_or(0)]],
                 });
                 let mut part = EstimatorState::new(kind);
-                part.update(&Batch { episodes: &one, weights: Some(&weights), model: model.as_ref(), gamma });
+                part.update(&Batch {
+                    episodes: &one,
+                    weights: Some(&weights),
+                    model: model.as_ref(),
+                    gamma,
+                });
                 merged.merge(&part).unwrap();
             }
             let (a, b) = (state.finish(), merged.finish());
             match (a, b) {
-                (Some(a), Some(b)) => assert!((a.value - b.value).abs() <= 1e-12 * a.value.abs().max(1.0), "{kind}: one pass {a:?}, merged {b:?}"),
+                (Some(a), Some(b)) => assert!(
+                    (a.value - b.value).abs() <= 1e-12 * a.value.abs().max(1.0),
+                    "{kind}: one pass {a:?}, merged {b:?}"
+                ),
                 (a, b) => assert_eq!(a.is_some(), b.is_some(), "{kind}: {a:?} vs {b:?}"),
             }
             a

@@ -53,8 +53,8 @@ impl Pdis {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::Fixture;
     use super::super::EstimatorKind;
+    use super::super::testing::Fixture;
 
     fn fixture() -> Fixture {
         Fixture::new(&[

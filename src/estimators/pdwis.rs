@@ -37,8 +37,15 @@ impl Pdwis {
     }
 
     /// Adds one episode's rewards and ρ_t (with ln ρ_t where ρ left f64's safe range).
-    pub fn add_episode(&mut self, rewards: &[f64], rho: &[f64], log_rho: Option<&[f64]>, gamma: f64) {
-        self.acc.add_episode(rho, log_rho, discounted(rewards, gamma));
+    pub fn add_episode(
+        &mut self,
+        rewards: &[f64],
+        rho: &[f64],
+        log_rho: Option<&[f64]>,
+        gamma: f64,
+    ) {
+        self.acc
+            .add_episode(rho, log_rho, discounted(rewards, gamma));
     }
 
     /// Folds in `other`.
@@ -57,8 +64,8 @@ impl Pdwis {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::Fixture;
     use super::super::EstimatorKind;
+    use super::super::testing::Fixture;
 
     #[test]
     fn hand_computed() {

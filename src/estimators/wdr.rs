@@ -33,15 +33,29 @@ impl Wdr {
         let weights = batch.weights();
         for (i, r) in batch.episodes.ranges().enumerate() {
             let log_rho = weights.log_rho.as_ref().map(|l| &l[r.clone()]);
-            self.add_episode(model.v0[i], &model.delta[r.clone()], &weights.rho[r], log_rho, batch.gamma);
+            self.add_episode(
+                model.v0[i],
+                &model.delta[r.clone()],
+                &weights.rho[r],
+                log_rho,
+                batch.gamma,
+            );
         }
     }
 
     /// Adds one episode: v̂(S_0, 0), its δ_t and its ρ_t (with ln ρ_t where ρ left f64's
     /// safe range).
-    pub fn add_episode(&mut self, v0: f64, delta: &[f64], rho: &[f64], log_rho: Option<&[f64]>, gamma: f64) {
+    pub fn add_episode(
+        &mut self,
+        v0: f64,
+        delta: &[f64],
+        rho: &[f64],
+        log_rho: Option<&[f64]>,
+        gamma: f64,
+    ) {
         self.baseline.add(v0);
-        self.corrections.add_episode(rho, log_rho, discounted(delta, gamma));
+        self.corrections
+            .add_episode(rho, log_rho, discounted(delta, gamma));
     }
 
     /// Folds in `other`.
@@ -69,6 +83,8 @@ mod tests {
         // ρ = [2, 2 | .5 | 1, 2, 1], δ = [.5, −1 | 1 | 0, 2, −1], v̂(S_0) = [1, 2, 3].
         // t = 0: (2·.5 + .5·1 + 1·0) / 3.5 = 3/7; t = 1: (2·(−1) + 2·2) / 4.5 = 4/9;
         // t = 2: (1·(−1)) / 3.5 = −2/7. Sum 37/63; plus mean v̂ = 2: WDR = 163/63.
-        assert!((fixture().run(EstimatorKind::Wdr, 1.0).unwrap().value - 163.0 / 63.0).abs() < 1e-12);
+        assert!(
+            (fixture().run(EstimatorKind::Wdr, 1.0).unwrap().value - 163.0 / 63.0).abs() < 1e-12
+        );
     }
 }

@@ -56,8 +56,8 @@ impl Wis {
 
 #[cfg(test)]
 mod tests {
-    use super::super::testing::Fixture;
     use super::super::EstimatorKind;
+    use super::super::testing::Fixture;
 
     #[test]
     fn hand_computed() {
@@ -82,7 +82,9 @@ mod tests {
         // 1200 steps of ratio 1/2 in one episode and 1200 of ratio 1/4 in another: both
         // weights underflow f64 (2^-1200, 2^-2400), their ratio does not.
         // WIS = (2^-1200·1 + 2^-2400·0) / (2^-1200 + 2^-2400) ≈ 1.
-        let a: Vec<(f64, f64, f64)> = (0..1200).map(|t| (if t == 0 { 1.0 } else { 0.0 }, 0.25, 0.5)).collect();
+        let a: Vec<(f64, f64, f64)> = (0..1200)
+            .map(|t| (if t == 0 { 1.0 } else { 0.0 }, 0.25, 0.5))
+            .collect();
         let b: Vec<(f64, f64, f64)> = (0..1200).map(|_| (0.0, 0.125, 0.5)).collect();
         let f = Fixture::new(&[&a, &b]);
         let e = f.run(EstimatorKind::Wis, 1.0).unwrap();

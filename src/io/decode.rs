@@ -21,7 +21,9 @@ pub(crate) struct DecodeContext<'a> {
 
 impl DecodeContext<'_> {
     fn error(&self, column: Column, row: u64, episode: Option<i64>, message: String) -> Error {
-        let mut location = Location::file(self.path).row(row).column(self.map.label(column));
+        let mut location = Location::file(self.path)
+            .row(row)
+            .column(self.map.label(column));
         location.episode = episode;
         Error::data(location, message)
     }
@@ -30,9 +32,13 @@ impl DecodeContext<'_> {
     pub fn decode(&self, batch: &RecordBatch, first_row: u64) -> Result<Steps> {
         let column = |c: Column| -> Option<(&ResolvedColumn, &ArrayRef)> {
             let resolved = self.schema.get(c)?;
-            batch.column_by_name(&resolved.source).map(|a| (resolved, a))
+            batch
+                .column_by_name(&resolved.source)
+                .map(|a| (resolved, a))
         };
-        let required = |c: Column| column(c).ok_or_else(|| Error::Internal(format!("column {c} was not decoded")));
+        let required = |c: Column| {
+            column(c).ok_or_else(|| Error::Internal(format!("column {c} was not decoded")))
+        };
         let (episode, step) = self.decode_keys(batch, first_row)?;
         let ep = |i: usize| episode.get(i).copied();
         let (r, a) = required(Column::Reward)?;
@@ -54,7 +60,14 @@ impl DecodeContext<'_> {
         let behavior_prob = match column(Column::BehaviorProb) {
             Some((r, a)) => {
                 let p = self.floats(Column::BehaviorProb, r, a, first_row, &episode)?;
-                self.check_probabilities(Column::BehaviorProb, &p, discrete, false, first_row, &episode)?;
+                self.check_probabilities(
+                    Column::BehaviorProb,
+                    &p,
+                    discrete,
+                    false,
+                    first_row,
+                    &episode,
+                )?;
                 Some(p)
             }
             None => None,
@@ -62,7 +75,14 @@ impl DecodeContext<'_> {
         let eval_prob = match column(Column::EvalProb) {
             Some((r, a)) => {
                 let p = self.floats(Column::EvalProb, r, a, first_row, &episode)?;
-                self.check_probabilities(Column::EvalProb, &p, discrete, true, first_row, &episode)?;
+                self.check_probabilities(
+                    Column::EvalProb,
+                    &p,
+                    discrete,
+                    true,
+                    first_row,
+                    &episode,
+                )?;
                 Some(p)
             }
             None => None,
@@ -78,9 +98,9 @@ impl DecodeContext<'_> {
         let terminal = match column(Column::Terminal) {
             Some((_, a)) => {
                 self.no_nulls(Column::Terminal, a.as_ref(), first_row, &episode)?;
-                let b = a.as_boolean_opt().ok_or_else(|| {
-                    Error::Internal("terminal column is not boolean".into())
-                })?;
+                let b = a
+                    .as_boolean_opt()
+                    .ok_or_else(|| Error::Internal("terminal column is not boolean".into()))?;
                 Some(b.values().iter().collect())
             }
             None => None,
@@ -102,7 +122,10 @@ impl DecodeContext<'_> {
     /// Decodes only the `episode` and `step` columns (checked for nulls and negative steps).
     pub fn decode_keys(&self, batch: &RecordBatch, first_row: u64) -> Result<(Vec<i64>, Vec<i64>)> {
         let get = |c: Column| -> Result<(&ResolvedColumn, &ArrayRef)> {
-            let resolved = self.schema.get(c).ok_or_else(|| Error::Internal(format!("column {c} is not resolved")))?;
+            let resolved = self
+                .schema
+                .get(c)
+                .ok_or_else(|| Error::Internal(format!("column {c} is not resolved")))?;
             let array = batch
                 .column_by_name(&resolved.source)
                 .ok_or_else(|| Error::Internal(format!("column {c} was not decoded")))?;
@@ -124,7 +147,13 @@ impl DecodeContext<'_> {
         Ok((episode, step))
     }
 
-    fn no_nulls(&self, column: Column, array: &dyn Array, first_row: u64, episode: &[i64]) -> Result<()> {
+    fn no_nulls(
+        &self,
+        column: Column,
+        array: &dyn Array,
+        first_row: u64,
+        episode: &[i64],
+    ) -> Result<()> {
         if array.null_count() == 0 {
             return Ok(());
         }
@@ -154,7 +183,9 @@ impl DecodeContext<'_> {
                 .iter()
                 .map(|&v| i64::from(v))
                 .collect()),
-            _ => Err(Error::Internal(format!("column {column} is not an integer"))),
+            _ => Err(Error::Internal(format!(
+                "column {column} is not an integer"
+            ))),
         }
     }
 
@@ -188,7 +219,10 @@ impl DecodeContext<'_> {
         first_row: u64,
         episode: &[i64],
     ) -> Result<()> {
-        let (low, high) = (if zero_ok { 0.0 } else { f64::MIN_POSITIVE }, if discrete { 1.0 } else { f64::MAX });
+        let (low, high) = (
+            if zero_ok { 0.0 } else { f64::MIN_POSITIVE },
+            if discrete { 1.0 } else { f64::MAX },
+        );
         // Branch-free scan first (the common case: everything valid), then find the culprit.
         let bad = |x: f64| !(x >= low && x <= high);
         if !p.iter().fold(false, |acc, &x| acc | bad(x)) {
@@ -196,7 +230,9 @@ impl DecodeContext<'_> {
         }
         let i = p.iter().position(|&x| bad(x)).unwrap_or(0);
         let expected = match (discrete, zero_ok) {
-            (true, false) => "a probability in (0, 1]: a logged action must have positive probability under the behavior policy",
+            (true, false) => {
+                "a probability in (0, 1]: a logged action must have positive probability under the behavior policy"
+            }
             (true, true) => "a probability in [0, 1]",
             (false, false) => "a finite positive density",
             (false, true) => "a finite non-negative density",
@@ -225,7 +261,11 @@ impl DecodeContext<'_> {
                     column,
                     first_row + (k / dim.max(1)) as u64,
                     episode.get(k / dim.max(1)).copied(),
-                    format!("vector element {} is {}; expected a finite number", k % dim.max(1), data[k]),
+                    format!(
+                        "vector element {} is {}; expected a finite number",
+                        k % dim.max(1),
+                        data[k]
+                    ),
                 )),
             }
         };
@@ -246,22 +286,40 @@ impl DecodeContext<'_> {
                 let list = array.as_fixed_size_list();
                 let inner = list.values();
                 if inner.null_count() > 0 {
-                    return Err(self.error(column, first_row, episode.first().copied(), "null vector element".into()));
+                    return Err(self.error(
+                        column,
+                        first_row,
+                        episode.first().copied(),
+                        "null vector element".into(),
+                    ));
                 }
                 let start = list.offset() * dim;
-                let data = inner.as_primitive::<Float64Type>().values()[start..start + list.len() * dim].to_vec();
+                let data = inner.as_primitive::<Float64Type>().values()
+                    [start..start + list.len() * dim]
+                    .to_vec();
                 finite(&data, dim)?;
                 Ok(Values::Vector { dim, data })
             }
             Physical::List | Physical::LargeList => {
-                let (offsets, inner): (Vec<usize>, &ArrayRef) = if resolved.physical == Physical::List {
-                    let l = array.as_list::<i32>();
-                    (l.value_offsets().iter().map(|&o| o as usize).collect(), l.values())
-                } else {
-                    let l = array.as_list::<i64>();
-                    (l.value_offsets().iter().map(|&o| o as usize).collect(), l.values())
-                };
-                let dim = offsets.get(1).zip(offsets.first()).map(|(b, a)| b - a).unwrap_or(0);
+                let (offsets, inner): (Vec<usize>, &ArrayRef) =
+                    if resolved.physical == Physical::List {
+                        let l = array.as_list::<i32>();
+                        (
+                            l.value_offsets().iter().map(|&o| o as usize).collect(),
+                            l.values(),
+                        )
+                    } else {
+                        let l = array.as_list::<i64>();
+                        (
+                            l.value_offsets().iter().map(|&o| o as usize).collect(),
+                            l.values(),
+                        )
+                    };
+                let dim = offsets
+                    .get(1)
+                    .zip(offsets.first())
+                    .map(|(b, a)| b - a)
+                    .unwrap_or(0);
                 if let Some(i) = offsets.windows(2).position(|w| w[1] - w[0] != dim) {
                     return Err(self.error(
                         column,
@@ -274,14 +332,21 @@ impl DecodeContext<'_> {
                     ));
                 }
                 if inner.null_count() > 0 {
-                    return Err(self.error(column, first_row, episode.first().copied(), "null vector element".into()));
+                    return Err(self.error(
+                        column,
+                        first_row,
+                        episode.first().copied(),
+                        "null vector element".into(),
+                    ));
                 }
                 let (lo, hi) = (offsets[0], *offsets.last().unwrap_or(&0));
                 let data = inner.as_primitive::<Float64Type>().values()[lo..hi].to_vec();
                 finite(&data, dim)?;
                 Ok(Values::Vector { dim, data })
             }
-            _ => Err(Error::Internal(format!("column {column} has no value type"))),
+            _ => Err(Error::Internal(format!(
+                "column {column} has no value type"
+            ))),
         }
     }
 }

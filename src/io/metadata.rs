@@ -123,13 +123,20 @@ mod tests {
     use super::*;
 
     fn pairs(kv: &[(&str, &str)]) -> Vec<(String, Option<String>)> {
-        kv.iter().map(|(k, v)| (k.to_string(), Some(v.to_string()))).collect()
+        kv.iter()
+            .map(|(k, v)| (k.to_string(), Some(v.to_string())))
+            .collect()
     }
 
     #[test]
     fn parses_keys() {
         let m = LogMetadata::from_pairs(
-            &pairs(&[(GAMMA, "0.9"), (HORIZON, "100"), (TRUE_VALUE, "-3.5"), (DOMAIN, "gridworld")]),
+            &pairs(&[
+                (GAMMA, "0.9"),
+                (HORIZON, "100"),
+                (TRUE_VALUE, "-3.5"),
+                (DOMAIN, "gridworld"),
+            ]),
             Path::new("a"),
         )
         .unwrap();

@@ -67,7 +67,11 @@ impl ScanStats {
 
     /// Counts one episode of `len` steps (its steps are counted separately).
     fn add_episode(&mut self, len: usize, terminal: bool) {
-        self.shortest = if self.episodes == 0 { len } else { self.shortest.min(len) };
+        self.shortest = if self.episodes == 0 {
+            len
+        } else {
+            self.shortest.min(len)
+        };
         self.longest = self.longest.max(len);
         self.episodes += 1;
         self.terminal_episodes += u64::from(terminal);
@@ -111,7 +115,11 @@ pub trait Visitor: Sync {
 /// The first error in file order: an unreadable row group, a value the format forbids (see
 /// the decoder), rows out of order, repeated or with gaps, an episode longer than the horizon,
 /// a terminal flag before an episode's last step, or an error of the visitor.
-pub fn scan<V: Visitor>(log: &LogSet, options: &ScanOptions, visitor: &V) -> Result<(V::State, ScanStats)> {
+pub fn scan<V: Visitor>(
+    log: &LogSet,
+    options: &ScanOptions,
+    visitor: &V,
+) -> Result<(V::State, ScanStats)> {
     let units: Vec<(usize, usize)> = log
         .files
         .iter()
@@ -180,19 +188,25 @@ impl<V: Visitor> Fold<'_, V> {
     fn push(&mut self, out: UnitOutput<V::State>) -> Result<()> {
         let path = &self.log.files[out.file].path;
         if let (Some(a), Some(b)) = (self.dims, out.dims)
-            && a != b {
-                return Err(Error::data(
-                    Location::file(path),
-                    format!("state/action vectors have lengths {b:?} here but {a:?} earlier; every vector must have the same length"),
-                ));
-            }
+            && a != b
+        {
+            return Err(Error::data(
+                Location::file(path),
+                format!(
+                    "state/action vectors have lengths {b:?} here but {a:?} earlier; every vector must have the same length"
+                ),
+            ));
+        }
         self.dims = self.dims.or(out.dims);
         if self.last_key.is_some_and(|k| k.0 != out.file) {
             self.close_pending()?;
             self.last_key = None;
         }
         if let Some(((_, episode, step), row)) = out.first {
-            let location = Location::file(path).row(row).episode(episode).column(self.log.map.label(Column::Step));
+            let location = Location::file(path)
+                .row(row)
+                .episode(episode)
+                .column(self.log.map.label(Column::Step));
             match self.last_key {
                 Some((_, pe, ps)) => {
                     check_order((pe, ps), (episode, step)).map_err(|m| Error::data(location, m))?;
@@ -210,11 +224,17 @@ impl<V: Visitor> Fold<'_, V> {
             match self.pending.as_mut() {
                 Some(p) => {
                     if !p.append(head.as_view()) {
-                        return Err(Error::Internal("row groups decoded different columns".into()));
+                        return Err(Error::Internal(
+                            "row groups decoded different columns".into(),
+                        ));
                     }
                     check_length(self.log, self.options, p, 0)?;
                 }
-                None => return Err(Error::Internal("rows continue an episode that never started".into())),
+                None => {
+                    return Err(Error::Internal(
+                        "rows continue an episode that never started".into(),
+                    ));
+                }
             }
         }
         if out.has_start {
@@ -233,7 +253,14 @@ impl<V: Visitor> Fold<'_, V> {
                 steps: p.as_view(),
                 offsets: vec![0, p.len()],
             };
-            visit_checked(self.log, self.options, self.visitor, &mut self.acc, &mut self.stats, &episodes)?;
+            visit_checked(
+                self.log,
+                self.options,
+                self.visitor,
+                &mut self.acc,
+                &mut self.stats,
+                &episodes,
+            )?;
         }
         Ok(())
     }
@@ -269,11 +296,7 @@ fn check_order(prev: (i64, i64), next: (i64, i64)) -> std::result::Result<bool, 
 
 /// Finds the episode starts of `steps`, checking the order of every row against the one
 /// before it (`prev` for the first row; with no `prev`, a row with step 0 is a start).
-fn episode_starts(
-    steps: &Steps,
-    mut prev: Option<(i64, i64)>,
-    log: &LogSet,
-) -> Result<Vec<usize>> {
+fn episode_starts(steps: &Steps, mut prev: Option<(i64, i64)>, log: &LogSet) -> Result<Vec<usize>> {
     let mut starts = Vec::new();
     for i in 0..steps.len() {
         let key = (steps.episode[i], steps.step[i]);
@@ -318,7 +341,13 @@ fn decode_in_order(
                 _ => None,
             };
             if let (Some(bad_row), Ok((episode, step))) = (bad_row, ctx.decode_keys(batch, row)) {
-                let keys = Steps { file: ctx.file, first_row: row, episode, step, ..Steps::default() };
+                let keys = Steps {
+                    file: ctx.file,
+                    first_row: row,
+                    episode,
+                    step,
+                    ..Steps::default()
+                };
                 if let Err(order_error) = episode_starts(&keys, prev, log) {
                     let order_row = match &order_error {
                         Error::Data { location, .. } => location.row,
@@ -336,16 +365,17 @@ fn decode_in_order(
 
 fn check_length(log: &LogSet, options: &ScanOptions, steps: &Steps, from: usize) -> Result<()> {
     if let Some(horizon) = options.horizon
-        && steps.len() - from > horizon {
-            let row = from + horizon;
-            return Err(Error::data(
-                Location::file(&log.files[steps.file].path)
-                    .row(steps.first_row + row as u64)
-                    .episode(steps.episode[row])
-                    .column(log.map.label(Column::Step)),
-                format!("episode is longer than the horizon L = {horizon}"),
-            ));
-        }
+        && steps.len() - from > horizon
+    {
+        let row = from + horizon;
+        return Err(Error::data(
+            Location::file(&log.files[steps.file].path)
+                .row(steps.first_row + row as u64)
+                .episode(steps.episode[row])
+                .column(log.map.label(Column::Step)),
+            format!("episode is longer than the horizon L = {horizon}"),
+        ));
+    }
     Ok(())
 }
 
@@ -361,25 +391,30 @@ fn visit_checked<V: Visitor>(
     let path = &log.files[episodes.steps.file].path;
     for (i, r) in episodes.ranges().enumerate() {
         if let Some(horizon) = options.horizon
-            && r.len() > horizon {
-                return Err(Error::data(
-                    Location::file(path)
-                        .row(episodes.first_row_of(i) + horizon as u64)
-                        .episode(episodes.episode_id(i))
-                        .column(log.map.label(Column::Step)),
-                    format!("episode has {} steps, longer than the horizon L = {horizon}", r.len()),
-                ));
-            }
+            && r.len() > horizon
+        {
+            return Err(Error::data(
+                Location::file(path)
+                    .row(episodes.first_row_of(i) + horizon as u64)
+                    .episode(episodes.episode_id(i))
+                    .column(log.map.label(Column::Step)),
+                format!(
+                    "episode has {} steps, longer than the horizon L = {horizon}",
+                    r.len()
+                ),
+            ));
+        }
         if let Some(terminal) = episodes.steps.terminal
-            && let Some(k) = terminal[r.start..r.end - 1].iter().position(|&t| t) {
-                return Err(Error::data(
-                    Location::file(path)
-                        .row(episodes.first_row_of(i) + k as u64)
-                        .episode(episodes.episode_id(i))
-                        .column(log.map.label(Column::Terminal)),
-                    "terminal is true but the episode has more steps; only the last step may be terminal",
-                ));
-            }
+            && let Some(k) = terminal[r.start..r.end - 1].iter().position(|&t| t)
+        {
+            return Err(Error::data(
+                Location::file(path)
+                    .row(episodes.first_row_of(i) + k as u64)
+                    .episode(episodes.episode_id(i))
+                    .column(log.map.label(Column::Terminal)),
+                "terminal is true but the episode has more steps; only the last step may be terminal",
+            ));
+        }
     }
     stats.add(episodes);
     visitor.visit(state, episodes)
@@ -403,7 +438,11 @@ fn scan_row_group<V: Visitor>(
 ) -> Result<UnitOutput<V::State>> {
     let file = &log.files[f];
     let path = &file.path;
-    let reader = file.row_group_batches(g, &file.schema.projection(options.needs), options.batch_size)?;
+    let reader = file.row_group_batches(
+        g,
+        &file.schema.projection(options.needs),
+        options.batch_size,
+    )?;
     let ctx = DecodeContext {
         schema: &file.schema,
         map: &log.map,
@@ -463,7 +502,14 @@ fn scan_row_group<V: Visitor>(
                     steps: c.as_view(),
                     offsets: vec![0, c.len()],
                 };
-                visit_checked(log, options, visitor, &mut out.state, &mut out.stats, &episodes)?;
+                visit_checked(
+                    log,
+                    options,
+                    visitor,
+                    &mut out.state,
+                    &mut out.stats,
+                    &episodes,
+                )?;
             }
             out.has_start = true;
             if starts.len() > 1 {
@@ -471,7 +517,14 @@ fn scan_row_group<V: Visitor>(
                     steps: steps.view(first..last),
                     offsets: starts.iter().map(|&s| s - first).collect(),
                 };
-                visit_checked(log, options, visitor, &mut out.state, &mut out.stats, &episodes)?;
+                visit_checked(
+                    log,
+                    options,
+                    visitor,
+                    &mut out.state,
+                    &mut out.stats,
+                    &episodes,
+                )?;
             }
             let tail = steps.view(last..n).to_owned();
             check_length(log, options, &tail, 0)?;
@@ -498,7 +551,12 @@ pub fn for_each_batch(
     for (index, file) in log.files.iter().enumerate() {
         let path = &file.path;
         let reader = file.all_batches(options.batch_size)?;
-        let ctx = DecodeContext { schema: &file.schema, map: &log.map, path, file: index };
+        let ctx = DecodeContext {
+            schema: &file.schema,
+            map: &log.map,
+            path,
+            file: index,
+        };
         let mut row = 0u64;
         let mut prev: Option<(i64, i64)> = None;
         let mut prev_terminal = false;
@@ -512,8 +570,14 @@ pub fn for_each_batch(
             }
             if prev.is_none() && steps.step[0] != 0 {
                 return Err(Error::data(
-                    Location::file(path).row(steps.first_row).episode(steps.episode[0]).column(log.map.label(Column::Step)),
-                    format!("the file's first episode starts at step {}; steps start at 0", steps.step[0]),
+                    Location::file(path)
+                        .row(steps.first_row)
+                        .episode(steps.episode[0])
+                        .column(log.map.label(Column::Step)),
+                    format!(
+                        "the file's first episode starts at step {}; steps start at 0",
+                        steps.step[0]
+                    ),
                 ));
             }
             let mut next_start = starts.iter().peekable();
@@ -540,7 +604,10 @@ pub fn for_each_batch(
                             .row(steps.first_row + i as u64)
                             .episode(steps.episode[i])
                             .column(log.map.label(Column::Step)),
-                        format!("episode is longer than the horizon L = {}", options.horizon.unwrap_or(0)),
+                        format!(
+                            "episode is longer than the horizon L = {}",
+                            options.horizon.unwrap_or(0)
+                        ),
                     ));
                 }
                 prev_terminal = steps.terminal.as_ref().is_some_and(|t| t[i]);

@@ -361,14 +361,12 @@ fn physical_type(column: Column, data_type: &DataType) -> Option<Physical> {
         (Column::State | Column::Action, DataType::FixedSizeList(f, n)) if list_of_f64(f) => {
             Some(Physical::FixedSizeList(usize::try_from(*n).ok()?))
         }
-        (
-            Column::Reward | Column::BehaviorProb | Column::EvalProb,
-            DataType::Float64,
-        ) => Some(Physical::Float64),
-        (
-            Column::Reward | Column::BehaviorProb | Column::EvalProb,
-            DataType::Float32,
-        ) => Some(Physical::Float32),
+        (Column::Reward | Column::BehaviorProb | Column::EvalProb, DataType::Float64) => {
+            Some(Physical::Float64)
+        }
+        (Column::Reward | Column::BehaviorProb | Column::EvalProb, DataType::Float32) => {
+            Some(Physical::Float32)
+        }
         (Column::Terminal, DataType::Boolean) => Some(Physical::Bool),
         _ => None,
     }
@@ -407,9 +405,14 @@ mod tests {
 
     #[test]
     fn missing_column_names_file_and_column() {
-        let err = LogSchema::resolve(&schema(), &ColumnMap::new(), Needs::all(), Path::new("x.parquet"))
-            .unwrap_err()
-            .to_string();
+        let err = LogSchema::resolve(
+            &schema(),
+            &ColumnMap::new(),
+            Needs::all(),
+            Path::new("x.parquet"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("x.parquet"), "{err}");
         assert!(err.contains("column episode"), "{err}");
         assert!(err.contains("mdp_id"), "{err}");
@@ -419,7 +422,11 @@ mod tests {
     fn bad_pairs_are_usage_errors() {
         assert!(ColumnMap::parse(&["behavior_prob"]).unwrap_err().is_usage());
         assert!(ColumnMap::parse(&["propensity=p"]).unwrap_err().is_usage());
-        assert!(ColumnMap::parse(&["step=a", "step=b"]).unwrap_err().is_usage());
+        assert!(
+            ColumnMap::parse(&["step=a", "step=b"])
+                .unwrap_err()
+                .is_usage()
+        );
     }
 
     #[test]
@@ -429,9 +436,14 @@ mod tests {
             Field::new("step", DataType::Utf8, false),
             Field::new("reward", DataType::Float64, false),
         ]);
-        let err = LogSchema::resolve(&schema, &ColumnMap::new(), Needs::default(), Path::new("y.parquet"))
-            .unwrap_err()
-            .to_string();
+        let err = LogSchema::resolve(
+            &schema,
+            &ColumnMap::new(),
+            Needs::default(),
+            Path::new("y.parquet"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("column step") && err.contains("Utf8"), "{err}");
     }
 }

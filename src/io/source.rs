@@ -7,7 +7,9 @@ use std::sync::Arc;
 use arrow_array::RecordBatch;
 use arrow_schema::SchemaRef;
 use parquet::arrow::ProjectionMask;
-use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder};
+use parquet::arrow::arrow_reader::{
+    ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder,
+};
 
 use super::metadata::LogMetadata;
 use super::schema::{ColumnMap, LogSchema, Needs};
@@ -45,19 +47,30 @@ pub(crate) type Batches<'a> = Box<dyn Iterator<Item = Result<RecordBatch>> + Sen
 
 impl LogFile {
     /// Batches of row group `g` with only the columns at `projection`, `batch_size` rows each.
-    pub(crate) fn row_group_batches(&self, g: usize, projection: &[usize], batch_size: usize) -> Result<Batches<'_>> {
+    pub(crate) fn row_group_batches(
+        &self,
+        g: usize,
+        projection: &[usize],
+        batch_size: usize,
+    ) -> Result<Batches<'_>> {
         let batch_size = batch_size.max(1);
         match &self.source {
             FileSource::Parquet(meta) => {
                 let handle = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
                 let mask = ProjectionMask::roots(meta.parquet_schema(), projection.iter().copied());
                 let first = self.row_groups[g].0;
-                let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, meta.clone())
-                    .with_row_groups(vec![g])
-                    .with_projection(mask)
-                    .with_batch_size(batch_size)
-                    .build()
-                    .map_err(|e| Error::data(Location::file(&self.path).row(first), format!("cannot read row group {g}: {e}")))?;
+                let reader =
+                    ParquetRecordBatchReaderBuilder::new_with_metadata(handle, meta.clone())
+                        .with_row_groups(vec![g])
+                        .with_projection(mask)
+                        .with_batch_size(batch_size)
+                        .build()
+                        .map_err(|e| {
+                            Error::data(
+                                Location::file(&self.path).row(first),
+                                format!("cannot read row group {g}: {e}"),
+                            )
+                        })?;
                 let path = self.path.clone();
                 Ok(Box::new(reader.map(move |b| {
                     b.map_err(|e| {
@@ -69,9 +82,9 @@ impl LogFile {
                 })))
             }
             FileSource::Memory(batches) => {
-                let batch = batches[g]
-                    .project(projection)
-                    .map_err(|e| Error::Internal(format!("cannot project an in-memory batch: {e}")))?;
+                let batch = batches[g].project(projection).map_err(|e| {
+                    Error::Internal(format!("cannot project an in-memory batch: {e}"))
+                })?;
                 Ok(Box::new(slices(batch, batch_size)))
             }
         }
@@ -83,20 +96,29 @@ impl LogFile {
         match &self.source {
             FileSource::Parquet(meta) => {
                 let handle = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
-                let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, meta.clone())
-                    .with_batch_size(batch_size)
-                    .build()
-                    .map_err(|e| Error::data(Location::file(&self.path), format!("cannot read: {e}")))?;
+                let reader =
+                    ParquetRecordBatchReaderBuilder::new_with_metadata(handle, meta.clone())
+                        .with_batch_size(batch_size)
+                        .build()
+                        .map_err(|e| {
+                            Error::data(Location::file(&self.path), format!("cannot read: {e}"))
+                        })?;
                 let path = self.path.clone();
                 Ok(Box::new(reader.map(move |b| {
                     b.map_err(|e| {
-                        Error::data(Location::file(&path), format!("cannot decode (is the file truncated or corrupt?): {e}"))
+                        Error::data(
+                            Location::file(&path),
+                            format!("cannot decode (is the file truncated or corrupt?): {e}"),
+                        )
                     })
                 })))
             }
-            FileSource::Memory(batches) => {
-                Ok(Box::new(batches.iter().cloned().flat_map(move |b| slices(b, batch_size))))
-            }
+            FileSource::Memory(batches) => Ok(Box::new(
+                batches
+                    .iter()
+                    .cloned()
+                    .flat_map(move |b| slices(b, batch_size)),
+            )),
         }
     }
 }
@@ -134,16 +156,29 @@ impl LogSet {
     ) -> Result<LogSet> {
         let path = PathBuf::from(name);
         let Some(first) = batches.first() else {
-            return Err(Error::data(Location::file(&path), "the input holds no rows: expected at least one step"));
-        };
-        let arrow_schema = first.schema();
-        if let Some(b) = batches.iter().find(|b| b.schema().fields() != arrow_schema.fields()) {
             return Err(Error::data(
                 Location::file(&path),
-                format!("batches have different schemas: {} and {}", arrow_schema, b.schema()),
+                "the input holds no rows: expected at least one step",
+            ));
+        };
+        let arrow_schema = first.schema();
+        if let Some(b) = batches
+            .iter()
+            .find(|b| b.schema().fields() != arrow_schema.fields())
+        {
+            return Err(Error::data(
+                Location::file(&path),
+                format!(
+                    "batches have different schemas: {} and {}",
+                    arrow_schema,
+                    b.schema()
+                ),
             ));
         }
-        let pairs: Vec<(String, Option<String>)> = metadata.iter().map(|(k, v)| (k.clone(), Some(v.clone()))).collect();
+        let pairs: Vec<(String, Option<String>)> = metadata
+            .iter()
+            .map(|(k, v)| (k.clone(), Some(v.clone())))
+            .collect();
         let file_metadata = LogMetadata::from_pairs(&pairs, &path)?;
         let schema = LogSchema::resolve(&arrow_schema, &map, needs, &path)?;
         let mut row_groups = Vec::new();
@@ -153,7 +188,10 @@ impl LogSet {
             rows += b.num_rows() as u64;
         }
         if rows == 0 {
-            return Err(Error::data(Location::file(&path), "the input holds no rows: expected at least one step"));
+            return Err(Error::data(
+                Location::file(&path),
+                "the input holds no rows: expected at least one step",
+            ));
         }
         let file = LogFile {
             path,
@@ -164,7 +202,11 @@ impl LogSet {
             arrow_schema,
             source: FileSource::Memory(batches.into()),
         };
-        Ok(LogSet { files: vec![file], map, metadata: file_metadata })
+        Ok(LogSet {
+            files: vec![file],
+            map,
+            metadata: file_metadata,
+        })
     }
 
     /// Opens `inputs`: files, folders (every `*.parquet` inside) or glob patterns.
@@ -199,8 +241,10 @@ impl LogSet {
                 }
             }
         }
-        let pairs: Vec<(&Path, &LogMetadata)> =
-            files.iter().map(|f| (f.path.as_path(), &f.metadata)).collect();
+        let pairs: Vec<(&Path, &LogMetadata)> = files
+            .iter()
+            .map(|f| (f.path.as_path(), &f.metadata))
+            .collect();
         let metadata = LogMetadata::combine(&pairs)?;
         let total: u64 = files.iter().map(|f| f.rows).sum();
         if total == 0 {
@@ -278,17 +322,22 @@ fn expand<P: AsRef<Path>>(inputs: &[P]) -> Result<Vec<PathBuf>> {
 
 fn open_file(path: &Path, map: &ColumnMap, needs: Needs) -> Result<LogFile> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let reader_metadata = ArrowReaderMetadata::load(&file, ArrowReaderOptions::new()).map_err(|e| {
-        Error::data(
-            Location::file(path),
-            format!("not a readable Parquet file (is it truncated or another format?): {e}"),
-        )
-    })?;
+    let reader_metadata =
+        ArrowReaderMetadata::load(&file, ArrowReaderOptions::new()).map_err(|e| {
+            Error::data(
+                Location::file(path),
+                format!("not a readable Parquet file (is it truncated or another format?): {e}"),
+            )
+        })?;
     let parquet_meta = reader_metadata.metadata();
     let pairs: Vec<(String, Option<String>)> = parquet_meta
         .file_metadata()
         .key_value_metadata()
-        .map(|kv| kv.iter().map(|k| (k.key.clone(), k.value.clone())).collect())
+        .map(|kv| {
+            kv.iter()
+                .map(|k| (k.key.clone(), k.value.clone()))
+                .collect()
+        })
         .unwrap_or_default();
     let metadata = LogMetadata::from_pairs(&pairs, path)?;
     let schema = LogSchema::resolve(reader_metadata.schema(), map, needs, path)?;

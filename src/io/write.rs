@@ -142,9 +142,14 @@ impl BatchSink {
     /// As [`ParquetSink::create`].
     pub fn create(dest: &Path, schema: SchemaRef, options: &WriteOptions) -> Result<Self> {
         if dest == Path::new("-") {
-            Ok(BatchSink::Ipc { schema, writer: None })
+            Ok(BatchSink::Ipc {
+                schema,
+                writer: None,
+            })
         } else {
-            Ok(BatchSink::Parquet(ParquetSink::create(dest, schema, options)?))
+            Ok(BatchSink::Parquet(ParquetSink::create(
+                dest, schema, options,
+            )?))
         }
     }
 
@@ -155,7 +160,9 @@ impl BatchSink {
     pub fn write(&mut self, batch: &RecordBatch) -> Result<()> {
         match self {
             BatchSink::Parquet(p) => p.write(batch),
-            BatchSink::Ipc { schema, writer } => start_ipc(writer, schema)?.write(batch).map_err(ipc_error),
+            BatchSink::Ipc { schema, writer } => {
+                start_ipc(writer, schema)?.write(batch).map_err(ipc_error)
+            }
         }
     }
 
@@ -177,11 +184,18 @@ impl BatchSink {
 
 type IpcWriter = StreamWriter<BufWriter<std::io::Stdout>>;
 
-fn start_ipc<'a>(writer: &'a mut Option<IpcWriter>, schema: &SchemaRef) -> Result<&'a mut IpcWriter> {
+fn start_ipc<'a>(
+    writer: &'a mut Option<IpcWriter>,
+    schema: &SchemaRef,
+) -> Result<&'a mut IpcWriter> {
     if writer.is_none() {
-        *writer = Some(StreamWriter::try_new(BufWriter::new(std::io::stdout()), schema).map_err(ipc_error)?);
+        *writer = Some(
+            StreamWriter::try_new(BufWriter::new(std::io::stdout()), schema).map_err(ipc_error)?,
+        );
     }
-    writer.as_mut().ok_or_else(|| Error::Internal("the IPC writer did not start".into()))
+    writer
+        .as_mut()
+        .ok_or_else(|| Error::Internal("the IPC writer did not start".into()))
 }
 
 fn ipc_error(e: arrow_schema::ArrowError) -> Error {
@@ -205,7 +219,8 @@ pub fn write_text_atomic(dest: &Path, text: &str) -> Result<()> {
         .suffix(".tmp")
         .tempfile_in(&dir)
         .map_err(|e| Error::io(&dir, e))?;
-    tmp.write_all(text.as_bytes()).map_err(|e| Error::io(dest, e))?;
+    tmp.write_all(text.as_bytes())
+        .map_err(|e| Error::io(dest, e))?;
     publish(tmp, dest)
 }
 
@@ -269,10 +284,19 @@ pub fn steps_to_batch(steps: &crate::io::Steps) -> Result<RecordBatch> {
         Ok(match v {
             crate::io::Values::Discrete(x) => Arc::new(Int64Array::from(x.clone())),
             crate::io::Values::Vector { dim, data } => {
-                let field = Arc::new(arrow_schema::Field::new("item", arrow_schema::DataType::Float64, false));
+                let field = Arc::new(arrow_schema::Field::new(
+                    "item",
+                    arrow_schema::DataType::Float64,
+                    false,
+                ));
                 Arc::new(
-                    FixedSizeListArray::try_new(field, *dim as i32, Arc::new(Float64Array::from(data.clone())), None)
-                        .map_err(|e| Error::Internal(format!("vector column: {e}")))?,
+                    FixedSizeListArray::try_new(
+                        field,
+                        *dim as i32,
+                        Arc::new(Float64Array::from(data.clone())),
+                        None,
+                    )
+                    .map_err(|e| Error::Internal(format!("vector column: {e}")))?,
                 )
             }
         })

@@ -19,7 +19,9 @@ pub struct KeyCounts {
 impl KeyCounts {
     /// A counter for keys (row < `rows`, column < `cols`); `cols = 0` means unbounded columns.
     pub fn new(rows: usize, cols: usize) -> Self {
-        let dense_cells = rows.checked_mul(cols).filter(|&n| n > 0 && n <= DENSE_LIMIT);
+        let dense_cells = rows
+            .checked_mul(cols)
+            .filter(|&n| n > 0 && n <= DENSE_LIMIT);
         KeyCounts {
             cols: if dense_cells.is_some() { cols } else { 0 },
             dense: vec![0; dense_cells.unwrap_or(0)],
@@ -33,7 +35,10 @@ impl KeyCounts {
         if self.cols > 0 {
             self.dense[row as usize * self.cols + col as usize] += n;
         } else {
-            *self.sparse.entry((u64::from(row) << 32) | u64::from(col)).or_default() += n;
+            *self
+                .sparse
+                .entry((u64::from(row) << 32) | u64::from(col))
+                .or_default() += n;
         }
     }
 
@@ -57,7 +62,10 @@ impl KeyCounts {
                 .map(|(i, n)| (((i / self.cols) as u32, (i % self.cols) as u32), *n))
                 .collect()
         } else {
-            self.sparse.iter().map(|(k, n)| (((k >> 32) as u32, *k as u32), *n)).collect()
+            self.sparse
+                .iter()
+                .map(|(k, n)| (((k >> 32) as u32, *k as u32), *n))
+                .collect()
         };
         out.sort_unstable();
         out

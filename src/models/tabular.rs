@@ -58,7 +58,13 @@ impl TabularCounts {
     }
 
     /// Adds one episode; states and actions are in range (the caller checked).
-    pub fn add_episode(&mut self, states: &[i64], actions: &[i64], rewards: &[f64], last: LastStep) {
+    pub fn add_episode(
+        &mut self,
+        states: &[i64],
+        actions: &[i64],
+        rewards: &[f64],
+        last: LastStep,
+    ) {
         let n = states.len();
         if n == 0 {
             return;
@@ -167,7 +173,13 @@ impl TabularCounts {
                 } else {
                     succ[start[i]..start[i + 1]]
                         .iter()
-                        .map(|&(sn, prob)| if sn == absorbing { 0.0 } else { prob * v_next[sn as usize] })
+                        .map(|&(sn, prob)| {
+                            if sn == absorbing {
+                                0.0
+                            } else {
+                                prob * v_next[sn as usize]
+                            }
+                        })
                         .sum()
                 };
                 q_t[i] = reward[i] + gamma * expected_next;
@@ -176,7 +188,12 @@ impl TabularCounts {
                 let mut value = 0.0;
                 for (a, &pe) in policy.row(s).iter().enumerate() {
                     let idx = pair_index[s * na + a];
-                    value += pe * if idx == NO_PAIR { gamma * v_next[s] } else { q_t[idx as usize] };
+                    value += pe
+                        * if idx == NO_PAIR {
+                            gamma * v_next[s]
+                        } else {
+                            q_t[idx as usize]
+                        };
                 }
                 v_now[s] = value;
             }
@@ -213,7 +230,11 @@ impl ModelValues {
     /// v̂(s, t), 0 for t ≥ L.
     #[inline]
     pub fn v(&self, s: usize, t: usize) -> f64 {
-        if t >= self.horizon { 0.0 } else { self.v[t * self.num_states + s] }
+        if t >= self.horizon {
+            0.0
+        } else {
+            self.v[t * self.num_states + s]
+        }
     }
 
     /// q̂(s, a, t) for t < L.

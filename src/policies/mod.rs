@@ -4,11 +4,31 @@
 //!
 //! - [`tabular`]: a fixed table π(a|s), no parameters.
 //! - [`softmax`]: tabular softmax, π(a|s) ∝ exp(θ_sa / τ) (Appendix F.1.1).
+//! - [`linear_softmax`]: π(a|s) ∝ exp(θ_a·φ(s) / τ) over the [`features`] φ of an observation.
+//! - [`gaussian`]: A ~ N(W φ(s), diag σ²), σ state-independent (learned or fixed).
+//! - [`gaussian_mlp`]: A ~ N(μ_θ(s), diag σ²) with μ_θ an [`mlp`] (tanh hidden layers).
+//!
+//! [`crate::policy::PolicySpec::to_policy`] turns any policy file into a `Box<dyn Policy>`.
+//!
+//! Shapes: for the parameterised kinds, an observation the policy cannot read (a vector of the
+//! wrong length, a vector for one-hot features, a discrete id for a network of input size > 1)
+//! gives π = NaN, so it cannot pass for a weight, and so does a vector action of the wrong
+//! length; a discrete action outside 0..|A| has probability 0 (the tabular kinds return 0 for
+//! anything outside their table). [`Policy::check_spaces`] catches all of these before any data
+//! is generated.
 
+pub mod features;
+pub mod gaussian;
+pub mod gaussian_mlp;
+pub mod linear_softmax;
+pub mod mlp;
+mod scratch;
 pub mod softmax;
 pub mod tabular;
+#[cfg(test)]
+pub(crate) mod test_support;
 
-use crate::domains::env::{EnvRng, Point};
+use crate::domains::env::{EnvRng, Point, Space};
 use crate::policy::PolicySpec;
 
 /// A stochastic policy with parameters θ.
@@ -31,4 +51,35 @@ pub trait Policy: Send + Sync {
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point);
     /// The policy file.
     fn to_spec(&self) -> PolicySpec;
+    /// Whether the policy reads observations of `observation` and acts in `action`.
+    ///
+    /// # Errors
+    /// A description of the first mismatch (the provided method accepts everything).
+    fn check_spaces(&self, observation: &Space, action: &Space) -> Result<(), String> {
+        let _ = (observation, action);
+        Ok(())
+    }
+}
+
+/// Whether a tabular policy of `num_states` × `num_actions` fits discrete spaces.
+pub(crate) fn check_tabular_spaces(
+    num_states: usize,
+    num_actions: usize,
+    observation: &Space,
+    action: &Space,
+) -> Result<(), String> {
+    match observation {
+        Space::Discrete { n } if *n <= num_states => {}
+        other => {
+            return Err(format!(
+                "the policy covers {num_states} discrete states, the observation space is {other:?}"
+            ));
+        }
+    }
+    match action {
+        Space::Discrete { n } if *n == num_actions => Ok(()),
+        other => Err(format!(
+            "the policy chooses among {num_actions} discrete actions, the action space is {other:?}"
+        )),
+    }
 }

@@ -7,7 +7,7 @@
 use rand::RngExt;
 
 use super::Policy;
-use crate::domains::env::{EnvRng, Point};
+use crate::domains::env::{EnvRng, Point, Space};
 use crate::domains::sample::draw;
 use crate::policy::{PolicySpec, softmax_row};
 
@@ -72,7 +72,9 @@ impl Policy for SoftmaxPolicy {
 
     fn prob(&self, observation: &Point, action: &Point) -> f64 {
         match (observation, action) {
-            (Point::Discrete(s), Point::Discrete(a)) if *s < self.num_states() && *a < self.num_actions => {
+            (Point::Discrete(s), Point::Discrete(a))
+                if *s < self.num_states() && *a < self.num_actions =>
+            {
                 self.row(*s)[*a]
             }
             _ => 0.0,
@@ -90,15 +92,26 @@ impl Policy for SoftmaxPolicy {
     }
 
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) {
-        let s = observation.as_discrete().unwrap_or(0).min(self.num_states() - 1);
+        let s = observation
+            .as_discrete()
+            .unwrap_or(0)
+            .min(self.num_states() - 1);
         *out = Point::Discrete(draw(self.row(s), rng.random::<f64>()));
     }
 
     fn to_spec(&self) -> PolicySpec {
         PolicySpec::Softmax {
-            theta: self.theta.chunks(self.num_actions).map(<[f64]>::to_vec).collect(),
+            theta: self
+                .theta
+                .chunks(self.num_actions)
+                .map(<[f64]>::to_vec)
+                .collect(),
             temperature: self.temperature,
         }
+    }
+
+    fn check_spaces(&self, observation: &Space, action: &Space) -> Result<(), String> {
+        super::check_tabular_spaces(self.num_states(), self.num_actions, observation, action)
     }
 }
 
@@ -125,7 +138,11 @@ mod tests {
             let lp_down = p.log_prob(&s, &a);
             p.set_params(&theta);
             let numeric = (lp_up - lp_down) / (2.0 * h);
-            assert!((numeric - grad[k]).abs() < 1e-7, "θ[{k}]: {numeric} vs {}", grad[k]);
+            assert!(
+                (numeric - grad[k]).abs() < 1e-7,
+                "θ[{k}]: {numeric} vs {}",
+                grad[k]
+            );
         }
     }
 

@@ -3,7 +3,7 @@
 use rand::RngExt;
 
 use super::Policy;
-use crate::domains::env::{EnvRng, Point};
+use crate::domains::env::{EnvRng, Point, Space};
 use crate::domains::sample::draw;
 use crate::policy::{PolicySpec, TabularPolicy};
 
@@ -20,7 +20,9 @@ impl Policy for TabularPolicy {
 
     fn prob(&self, observation: &Point, action: &Point) -> f64 {
         match (observation, action) {
-            (Point::Discrete(s), Point::Discrete(a)) if *s < self.num_states() && *a < self.num_actions() => {
+            (Point::Discrete(s), Point::Discrete(a))
+                if *s < self.num_states() && *a < self.num_actions() =>
+            {
                 TabularPolicy::prob(self, *s, *a)
             }
             _ => 0.0,
@@ -30,11 +32,18 @@ impl Policy for TabularPolicy {
     fn grad_log_prob(&self, _observation: &Point, _action: &Point, _grad: &mut [f64]) {}
 
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) {
-        let s = observation.as_discrete().unwrap_or(0).min(self.num_states() - 1);
+        let s = observation
+            .as_discrete()
+            .unwrap_or(0)
+            .min(self.num_states() - 1);
         *out = Point::Discrete(draw(self.row(s), rng.random::<f64>()));
     }
 
     fn to_spec(&self) -> PolicySpec {
         TabularPolicy::to_spec(self)
+    }
+
+    fn check_spaces(&self, observation: &Space, action: &Space) -> Result<(), String> {
+        super::check_tabular_spaces(self.num_states(), self.num_actions(), observation, action)
     }
 }

@@ -1,0 +1,68 @@
+//! Episodes of a policy in an environment: the unit both policy-search methods consume.
+
+use rayon::prelude::*;
+
+use crate::domains::env::{Environment, Point};
+use crate::domains::sample::{episode_rng, run_episode};
+use crate::policies::Policy;
+
+/// One episode: observations, actions and rewards of its steps.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Episode {
+    /// S_t.
+    pub observations: Vec<Point>,
+    /// A_t.
+    pub actions: Vec<Point>,
+    /// R_t.
+    pub rewards: Vec<f64>,
+}
+
+impl Episode {
+    /// g(H) = Σ_t γ^t R_t.
+    pub fn discounted_return(&self, gamma: f64) -> f64 {
+        crate::estimators::discounted_sum(&self.rewards, gamma)
+    }
+}
+
+/// Runs `policy` for one episode of at most `horizon` steps on the stream of `episode` under
+/// `seed`.
+pub fn rollout<E: Environment>(
+    env: &E,
+    policy: &dyn Policy,
+    horizon: usize,
+    seed: u64,
+    episode: u64,
+) -> Episode {
+    let info = env.info();
+    let mut rng = episode_rng(seed, episode);
+    let mut out = Episode::default();
+    let (mut obs, mut action) = (info.observation.point(), info.action.point());
+    run_episode(
+        env,
+        policy,
+        horizon,
+        &mut rng,
+        (&mut obs, &mut action),
+        |obs, action, tr| {
+            out.observations.push(obs.clone());
+            out.actions.push(action.clone());
+            out.rewards.push(tr.reward);
+        },
+    );
+    out
+}
+
+/// Episodes `first..first + count` of `policy`, in parallel, in episode order.
+pub fn rollouts<E: Environment>(
+    env: &E,
+    policy: &dyn Policy,
+    horizon: usize,
+    seed: u64,
+    first: u64,
+    count: u64,
+) -> Vec<Episode> {
+    (first..first + count)
+        .into_par_iter()
+        .map(|e| rollout(env, policy, horizon, seed, e))
+        .collect()
+}

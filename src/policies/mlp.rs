@@ -1,0 +1,489 @@
+//! A small multi-layer perceptron on plain slices: hidden layers with a tanh (or ReLU)
+//! activation and a linear output, forward pass and backpropagation of a gradient at the output
+//! to the parameters.
+//!
+//! The policies of Sections 4.5, 5.5.2.4 and 6.5 are networks of this kind (2 × 32 and 2 × 64
+//! tanh units, Appendices A and D); zero hidden layers is a linear map with a bias.
+//!
+//! # Formula
+//! With sizes n_0 (input), n_1 … n_{L−1} (hidden), n_L (output), layer l maps
+//! h_{l−1} ∈ ℝ^{n_{l−1}} to z_l = W_l h_{l−1} + b_l, h_l = f(z_l) for l < L and y = z_L, with
+//! h_0 = x. Given g = ∂J/∂y: δ_L = g, ∂J/∂W_l = δ_l h_{l−1}ᵀ, ∂J/∂b_l = δ_l and
+//! δ_{l−1} = (W_lᵀ δ_l) ⊙ f′(z_{l−1}), where f′ = 1 − h² for tanh and 𝟙(h > 0) for ReLU.
+//! θ is, layer after layer, W_l row-major (`[i * n_{l−1} + j]` = W_l(i, j)) then b_l.
+//! Glorot (Xavier) uniform initialisation: W_l(i, j) ~ U(−r, r), r = √(6 / (n_{l−1} + n_l)),
+//! b_l = 0.
+//!
+//! # Example
+//! ```
+//! use ripe::policies::mlp::{Activation, Mlp};
+//!
+//! // One tanh unit: y = 2 tanh(0.5 x) + 1 at x = 0 gives 1.
+//! let net = Mlp::new(&[1, 1, 1], Activation::Tanh, vec![0.5, 0.0, 2.0, 1.0])?;
+//! let mut y = [0.0];
+//! net.forward(&[0.0], &mut y);
+//! assert_eq!(y, [1.0]);
+//! # Ok::<(), String>(())
+//! ```
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::features::dot;
+use super::scratch::with_scratch;
+use crate::domains::env::EnvRng;
+
+/// The most parameters a network may have (a guard against sizes that would exhaust memory).
+pub const MAX_PARAMS: usize = 1 << 26;
+
+/// The nonlinearity of the hidden layers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// tanh, the default (OpenAI Baselines' and rllab's policies).
+    #[default]
+    Tanh,
+    /// max(0, x) (the behavior-policy networks of Appendix D's RIS experiments).
+    Relu,
+}
+
+impl Activation {
+    #[inline]
+    fn apply(self, x: &mut [f64]) {
+        match self {
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = fast_tanh(*v)),
+            Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
+        }
+    }
+
+    /// f′ from the activation's output h.
+    #[inline]
+    fn derivative_from_output(self, h: f64) -> f64 {
+        match self {
+            Activation::Tanh => 1.0 - h * h,
+            Activation::Relu => f64::from(u8::from(h > 0.0)),
+        }
+    }
+}
+
+/// tanh x as 1 − 2 / (e^{2x} + 1): one `exp` instead of libm's `tanh` (about half the time),
+/// within 4e-16 of it in absolute terms; ±1 at ±∞, NaN at NaN.
+#[inline]
+pub fn fast_tanh(x: f64) -> f64 {
+    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+}
+
+/// One layer as written in a policy file: `weights[i][j]` from input j to output i, `bias[i]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerSpec {
+    /// W, one row per output unit.
+    pub weights: Vec<Vec<f64>>,
+    /// b, one per output unit.
+    pub bias: Vec<f64>,
+}
+
+/// A validated network: layer sizes, activation and θ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    sizes: Vec<usize>,
+    activation: Activation,
+    params: Vec<f64>,
+}
+
+impl Mlp {
+    /// The network of layer `sizes` (input, hidden…, output) with parameters `params` in the
+    /// layout of the module docs.
+    ///
+    /// # Errors
+    /// A description of fewer than two sizes, a zero size, too many parameters, a parameter
+    /// count that does not match the sizes, or a non-finite parameter.
+    pub fn new(sizes: &[usize], activation: Activation, params: Vec<f64>) -> Result<Self, String> {
+        let n = Mlp::count_params(sizes)?;
+        if params.len() != n {
+            return Err(format!(
+                "a network of sizes {sizes:?} has {n} parameters, {} were given",
+                params.len()
+            ));
+        }
+        if let Some(i) = params.iter().position(|x| !x.is_finite()) {
+            return Err(format!("parameter {i} = {} is not finite", params[i]));
+        }
+        Ok(Mlp {
+            sizes: sizes.to_vec(),
+            activation,
+            params,
+        })
+    }
+
+    /// The network of layer `sizes` with Glorot-uniform weights drawn from `rng` and zero biases.
+    ///
+    /// # Errors
+    /// As [`Mlp::new`], for the sizes.
+    pub fn glorot(
+        sizes: &[usize],
+        activation: Activation,
+        rng: &mut EnvRng,
+    ) -> Result<Self, String> {
+        let n = Mlp::count_params(sizes)?;
+        let mut params = Vec::with_capacity(n);
+        for w in sizes.windows(2) {
+            let (nin, nout) = (w[0], w[1]);
+            let r = (6.0 / (nin + nout) as f64).sqrt();
+            params.extend((0..nin * nout).map(|_| r * (2.0 * rng.random::<f64>() - 1.0)));
+            params.extend(std::iter::repeat_n(0.0, nout));
+        }
+        Mlp::new(sizes, activation, params)
+    }
+
+    /// The network of `layers` on inputs of length `input_dim`.
+    ///
+    /// # Errors
+    /// A description of no layers, a layer whose rows do not match the previous layer's
+    /// outputs, a bias of another length than its weight rows, or a non-finite parameter.
+    pub fn from_layers(
+        input_dim: usize,
+        activation: Activation,
+        layers: &[LayerSpec],
+    ) -> Result<Self, String> {
+        if layers.is_empty() {
+            return Err("the network has no layers (a linear output layer is needed)".into());
+        }
+        let mut sizes = vec![input_dim];
+        let mut params = Vec::new();
+        for (l, layer) in layers.iter().enumerate() {
+            let nin = sizes[l];
+            if let Some(i) = layer.weights.iter().position(|row| row.len() != nin) {
+                return Err(format!(
+                    "layers[{l}].weights[{i}] has {} entries, the layer's input has {nin}",
+                    layer.weights[i].len()
+                ));
+            }
+            if layer.bias.len() != layer.weights.len() {
+                return Err(format!(
+                    "layers[{l}] has {} weight rows but {} biases",
+                    layer.weights.len(),
+                    layer.bias.len()
+                ));
+            }
+            sizes.push(layer.weights.len());
+            Mlp::count_params(&sizes)?;
+            params.extend(layer.weights.iter().flatten());
+            params.extend_from_slice(&layer.bias);
+        }
+        Mlp::new(&sizes, activation, params)
+    }
+
+    /// The layers as written in a policy file.
+    pub fn to_layers(&self) -> Vec<LayerSpec> {
+        let mut rest = &self.params[..];
+        self.sizes
+            .windows(2)
+            .map(|w| {
+                let (nin, nout) = (w[0], w[1]);
+                let (weights, tail) = rest.split_at(nin * nout);
+                let (bias, tail) = tail.split_at(nout);
+                rest = tail;
+                LayerSpec {
+                    weights: weights.chunks(nin).map(<[f64]>::to_vec).collect(),
+                    bias: bias.to_vec(),
+                }
+            })
+            .collect()
+    }
+
+    fn count_params(sizes: &[usize]) -> Result<usize, String> {
+        if sizes.len() < 2 {
+            return Err(format!(
+                "a network needs an input and an output size, got {sizes:?}"
+            ));
+        }
+        if sizes.contains(&0) {
+            return Err(format!("layer sizes {sizes:?} include 0"));
+        }
+        sizes
+            .windows(2)
+            .try_fold(0usize, |acc, w| {
+                acc.checked_add(w[1].checked_mul(w[0])?.checked_add(w[1])?)
+            })
+            .filter(|&n| n <= MAX_PARAMS)
+            .ok_or_else(|| {
+                format!("a network of sizes {sizes:?} has more than {MAX_PARAMS} parameters")
+            })
+    }
+
+    /// Layer sizes: input, hidden…, output.
+    pub fn sizes(&self) -> &[usize] {
+        &self.sizes
+    }
+
+    /// The sizes of the hidden layers.
+    pub fn hidden(&self) -> &[usize] {
+        &self.sizes[1..self.sizes.len() - 1]
+    }
+
+    /// n_0.
+    pub fn input_dim(&self) -> usize {
+        self.sizes[0]
+    }
+
+    /// n_L.
+    pub fn output_dim(&self) -> usize {
+        self.sizes[self.sizes.len() - 1]
+    }
+
+    /// f.
+    pub fn activation(&self) -> Activation {
+        self.activation
+    }
+
+    /// θ.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+
+    /// Replaces θ (`params.len() == self.params().len()`).
+    pub fn set_params(&mut self, params: &[f64]) {
+        self.params.copy_from_slice(params);
+    }
+
+    /// Length of the activation buffer of [`Mlp::forward_into`]: Σ_l n_l.
+    pub fn activations_len(&self) -> usize {
+        self.sizes.iter().sum()
+    }
+
+    /// Length of the buffer [`Mlp::backward`] works in: 2 max_l n_l.
+    pub fn deltas_len(&self) -> usize {
+        2 * self.sizes.iter().copied().max().unwrap_or(0)
+    }
+
+    /// y = net(x) into `out` (`x.len() == input_dim()`, `out.len() == output_dim()`).
+    pub fn forward(&self, x: &[f64], out: &mut [f64]) {
+        with_scratch(self.activations_len(), |acts| {
+            let y = self.forward_into(x, acts);
+            out.copy_from_slice(y);
+        });
+    }
+
+    /// The forward pass keeping every layer's output in `acts` (`activations_len()` long:
+    /// x, h_1, …, h_{L−1}, y); returns y, the tail of `acts`.
+    pub fn forward_into<'a>(&self, x: &[f64], acts: &'a mut [f64]) -> &'a [f64] {
+        let layers = self.sizes.len() - 1;
+        acts[..self.sizes[0]].copy_from_slice(x);
+        let (mut in_off, mut p_off) = (0, 0);
+        for l in 0..layers {
+            let (nin, nout) = (self.sizes[l], self.sizes[l + 1]);
+            let (before, after) = acts.split_at_mut(in_off + nin);
+            let input = &before[in_off..];
+            let output = &mut after[..nout];
+            let (w, rest) = self.params[p_off..].split_at(nin * nout);
+            for ((o, row), &b) in output
+                .iter_mut()
+                .zip(w.chunks_exact(nin))
+                .zip(&rest[..nout])
+            {
+                *o = b + dot(row, input);
+            }
+            if l + 1 < layers {
+                self.activation.apply(output);
+            }
+            in_off += nin;
+            p_off += nin * nout + nout;
+        }
+        &acts[in_off..in_off + self.output_dim()]
+    }
+
+    /// Backpropagates `grad_output` = ∂J/∂y through the network whose forward pass left `acts`,
+    /// writing ∂J/∂θ into `grad` (`grad.len() == params().len()`); `deltas` is a work buffer of
+    /// `deltas_len()`.
+    pub fn backward(
+        &self,
+        acts: &[f64],
+        grad_output: &[f64],
+        grad: &mut [f64],
+        deltas: &mut [f64],
+    ) {
+        let width = deltas.len() / 2;
+        let (mut cur, mut prev) = deltas.split_at_mut(width);
+        let n_out = self.output_dim();
+        cur[..n_out].copy_from_slice(grad_output);
+        let mut out_off = acts.len() - n_out;
+        let mut p_end = self.params.len();
+        for l in (0..self.sizes.len() - 1).rev() {
+            let (nin, nout) = (self.sizes[l], self.sizes[l + 1]);
+            let in_off = out_off - nin;
+            let input = &acts[in_off..out_off];
+            let p_off = p_end - (nin * nout + nout);
+            let (gw, gb) = grad[p_off..p_end].split_at_mut(nin * nout);
+            let delta = &cur[..nout];
+            for (row, &d) in gw.chunks_exact_mut(nin).zip(delta) {
+                for (g, &h) in row.iter_mut().zip(input) {
+                    *g = d * h;
+                }
+            }
+            gb.copy_from_slice(delta);
+            if l > 0 {
+                // δ_{l−1} = (W_lᵀ δ_l) ⊙ f′.
+                let w = &self.params[p_off..p_off + nin * nout];
+                let back = &mut prev[..nin];
+                back.fill(0.0);
+                for (row, &d) in w.chunks_exact(nin).zip(delta) {
+                    for (b, &wij) in back.iter_mut().zip(row) {
+                        *b += wij * d;
+                    }
+                }
+                for (b, &h) in back.iter_mut().zip(input) {
+                    *b *= self.activation.derivative_from_output(h);
+                }
+                std::mem::swap(&mut cur, &mut prev);
+            }
+            out_off = in_off;
+            p_end = p_off;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+
+    use super::*;
+    use crate::policies::test_support::random_vec;
+
+    /// J(θ) = c·net_θ(x): its gradient by backprop against central differences.
+    fn check_backprop(net: &mut Mlp, x: &[f64], c: &[f64]) {
+        let j = |net: &Mlp| {
+            let mut y = vec![0.0; net.output_dim()];
+            net.forward(x, &mut y);
+            dot(&y, c)
+        };
+        let mut acts = vec![0.0; net.activations_len()];
+        let mut deltas = vec![0.0; net.deltas_len()];
+        let mut grad = vec![0.0; net.params().len()];
+        net.forward_into(x, &mut acts);
+        net.backward(&acts, c, &mut grad, &mut deltas);
+        let theta = net.params().to_vec();
+        let h = 1e-6;
+        for k in 0..theta.len() {
+            let mut t = theta.clone();
+            t[k] = theta[k] + h;
+            net.set_params(&t);
+            let up = j(net);
+            t[k] = theta[k] - h;
+            net.set_params(&t);
+            let down = j(net);
+            let numeric = (up - down) / (2.0 * h);
+            assert!(
+                (numeric - grad[k]).abs() < 1e-8 * (1.0 + grad[k].abs()),
+                "θ[{k}]: {numeric} vs {}",
+                grad[k]
+            );
+        }
+        net.set_params(&theta);
+    }
+
+    #[test]
+    fn backprop_matches_finite_differences() {
+        let mut rng = EnvRng::seed_from_u64(21);
+        for (sizes, activation) in [
+            (vec![3, 2], Activation::Tanh),
+            (vec![3, 5, 2], Activation::Tanh),
+            (vec![4, 6, 5, 3], Activation::Tanh),
+            (vec![2, 4, 4, 1], Activation::Relu),
+        ] {
+            let mut net = Mlp::glorot(&sizes, activation, &mut rng).unwrap();
+            // Nonzero biases too.
+            let theta = random_vec(&mut rng, net.params().len(), 0.8);
+            net.set_params(&theta);
+            let x = random_vec(&mut rng, sizes[0], 1.0);
+            let c = random_vec(&mut rng, *sizes.last().unwrap(), 1.0);
+            check_backprop(&mut net, &x, &c);
+        }
+    }
+
+    #[test]
+    fn fast_tanh_is_tanh() {
+        let worst = (-400_000..=400_000)
+            .map(|i| f64::from(i) * 5e-5)
+            .map(|x| (fast_tanh(x) - x.tanh()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 4e-16, "{worst:e}");
+        assert_eq!(fast_tanh(1e6), 1.0);
+        assert_eq!(fast_tanh(-1e6), -1.0);
+        assert_eq!(fast_tanh(f64::INFINITY), 1.0);
+        assert!(fast_tanh(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn forward_matches_hand_computation() {
+        // 2 → 2 tanh → 1: h = tanh(W_1 x + b_1), y = W_2 h + b_2.
+        // W_1 = [[1, −1], [0.5, 0]], b_1 = [0, 0.25], W_2 = [[2, −3]], b_2 = [0.5]; x = (1, 2):
+        // h = (tanh(−1), tanh(0.75)), y = 2 tanh(−1) − 3 tanh(0.75) + 0.5.
+        let net = Mlp::new(
+            &[2, 2, 1],
+            Activation::Tanh,
+            vec![1.0, -1.0, 0.5, 0.0, 0.0, 0.25, 2.0, -3.0, 0.5],
+        )
+        .unwrap();
+        let mut y = [0.0];
+        net.forward(&[1.0, 2.0], &mut y);
+        let expected = 2.0 * (-1f64).tanh() - 3.0 * 0.75f64.tanh() + 0.5;
+        assert!((y[0] - expected).abs() < 4e-15);
+        let relu = Mlp::new(&[2, 2, 1], Activation::Relu, net.params().to_vec()).unwrap();
+        relu.forward(&[1.0, 2.0], &mut y);
+        // h = (max(0, −1), max(0, 0.75)) = (0, 0.75): y = −2.25 + 0.5.
+        assert!((y[0] + 1.75).abs() < 1e-15);
+    }
+
+    #[test]
+    fn glorot_is_seeded_and_bounded() {
+        let a = Mlp::glorot(
+            &[11, 64, 64, 3],
+            Activation::Tanh,
+            &mut EnvRng::seed_from_u64(5),
+        )
+        .unwrap();
+        let b = Mlp::glorot(
+            &[11, 64, 64, 3],
+            Activation::Tanh,
+            &mut EnvRng::seed_from_u64(5),
+        )
+        .unwrap();
+        let c = Mlp::glorot(
+            &[11, 64, 64, 3],
+            Activation::Tanh,
+            &mut EnvRng::seed_from_u64(6),
+        )
+        .unwrap();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert_eq!(a.params().len(), 11 * 64 + 64 + 64 * 64 + 64 + 64 * 3 + 3);
+        let layers = a.to_layers();
+        let r = (6.0f64 / (11.0 + 64.0)).sqrt();
+        assert!(layers[0].weights.iter().flatten().all(|w| w.abs() <= r));
+        // Uniform on (−r, r): variance r²/3.
+        let w: Vec<f64> = layers[1].weights.iter().flatten().copied().collect();
+        let var = w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64;
+        let r1 = (6.0f64 / 128.0).sqrt();
+        assert!((var - r1 * r1 / 3.0).abs() < 0.05 * r1 * r1, "{var}");
+        assert!(layers.iter().all(|l| l.bias.iter().all(|&b| b == 0.0)));
+        assert_eq!(a.hidden(), &[64, 64]);
+    }
+
+    #[test]
+    fn layers_round_trip_and_are_checked() {
+        let net = Mlp::glorot(&[3, 4, 2], Activation::Tanh, &mut EnvRng::seed_from_u64(1)).unwrap();
+        let back = Mlp::from_layers(3, Activation::Tanh, &net.to_layers()).unwrap();
+        assert_eq!(back, net);
+        let mut bad = net.to_layers();
+        bad[1].bias.pop();
+        assert!(Mlp::from_layers(3, Activation::Tanh, &bad).is_err());
+        assert!(Mlp::from_layers(2, Activation::Tanh, &net.to_layers()).is_err());
+        assert!(Mlp::from_layers(3, Activation::Tanh, &[]).is_err());
+        assert!(Mlp::new(&[3], Activation::Tanh, vec![]).is_err());
+        assert!(Mlp::new(&[3, 0, 1], Activation::Tanh, vec![]).is_err());
+        assert!(Mlp::new(&[1, 1], Activation::Tanh, vec![0.0]).is_err());
+        assert!(Mlp::new(&[1, 1], Activation::Tanh, vec![0.0, f64::NAN]).is_err());
+        assert!(Mlp::new(&[1 << 20, 1 << 20], Activation::Tanh, vec![]).is_err());
+    }
+}
