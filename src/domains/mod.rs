@@ -1,7 +1,7 @@
 //! Domains that generate logs with known ground truth: the environments and policies of the
 //! dissertation's experiments.
 //!
-//! - [`env`]: the environment interface and exact values of tabular MDPs.
+//! - [`env`](mod@env): the environment interface and exact values of tabular MDPs.
 //! - [`gridworld`]: the configurable grid world: `gridworld` (Appendix F.1.1), `gridworld-pg`
 //!   (Section 6.4.1.1), `gridworld-stochastic` (Section 3.5.3), `gridworld-rare` (Section 3.5.4).
 //! - [`singlepath`]: the SinglePath MDP (Figure 5.3, Appendix F.3.1).

@@ -6,7 +6,7 @@
 //! Undefined (`None`) when every weight at t = 0 is zero.
 //!
 //! # Example
-//! Episode 1: ρ = [1, 2], R = [1, 1]; episode 2: ρ = [1], R = [3]. t = 0: (1 + 3)/2 = 2;
+//! Episode 1: ρ = (1, 2), R = (1, 1); episode 2: ρ = (1), R = (3). t = 0: (1 + 3)/2 = 2;
 //! t = 1: (2·1)/(2 + 1) = 2/3 (episode 2's frozen weight 1 counts). PDWIS = 8/3.
 //! ```
 //! use ripe::estimators::pdwis::Pdwis;

@@ -6,7 +6,7 @@
 //! episode keeps its last weight and adds δ = 0).
 //!
 //! # Example
-//! Two one-step episodes, v̂(S_0) = 1 and 3, ρ = [1] and [3], δ = [2] and [−2]:
+//! Two one-step episodes, v̂(S_0) = 1 and 3, ρ = 1 and 3, δ = 2 and −2:
 //! (1·2 + 3·(−2)) / 4 + 2 = 1.
 //! ```
 //! use ripe::estimators::wdr::Wdr;

@@ -4,8 +4,8 @@
 //! - [`metadata`]: the `ripe.*` key-value metadata.
 //! - [`source`]: opening files, folders and globs as one log.
 //! - [`steps`]: decoded columns and [`Episodes`], the unit kernels consume.
-//! - [`scan`]: the parallel streaming scan over complete episodes.
-//! - [`write`]: Parquet and Arrow IPC output, written atomically.
+//! - [`scan`](mod@scan): the parallel streaming scan over complete episodes.
+//! - [`write`](mod@write): Parquet and Arrow IPC output, written atomically.
 
 mod decode;
 pub mod metadata;
