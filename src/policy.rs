@@ -36,6 +36,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::policies::controller::{Controller, GaussianControllerPolicy};
 use crate::error::{Error, Location, Result};
 use crate::policies::Policy;
 use crate::policies::features::{FeatureMap, FeatureSpec};
@@ -90,6 +91,13 @@ pub enum PolicySpec {
         /// Whether λ is a learned parameter; true unless stated.
         #[serde(default = "yes")]
         learn_std: bool,
+    },
+    /// Gaussian around a hand-coded controller π_d(s), e.g. the cliff world's.
+    GaussianController {
+        /// Which controller.
+        controller: Controller,
+        /// λ_j = ln σ_j, one per action coordinate.
+        log_std: Vec<f64>,
     },
     /// Gaussian over real action vectors with a neural-network mean.
     GaussianMlp {
@@ -296,6 +304,7 @@ impl PolicySpec {
             PolicySpec::LinearSoftmax { .. } => "linear_softmax",
             PolicySpec::GaussianLinear { .. } => "gaussian_linear",
             PolicySpec::GaussianMlp { .. } => "gaussian_mlp",
+            PolicySpec::GaussianController { .. } => "gaussian_controller",
         }
     }
 
@@ -308,6 +317,9 @@ impl PolicySpec {
     pub fn to_policy(&self) -> std::result::Result<Box<dyn Policy>, String> {
         Ok(match self {
             PolicySpec::Tabular { .. } => Box::new(self.to_table()?),
+            PolicySpec::GaussianController { controller, log_std } => {
+                Box::new(GaussianControllerPolicy::new(*controller, log_std)?)
+            }
             PolicySpec::Softmax { theta, temperature } => {
                 Box::new(SoftmaxPolicy::new(theta, *temperature)?)
             }
@@ -559,6 +571,8 @@ mod tests {
             p.set_params(&random_vec(rng, p.num_params(), 0.8));
             out.push((Box::new(p), vectors(rng, 4)));
         }
+        let p = GaussianControllerPolicy::new(Controller::CliffWorld, &random_vec(rng, 2, 0.5)).unwrap();
+        out.push((Box::new(p), vectors(rng, 4)));
         out
     }
 
@@ -577,8 +591,8 @@ mod tests {
             spec.save(&path).unwrap();
             let q = load_policy(&path).unwrap();
             assert_eq!(q.to_spec(), back);
-            // serde_json without its `float_roundtrip` feature may read a shortest-repr f64 back
-            // one ulp off, so parameters agree to 2 ulp and probabilities to 1e-13 relative.
+            // With serde_json's `float_roundtrip` the parameters come back exactly; the bound
+            // stays loose so a reader without it would still pass.
             assert_eq!(q.num_params(), p.num_params());
             for (x, y) in p.params().iter().zip(q.params()) {
                 assert!(
@@ -607,7 +621,8 @@ mod tests {
                 "gaussian_linear",
                 "gaussian_linear",
                 "gaussian_mlp",
-                "gaussian_mlp"
+                "gaussian_mlp",
+                "gaussian_controller"
             ]
         );
     }
@@ -810,7 +825,8 @@ mod tests {
                 "softmax",
                 "linear_softmax",
                 "gaussian_linear",
-                "gaussian_mlp"
+                "gaussian_mlp",
+                "gaussian_controller"
             ]
         );
     }

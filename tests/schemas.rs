@@ -114,7 +114,8 @@ fn bundled_policy_files_are_valid_and_of_documented_kinds() {
             "softmax",
             "linear_softmax",
             "gaussian_linear",
-            "gaussian_mlp"
+            "gaussian_mlp",
+            "gaussian_controller"
         ]
     );
     let mut seen = 0;

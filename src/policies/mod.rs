@@ -17,6 +17,7 @@
 //! anything outside their table). [`Policy::check_spaces`] catches all of these before any data
 //! is generated.
 
+pub mod controller;
 pub mod features;
 pub mod gaussian;
 pub mod gaussian_mlp;
