@@ -1,44 +1,69 @@
-//! `ripe generate DOMAIN -o OUT`: a log with its policies and exact v(π_e).
+//! `ripe generate DOMAIN -o OUT`: a log with its policies and the truth of v(π_e);
+//! `ripe generate --list`: the domains with their defaults.
 
+use std::io::Write;
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
-use ripe::domains::generate::{GridworldOptions, generate_gridworld};
+use anyhow::Context;
+use clap::Args;
+use ripe::domains::catalog::{self, Domain, DomainOptions, PolicyOverrides};
+use ripe::domains::generate::GenerateOptions;
 use ripe::io::write::{Codec, WriteOptions};
-
-/// The domains `ripe generate` knows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Domain {
-    /// The 4×4 grid world of Appendix F.1.1 (L = 100, γ = 1).
-    Gridworld,
-}
+use ripe::policy::load_policy;
 
 /// Arguments of `ripe generate`.
 #[derive(Debug, Args)]
+#[command(after_help = "Domains: gridworld, gridworld-pg, gridworld-stochastic, gridworld-rare, singlepath, \
+mountain-car, lds, cliff-world, cartpole, cartpole-swingup, acrobot. `ripe generate --list` shows each with its \
+source in the dissertation, spaces, horizon, discount and constants.")]
 pub struct GenerateArgs {
     /// The domain.
-    #[arg(value_enum)]
-    pub domain: Domain,
+    #[arg(value_enum, required_unless_present = "list")]
+    pub domain: Option<Domain>,
+
+    /// List the domains with their defaults and exit.
+    #[arg(long)]
+    pub list: bool,
 
     /// Episodes to sample.
     #[arg(long, default_value_t = 1000, value_name = "N")]
     pub episodes: u64,
 
-    /// Probability that a move slips to a perpendicular direction.
-    #[arg(long, default_value_t = 0.0, value_name = "P")]
-    pub slip: f64,
-
     /// Random seed: the same seed gives the same file, whatever the thread count.
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
 
-    /// Softmax preference of π_e for the moves toward the goal.
-    #[arg(long, default_value_t = 1.0, value_name = "THETA")]
-    pub eval_strength: f64,
+    /// gridworld: probability that a move slips to a perpendicular direction.
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub slip: f64,
 
-    /// Softmax preference of π_b (the logging policy) for the moves toward the goal.
-    #[arg(long, default_value_t = 0.5, value_name = "THETA")]
-    pub behavior_strength: f64,
+    /// gridworld-rare: π_e's probability of the rewarding UP in the initial state.
+    #[arg(long, default_value_t = 0.05, value_name = "P")]
+    pub p: f64,
+
+    /// cartpole: the horizon L (default 25, Section 4.4.1).
+    #[arg(long, value_name = "L")]
+    pub horizon: Option<usize>,
+
+    /// Grid worlds: softmax preference of π_e for the moves toward the goal.
+    #[arg(long, value_name = "THETA")]
+    pub eval_strength: Option<f64>,
+
+    /// Grid worlds: softmax preference of π_b (the logging policy) for the moves toward the goal.
+    #[arg(long, value_name = "THETA")]
+    pub behavior_strength: Option<f64>,
+
+    /// π_b as a policy file instead of the domain's default.
+    #[arg(long, value_name = "FILE")]
+    pub behavior: Option<PathBuf>,
+
+    /// π_e as a policy file instead of the domain's default.
+    #[arg(long, value_name = "FILE")]
+    pub eval: Option<PathBuf>,
+
+    /// Monte Carlo rollouts for the truth of v(π_e) where it is not exact.
+    #[arg(long, default_value_t = 100_000, value_name = "N")]
+    pub truth_episodes: u64,
 
     /// Leave out the eval_prob column (π_e is then only in the policy file).
     #[arg(long)]
@@ -53,30 +78,45 @@ pub struct GenerateArgs {
     pub row_group_size: usize,
 
     /// Output Parquet file; the policies are written beside it.
-    #[arg(short, long, value_name = "OUT")]
-    pub output: PathBuf,
+    #[arg(short, long, value_name = "OUT", required_unless_present = "list")]
+    pub output: Option<PathBuf>,
+}
+
+impl GenerateArgs {
+    /// The domain options these arguments set.
+    pub fn domain_options(&self) -> DomainOptions {
+        DomainOptions {
+            slip: self.slip,
+            p: self.p,
+            horizon: self.horizon,
+            strengths: (self.behavior_strength, self.eval_strength),
+            ..DomainOptions::default()
+        }
+    }
 }
 
 /// Runs `ripe generate`.
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
-    let summary = match args.domain {
-        Domain::Gridworld => {
-            let options = GridworldOptions {
-                episodes: args.episodes,
-                slip: args.slip,
-                seed: args.seed,
-                eval_strength: args.eval_strength,
-                behavior_strength: args.behavior_strength,
-                eval_prob_column: !args.no_eval_prob,
-                write: WriteOptions {
-                    codec: args.compression,
-                    row_group_size: args.row_group_size,
-                    metadata: Vec::new(),
-                },
-            };
-            generate_gridworld(&options, &args.output)?
-        }
+    if args.list {
+        return list();
+    }
+    let (Some(domain), Some(output)) = (args.domain, args.output.as_ref()) else {
+        anyhow::bail!(ripe::Error::usage("a domain and -o OUT are required"));
     };
+    let load = |p: &Option<PathBuf>, flag: &str| {
+        p.as_ref()
+            .map(|p| load_policy(p).with_context(|| format!("reading {flag} {}", p.display())))
+            .transpose()
+    };
+    let overrides = PolicyOverrides { behavior: load(&args.behavior, "--behavior")?, eval: load(&args.eval, "--eval")? };
+    let options = GenerateOptions {
+        episodes: args.episodes,
+        seed: args.seed,
+        horizon: None,
+        eval_prob_column: !args.no_eval_prob,
+        write: WriteOptions { codec: args.compression, row_group_size: args.row_group_size, metadata: Vec::new() },
+    };
+    let summary = catalog::generate_domain(domain, &args.domain_options(), overrides, args.truth_episodes, &options, output)?;
     println!(
         "wrote {} episodes ({} steps) to {}\npolicies: {} (behavior), {} (evaluation)\nv(pi_e) = {}{}; v(pi_b) = {}",
         summary.episodes,
@@ -85,14 +125,36 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         summary.behavior_policy.display(),
         summary.eval_policy.display(),
         summary.true_value,
-        summary
-            .true_value_se
-            .map(|se| format!(" ± {se}"))
-            .unwrap_or_else(|| " exactly".into()),
-        summary
-            .behavior_value
-            .map(|v| v.to_string())
-            .unwrap_or_else(|| "unknown".into())
+        summary.true_value_se.map(|se| format!(" ± {se} (Monte Carlo)")).unwrap_or_else(|| " exactly".into()),
+        summary.behavior_value.map(|v| v.to_string()).unwrap_or_else(|| "not computed".into())
     );
     Ok(())
+}
+
+fn list() -> anyhow::Result<()> {
+    let mut out = String::new();
+    for d in catalog::list()? {
+        out += &format!(
+            "{:<22}{}\n  L = {}, gamma = {}, observations {}, actions {}, truth {}\n",
+            d.name,
+            d.source,
+            d.info.horizon,
+            d.info.gamma,
+            space(&d.info.observation),
+            space(&d.info.action),
+            if d.exact_truth { "exact (dynamic programming)" } else { "Monte Carlo" }
+        );
+        for (k, v) in &d.info.constants {
+            out += &format!("  {k}: {v}\n");
+        }
+    }
+    std::io::stdout().lock().write_all(out.as_bytes())?;
+    Ok(())
+}
+
+fn space(s: &ripe::domains::env::Space) -> String {
+    match s {
+        ripe::domains::env::Space::Discrete { n } => format!("{n} discrete"),
+        ripe::domains::env::Space::Box { low, .. } => format!("{}-D real", low.len()),
+    }
 }

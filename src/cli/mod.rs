@@ -4,6 +4,7 @@
 pub mod estimate;
 pub mod generate;
 pub mod inspect;
+pub mod truth;
 pub mod weights;
 
 use std::path::PathBuf;
@@ -34,8 +35,10 @@ pub enum Command {
     Weights(weights::WeightsArgs),
     /// Summarise a log: schema, episodes, lengths, rewards, states, actions, probabilities.
     Inspect(inspect::InspectArgs),
-    /// Generate a log from one of the dissertation's domains, with its exact v(π_e).
+    /// Generate a log from one of the dissertation's domains, with the truth of v(π_e).
     Generate(generate::GenerateArgs),
+    /// The true v(π) of a policy in a domain: exact, or Monte Carlo with its standard error.
+    Truth(truth::TruthArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -97,6 +100,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Weights(args) => weights::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Generate(args) => generate::run(args),
+        Command::Truth(args) => truth::run(args),
     }
 }
 

@@ -170,7 +170,7 @@ pub trait TabularMdp {
 /// v(π) = Σ_s d_0(s) v(s, 0) by finite-horizon dynamic programming over t = L−1 … 0, with
 /// v(·, L) = 0 and no future after a terminal outcome (Section 2.1).
 pub fn exact_value(
-    mdp: &impl TabularMdp,
+    mdp: &(impl TabularMdp + ?Sized),
     policy: &TabularPolicy,
     gamma: f64,
     horizon: usize,

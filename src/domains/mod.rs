@@ -19,6 +19,7 @@
 pub mod acrobot;
 pub mod cartpole;
 pub mod cartpole_swingup;
+pub mod catalog;
 pub mod cliff_world;
 pub mod continuous;
 pub mod env;
