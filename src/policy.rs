@@ -36,9 +36,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::policies::controller::{Controller, GaussianControllerPolicy};
 use crate::error::{Error, Location, Result};
 use crate::policies::Policy;
+use crate::policies::controller::{Controller, GaussianControllerPolicy};
 use crate::policies::features::{FeatureMap, FeatureSpec};
 use crate::policies::gaussian::GaussianLinearPolicy;
 use crate::policies::gaussian_mlp::GaussianMlpPolicy;
@@ -317,9 +317,10 @@ impl PolicySpec {
     pub fn to_policy(&self) -> std::result::Result<Box<dyn Policy>, String> {
         Ok(match self {
             PolicySpec::Tabular { .. } => Box::new(self.to_table()?),
-            PolicySpec::GaussianController { controller, log_std } => {
-                Box::new(GaussianControllerPolicy::new(*controller, log_std)?)
-            }
+            PolicySpec::GaussianController {
+                controller,
+                log_std,
+            } => Box::new(GaussianControllerPolicy::new(*controller, log_std)?),
             PolicySpec::Softmax { theta, temperature } => {
                 Box::new(SoftmaxPolicy::new(theta, *temperature)?)
             }
@@ -571,7 +572,8 @@ mod tests {
             p.set_params(&random_vec(rng, p.num_params(), 0.8));
             out.push((Box::new(p), vectors(rng, 4)));
         }
-        let p = GaussianControllerPolicy::new(Controller::CliffWorld, &random_vec(rng, 2, 0.5)).unwrap();
+        let p = GaussianControllerPolicy::new(Controller::CliffWorld, &random_vec(rng, 2, 0.5))
+            .unwrap();
         out.push((Box::new(p), vectors(rng, 4)));
         out
     }

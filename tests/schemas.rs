@@ -118,20 +118,32 @@ fn bundled_policy_files_are_valid_and_of_documented_kinds() {
             "gaussian_controller"
         ]
     );
+    // Every policy file shipped in sample_data/ and sample_data/policies/ loads and is of a
+    // documented kind; the grid world's are 16-state tables.
     let mut seen = 0;
-    for entry in std::fs::read_dir(root().join("sample_data")).unwrap() {
-        let path = entry.unwrap().path();
-        if path.to_string_lossy().ends_with("_policy.json") {
-            let (spec, table) = PolicySpec::load(&path).unwrap();
-            let value = serde_json::to_value(&spec).unwrap();
-            assert!(
-                kinds.contains(&value["kind"].as_str().unwrap()),
-                "{}",
-                path.display()
-            );
-            assert_eq!(table.num_states(), 16);
-            seen += 1;
+    for folder in ["sample_data", "sample_data/policies"] {
+        for entry in std::fs::read_dir(root().join(folder)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|x| x == "json") {
+                let spec = PolicySpec::read(&path).unwrap();
+                assert!(kinds.contains(&spec.kind()), "{}", path.display());
+                spec.to_policy()
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                if path
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with("gridworld."))
+                {
+                    assert_eq!(
+                        PolicySpec::load(&path).unwrap().1.num_states(),
+                        16,
+                        "{}",
+                        path.display()
+                    );
+                }
+                seen += 1;
+            }
         }
     }
-    assert_eq!(seen, 4, "sample_data holds two logs with two policies each");
+    // Two grid-world logs and ten more domains' logs, two policies each; 24 library files.
+    assert_eq!(seen, 2 * 12 + 24);
 }

@@ -13,9 +13,11 @@ use ripe::policy::load_policy;
 
 /// Arguments of `ripe generate`.
 #[derive(Debug, Args)]
-#[command(after_help = "Domains: gridworld, gridworld-pg, gridworld-stochastic, gridworld-rare, singlepath, \
+#[command(
+    after_help = "Domains: gridworld, gridworld-pg, gridworld-stochastic, gridworld-rare, singlepath, \
 mountain-car, lds, cliff-world, cartpole, cartpole-swingup, acrobot. `ripe generate --list` shows each with its \
-source in the dissertation, spaces, horizon, discount and constants.")]
+source in the dissertation, spaces, horizon, discount and constants."
+)]
 pub struct GenerateArgs {
     /// The domain.
     #[arg(value_enum, required_unless_present = "list")]
@@ -108,15 +110,29 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             .map(|p| load_policy(p).with_context(|| format!("reading {flag} {}", p.display())))
             .transpose()
     };
-    let overrides = PolicyOverrides { behavior: load(&args.behavior, "--behavior")?, eval: load(&args.eval, "--eval")? };
+    let overrides = PolicyOverrides {
+        behavior: load(&args.behavior, "--behavior")?,
+        eval: load(&args.eval, "--eval")?,
+    };
     let options = GenerateOptions {
         episodes: args.episodes,
         seed: args.seed,
         horizon: None,
         eval_prob_column: !args.no_eval_prob,
-        write: WriteOptions { codec: args.compression, row_group_size: args.row_group_size, metadata: Vec::new() },
+        write: WriteOptions {
+            codec: args.compression,
+            row_group_size: args.row_group_size,
+            metadata: Vec::new(),
+        },
     };
-    let summary = catalog::generate_domain(domain, &args.domain_options(), overrides, args.truth_episodes, &options, output)?;
+    let summary = catalog::generate_domain(
+        domain,
+        &args.domain_options(),
+        overrides,
+        args.truth_episodes,
+        &options,
+        output,
+    )?;
     println!(
         "wrote {} episodes ({} steps) to {}\npolicies: {} (behavior), {} (evaluation)\nv(pi_e) = {}{}; v(pi_b) = {}",
         summary.episodes,
@@ -125,8 +141,14 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         summary.behavior_policy.display(),
         summary.eval_policy.display(),
         summary.true_value,
-        summary.true_value_se.map(|se| format!(" ± {se} (Monte Carlo)")).unwrap_or_else(|| " exactly".into()),
-        summary.behavior_value.map(|v| v.to_string()).unwrap_or_else(|| "not computed".into())
+        summary
+            .true_value_se
+            .map(|se| format!(" ± {se} (Monte Carlo)"))
+            .unwrap_or_else(|| " exactly".into()),
+        summary
+            .behavior_value
+            .map(|v| v.to_string())
+            .unwrap_or_else(|| "not computed".into())
     );
     Ok(())
 }
@@ -142,7 +164,11 @@ fn list() -> anyhow::Result<()> {
             d.info.gamma,
             space(&d.info.observation),
             space(&d.info.action),
-            if d.exact_truth { "exact (dynamic programming)" } else { "Monte Carlo" }
+            if d.exact_truth {
+                "exact (dynamic programming)"
+            } else {
+                "Monte Carlo"
+            }
         );
         for (k, v) in &d.info.constants {
             out += &format!("  {k}: {v}\n");

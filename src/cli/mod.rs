@@ -4,6 +4,7 @@
 pub mod estimate;
 pub mod generate;
 pub mod inspect;
+pub mod policies;
 pub mod truth;
 pub mod weights;
 
@@ -39,6 +40,8 @@ pub enum Command {
     Generate(generate::GenerateArgs),
     /// The true v(π) of a policy in a domain: exact, or Monte Carlo with its standard error.
     Truth(truth::TruthArgs),
+    /// Write every domain's default policies, and the grid world's π1 and π2, with recipes.
+    Policies(policies::PoliciesArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -101,6 +104,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Generate(args) => generate::run(args),
         Command::Truth(args) => truth::run(args),
+        Command::Policies(args) => policies::run(args),
     }
 }
 

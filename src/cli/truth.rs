@@ -43,9 +43,20 @@ pub struct TruthArgs {
 
 /// Runs `ripe truth`.
 pub fn run(args: TruthArgs) -> anyhow::Result<()> {
-    let policy = load_policy(&args.policy).with_context(|| format!("reading --policy {}", args.policy.display()))?;
-    let options = DomainOptions { slip: args.slip, horizon: args.horizon, ..DomainOptions::default() };
-    let truth = catalog::domain_truth(args.domain, &options, policy.as_ref(), args.episodes, args.seed)?;
+    let policy = load_policy(&args.policy)
+        .with_context(|| format!("reading --policy {}", args.policy.display()))?;
+    let options = DomainOptions {
+        slip: args.slip,
+        horizon: args.horizon,
+        ..DomainOptions::default()
+    };
+    let truth = catalog::domain_truth(
+        args.domain,
+        &options,
+        policy.as_ref(),
+        args.episodes,
+        args.seed,
+    )?;
     let text = if args.json {
         serde_json::to_string_pretty(&truth)? + "\n"
     } else {

@@ -111,7 +111,11 @@ impl Domain {
     pub fn is_tabular(self) -> bool {
         matches!(
             self,
-            Domain::Gridworld | Domain::GridworldPg | Domain::GridworldStochastic | Domain::GridworldRare | Domain::Singlepath
+            Domain::Gridworld
+                | Domain::GridworldPg
+                | Domain::GridworldStochastic
+                | Domain::GridworldRare
+                | Domain::Singlepath
         )
     }
 }
@@ -134,7 +138,13 @@ pub struct DomainOptions {
 
 impl Default for DomainOptions {
     fn default() -> Self {
-        DomainOptions { slip: 0.0, p: 0.05, horizon: None, policy_seed: 7, strengths: (None, None) }
+        DomainOptions {
+            slip: 0.0,
+            p: 0.05,
+            horizon: None,
+            policy_seed: 7,
+            strengths: (None, None),
+        }
     }
 }
 
@@ -157,7 +167,12 @@ pub trait DomainTask {
     ///
     /// # Errors
     /// Whatever the task finds wrong.
-    fn run<E: Environment>(self, env: &E, mdp: Option<&dyn TabularMdp>, defaults: &dyn Fn() -> Result<PolicyPair>) -> Result<Self::Output>;
+    fn run<E: Environment>(
+        self,
+        env: &E,
+        mdp: Option<&dyn TabularMdp>,
+        defaults: &dyn Fn() -> Result<PolicyPair>,
+    ) -> Result<Self::Output>;
 }
 
 /// Builds `domain` with `options` and runs `task` with it.
@@ -165,21 +180,39 @@ pub trait DomainTask {
 /// # Errors
 /// A usage error for an option the domain does not take or an invalid value; whatever the
 /// task returns.
-pub fn with_domain<T: DomainTask>(domain: Domain, options: &DomainOptions, task: T) -> Result<T::Output> {
+pub fn with_domain<T: DomainTask>(
+    domain: Domain,
+    options: &DomainOptions,
+    task: T,
+) -> Result<T::Output> {
     if options.horizon.is_some() && domain != Domain::Cartpole {
-        return Err(Error::usage(format!("--horizon applies to cartpole only; {} has a fixed horizon", domain.name())));
+        return Err(Error::usage(format!(
+            "--horizon applies to cartpole only; {} has a fixed horizon",
+            domain.name()
+        )));
     }
     if options.slip != 0.0 && domain != Domain::Gridworld {
-        return Err(Error::usage(format!("--slip applies to gridworld only, not {}", domain.name())));
+        return Err(Error::usage(format!(
+            "--slip applies to gridworld only, not {}",
+            domain.name()
+        )));
     }
-    let grid = matches!(domain, Domain::Gridworld | Domain::GridworldPg | Domain::GridworldStochastic);
+    let grid = matches!(
+        domain,
+        Domain::Gridworld | Domain::GridworldPg | Domain::GridworldStochastic
+    );
     if !grid && (options.strengths.0.is_some() || options.strengths.1.is_some()) {
         return Err(Error::usage(format!(
             "--behavior-strength and --eval-strength apply to gridworld, gridworld-pg and gridworld-stochastic, not {}",
             domain.name()
         )));
     }
-    let strength = |default_b: f64, default_e: f64| (options.strengths.0.unwrap_or(default_b), options.strengths.1.unwrap_or(default_e));
+    let strength = |default_b: f64, default_e: f64| {
+        (
+            options.strengths.0.unwrap_or(default_b),
+            options.strengths.1.unwrap_or(default_e),
+        )
+    };
     let seed = options.policy_seed;
     match domain {
         Domain::Gridworld => {
@@ -270,7 +303,13 @@ pub fn with_domain<T: DomainTask>(domain: Domain, options: &DomainOptions, task:
 ///
 /// # Errors
 /// A usage error for zero Monte Carlo episodes.
-pub fn truth<E: Environment>(env: &E, mdp: Option<&dyn TabularMdp>, policy: &dyn Policy, episodes: u64, seed: u64) -> Result<Truth> {
+pub fn truth<E: Environment>(
+    env: &E,
+    mdp: Option<&dyn TabularMdp>,
+    policy: &dyn Policy,
+    episodes: u64,
+    seed: u64,
+) -> Result<Truth> {
     let info = env.info();
     if let (Some(mdp), Ok(table)) = (mdp, policy.to_spec().to_table()) {
         return Ok(Truth {
@@ -283,7 +322,11 @@ pub fn truth<E: Environment>(env: &E, mdp: Option<&dyn TabularMdp>, policy: &dyn
         return Err(Error::usage("Monte Carlo truth needs at least 2 episodes"));
     }
     let (value, se) = monte_carlo_value(env, policy, episodes, seed);
-    Ok(Truth { value, std_error: Some(se), method: format!("monte carlo, {episodes} rollouts, seed {seed}") })
+    Ok(Truth {
+        value,
+        std_error: Some(se),
+        method: format!("monte carlo, {episodes} rollouts, seed {seed}"),
+    })
 }
 
 fn table(spec: &PolicySpec) -> Result<crate::policy::TabularPolicy> {
@@ -303,11 +346,22 @@ fn toward_goal_pair(env: &Gridworld, behavior: f64, eval: f64) -> Result<PolicyP
 
 /// Improves `template`'s parameters by the cross-entropy method, scoring each candidate by
 /// its average return over `episodes` rollouts (common random numbers per iteration).
-fn cem_policy<E: Environment, P: Policy + Clone>(env: &E, template: &P, options: &CemOptions, episodes: u64) -> P {
+fn cem_policy<E: Environment, P: Policy + Clone>(
+    env: &E,
+    template: &P,
+    options: &CemOptions,
+    episodes: u64,
+) -> P {
     let theta = cem(&template.params(), options, |theta, iteration| {
         let mut p = template.clone();
         p.set_params(theta);
-        monte_carlo_value(env, &p, episodes, options.seed ^ ((iteration as u64 + 1) << 32)).0
+        monte_carlo_value(
+            env,
+            &p,
+            episodes,
+            options.seed ^ ((iteration as u64 + 1) << 32),
+        )
+        .0
     });
     let mut best = template.clone();
     best.set_params(&theta);
@@ -317,13 +371,25 @@ fn cem_policy<E: Environment, P: Policy + Clone>(env: &E, template: &P, options:
 /// A copy of a Gaussian policy file with every ln σ raised by `delta`.
 fn wider(spec: PolicySpec, delta: f64) -> Result<Box<dyn Policy>> {
     let spec = match spec {
-        PolicySpec::GaussianLinear { features, weights, log_std, learn_std } => PolicySpec::GaussianLinear {
+        PolicySpec::GaussianLinear {
+            features,
+            weights,
+            log_std,
+            learn_std,
+        } => PolicySpec::GaussianLinear {
             features,
             weights,
             log_std: log_std.iter().map(|l| l + delta).collect(),
             learn_std,
         },
-        PolicySpec::GaussianMlp { observation_dim, hidden, activation, layers, log_std, learn_std } => PolicySpec::GaussianMlp {
+        PolicySpec::GaussianMlp {
+            observation_dim,
+            hidden,
+            activation,
+            layers,
+            log_std,
+            learn_std,
+        } => PolicySpec::GaussianMlp {
             observation_dim,
             hidden,
             activation,
@@ -331,15 +397,29 @@ fn wider(spec: PolicySpec, delta: f64) -> Result<Box<dyn Policy>> {
             log_std: log_std.iter().map(|l| l + delta).collect(),
             learn_std,
         },
-        other => return Err(Error::Internal(format!("{} is not a Gaussian policy", other.kind()))),
+        other => {
+            return Err(Error::Internal(format!(
+                "{} is not a Gaussian policy",
+                other.kind()
+            )));
+        }
     };
     spec.to_policy().map_err(Error::Internal)
 }
 
 fn lds_pair(env: &Lds, seed: u64) -> Result<PolicyPair> {
-    let features = FeatureMap::new(&FeatureSpec::Polynomial { dim: 4, degree: 2 }).map_err(Error::Internal)?;
-    let template = GaussianLinearPolicy::zeros(features, &[0.5f64.ln(); 2], false).map_err(Error::Internal)?;
-    let options = CemOptions { iterations: 10, population: 40, elite_fraction: 0.2, initial_std: 0.5, extra_std: 0.01, seed };
+    let features =
+        FeatureMap::new(&FeatureSpec::Polynomial { dim: 4, degree: 2 }).map_err(Error::Internal)?;
+    let template =
+        GaussianLinearPolicy::zeros(features, &[0.5f64.ln(); 2], false).map_err(Error::Internal)?;
+    let options = CemOptions {
+        iterations: 10,
+        population: 40,
+        elite_fraction: 0.2,
+        initial_std: 0.5,
+        extra_std: 0.01,
+        seed,
+    };
     let eval = cem_policy(env, &template, &options, 16);
     Ok(PolicyPair {
         behavior: wider(eval.to_spec(), 0.6f64.ln() - 0.5f64.ln())?,
@@ -351,11 +431,25 @@ fn lds_pair(env: &Lds, seed: u64) -> Result<PolicyPair> {
 }
 
 fn cartpole_pair(env: &CartPole, seed: u64) -> Result<PolicyPair> {
-    let template = LinearSoftmaxPolicy::uniform(FeatureMap::identity(4), 2, 1.0).map_err(Error::Internal)?;
-    let options = CemOptions { iterations: 8, population: 32, elite_fraction: 0.25, initial_std: 1.0, extra_std: 0.05, seed };
+    let template =
+        LinearSoftmaxPolicy::uniform(FeatureMap::identity(4), 2, 1.0).map_err(Error::Internal)?;
+    let options = CemOptions {
+        iterations: 8,
+        population: 32,
+        elite_fraction: 0.25,
+        initial_std: 1.0,
+        extra_std: 0.05,
+        seed,
+    };
     let eval = cem_policy(env, &template, &options, 16);
     let behavior = match eval.to_spec() {
-        PolicySpec::LinearSoftmax { features, weights, .. } => PolicySpec::LinearSoftmax { features, weights, temperature: 2.0 },
+        PolicySpec::LinearSoftmax {
+            features, weights, ..
+        } => PolicySpec::LinearSoftmax {
+            features,
+            weights,
+            temperature: 2.0,
+        },
         other => other,
     };
     Ok(PolicyPair {
@@ -371,14 +465,24 @@ fn mlp_pair<E: Environment>(env: &E, seed: u64) -> Result<PolicyPair> {
     let info = env.info();
     let (obs, act) = (info.observation.dim(), info.action.dim());
     let mut rng = super::sample::episode_rng(seed, u64::MAX);
-    let net = Mlp::glorot(&[obs, 32, 32, act], Activation::Tanh, &mut rng).map_err(Error::Internal)?;
-    let template = GaussianMlpPolicy::new(net, &vec![0.5f64.ln(); act], false).map_err(Error::Internal)?;
-    let options = CemOptions { iterations: 5, population: 24, elite_fraction: 0.25, initial_std: 0.1, extra_std: 0.0, seed };
+    let net =
+        Mlp::glorot(&[obs, 32, 32, act], Activation::Tanh, &mut rng).map_err(Error::Internal)?;
+    let template =
+        GaussianMlpPolicy::new(net, &vec![0.5f64.ln(); act], false).map_err(Error::Internal)?;
+    let options = CemOptions {
+        iterations: 5,
+        population: 24,
+        elite_fraction: 0.25,
+        initial_std: 0.1,
+        extra_std: 0.0,
+        seed,
+    };
     let eval = cem_policy(env, &template, &options, 8);
     Ok(PolicyPair {
         behavior: wider(eval.to_spec(), 1.25f64.ln())?,
         recipe: format!(
-            "Gaussian with a 2x32 tanh MLP mean (Glorot initialisation) and std 0.5; pi_e: 5 iterations of the cross-entropy method on the weights (population 24, elite 25%, initial std 0.1, 8 rollouts per candidate, seed {seed}); pi_b: the same mean with 1.25 times the std"
+            "Gaussian with a 2x32 tanh MLP mean (Glorot initialisation) and std 0.5; pi_e: {} iterations of the cross-entropy method on the weights maximising the return (population {}, elite 25%, initial std {}, 8 rollouts per candidate, seed {seed}); pi_b: the same mean with 1.25 times the std",
+            options.iterations, options.population, options.initial_std
         ),
         eval: Box::new(eval),
     })
@@ -395,11 +499,20 @@ pub struct PolicyOverrides {
 
 /// The domain's policy pair with `overrides` applied, each policy checked against the
 /// domain's spaces.
-fn chosen_pair<E: Environment>(env: &E, defaults: &dyn Fn() -> Result<PolicyPair>, overrides: PolicyOverrides) -> Result<PolicyPair> {
+fn chosen_pair<E: Environment>(
+    env: &E,
+    defaults: &dyn Fn() -> Result<PolicyPair>,
+    overrides: PolicyOverrides,
+) -> Result<PolicyPair> {
     let pair = match overrides {
-        PolicyOverrides { behavior: Some(behavior), eval: Some(eval) } => {
-            PolicyPair { behavior, eval, recipe: "given by --behavior and --eval".into() }
-        }
+        PolicyOverrides {
+            behavior: Some(behavior),
+            eval: Some(eval),
+        } => PolicyPair {
+            behavior,
+            eval,
+            recipe: "given by --behavior and --eval".into(),
+        },
         PolicyOverrides { behavior, eval } => {
             let d = defaults()?;
             let recipe = match (&behavior, &eval) {
@@ -407,13 +520,19 @@ fn chosen_pair<E: Environment>(env: &E, defaults: &dyn Fn() -> Result<PolicyPair
                 (_, Some(_)) => format!("pi_e given by --eval; pi_b: {}", d.recipe),
                 _ => d.recipe,
             };
-            PolicyPair { behavior: behavior.unwrap_or(d.behavior), eval: eval.unwrap_or(d.eval), recipe }
+            PolicyPair {
+                behavior: behavior.unwrap_or(d.behavior),
+                eval: eval.unwrap_or(d.eval),
+                recipe,
+            }
         }
     };
     let info = env.info();
     for (name, p) in [("behavior", &pair.behavior), ("evaluation", &pair.eval)] {
         p.check_spaces(&info.observation, &info.action)
-            .map_err(|m| Error::usage(format!("the {name} policy does not fit {}: {m}", info.name)))?;
+            .map_err(|m| {
+                Error::usage(format!("the {name} policy does not fit {}: {m}", info.name))
+            })?;
     }
     Ok(pair)
 }
@@ -440,27 +559,61 @@ pub fn generate_domain(
     }
     impl DomainTask for Task<'_> {
         type Output = super::generate::GenerateSummary;
-        fn run<E: Environment>(self, env: &E, mdp: Option<&dyn TabularMdp>, defaults: &dyn Fn() -> Result<PolicyPair>) -> Result<Self::Output> {
+        fn run<E: Environment>(
+            self,
+            env: &E,
+            mdp: Option<&dyn TabularMdp>,
+            defaults: &dyn Fn() -> Result<PolicyPair>,
+        ) -> Result<Self::Output> {
             let pair = chosen_pair(env, defaults, self.overrides)?;
             let seed = self.generate.seed ^ 0x7275_7468; // the truth's rollouts differ from the log's
             let eval_truth = truth(env, mdp, pair.eval.as_ref(), self.truth_episodes, seed)?;
             let behavior_value = match mdp {
-                Some(_) => truth(env, mdp, pair.behavior.as_ref(), 0, 0).ok().filter(|t| t.std_error.is_none()).map(|t| t.value),
+                Some(_) => truth(env, mdp, pair.behavior.as_ref(), 0, 0)
+                    .ok()
+                    .filter(|t| t.std_error.is_none())
+                    .map(|t| t.value),
                 None => None,
             };
             let mut options = self.generate.clone();
-            options.write.metadata.push(("ripe.policy_recipe".into(), pair.recipe));
-            super::generate::generate(env, pair.behavior.as_ref(), pair.eval.as_ref(), &eval_truth, behavior_value, &options, self.out)
+            options
+                .write
+                .metadata
+                .push(("ripe.policy_recipe".into(), pair.recipe));
+            super::generate::generate(
+                env,
+                pair.behavior.as_ref(),
+                pair.eval.as_ref(),
+                &eval_truth,
+                behavior_value,
+                &options,
+                self.out,
+            )
         }
     }
-    with_domain(domain, options, Task { overrides, truth_episodes, generate, out })
+    with_domain(
+        domain,
+        options,
+        Task {
+            overrides,
+            truth_episodes,
+            generate,
+            out,
+        },
+    )
 }
 
 /// `ripe truth DOMAIN --policy FILE`: v(π) exactly or by Monte Carlo.
 ///
 /// # Errors
 /// As [`with_domain`]; a usage error when the policy does not fit the domain.
-pub fn domain_truth(domain: Domain, options: &DomainOptions, policy: &dyn Policy, episodes: u64, seed: u64) -> Result<Truth> {
+pub fn domain_truth(
+    domain: Domain,
+    options: &DomainOptions,
+    policy: &dyn Policy,
+    episodes: u64,
+    seed: u64,
+) -> Result<Truth> {
     struct Task<'a> {
         policy: &'a dyn Policy,
         episodes: u64,
@@ -468,7 +621,12 @@ pub fn domain_truth(domain: Domain, options: &DomainOptions, policy: &dyn Policy
     }
     impl DomainTask for Task<'_> {
         type Output = Truth;
-        fn run<E: Environment>(self, env: &E, mdp: Option<&dyn TabularMdp>, _: &dyn Fn() -> Result<PolicyPair>) -> Result<Truth> {
+        fn run<E: Environment>(
+            self,
+            env: &E,
+            mdp: Option<&dyn TabularMdp>,
+            _: &dyn Fn() -> Result<PolicyPair>,
+        ) -> Result<Truth> {
             let info = env.info();
             self.policy
                 .check_spaces(&info.observation, &info.action)
@@ -476,7 +634,15 @@ pub fn domain_truth(domain: Domain, options: &DomainOptions, policy: &dyn Policy
             truth(env, mdp, self.policy, self.episodes, self.seed)
         }
     }
-    with_domain(domain, options, Task { policy, episodes, seed })
+    with_domain(
+        domain,
+        options,
+        Task {
+            policy,
+            episodes,
+            seed,
+        },
+    )
 }
 
 /// One row of `ripe generate --list`.
@@ -500,14 +666,24 @@ pub fn list() -> Result<Vec<Listing>> {
     struct Task;
     impl DomainTask for Task {
         type Output = super::env::EnvInfo;
-        fn run<E: Environment>(self, env: &E, _: Option<&dyn TabularMdp>, _: &dyn Fn() -> Result<PolicyPair>) -> Result<Self::Output> {
+        fn run<E: Environment>(
+            self,
+            env: &E,
+            _: Option<&dyn TabularMdp>,
+            _: &dyn Fn() -> Result<PolicyPair>,
+        ) -> Result<Self::Output> {
             Ok(env.info())
         }
     }
     Domain::ALL
         .iter()
         .map(|&d| {
-            Ok(Listing { name: d.name(), source: d.source(), info: with_domain(d, &DomainOptions::default(), Task)?, exact_truth: d.is_tabular() })
+            Ok(Listing {
+                name: d.name(),
+                source: d.source(),
+                info: with_domain(d, &DomainOptions::default(), Task)?,
+                exact_truth: d.is_tabular(),
+            })
         })
         .collect()
 }
@@ -517,14 +693,106 @@ pub fn list() -> Result<Vec<Listing>> {
 ///
 /// # Errors
 /// As [`with_domain`].
-pub fn default_policies(domain: Domain, options: &DomainOptions) -> Result<(PolicySpec, PolicySpec, String)> {
+pub fn default_policies(
+    domain: Domain,
+    options: &DomainOptions,
+) -> Result<(PolicySpec, PolicySpec, String)> {
     struct Task;
     impl DomainTask for Task {
         type Output = (PolicySpec, PolicySpec, String);
-        fn run<E: Environment>(self, _: &E, _: Option<&dyn TabularMdp>, defaults: &dyn Fn() -> Result<PolicyPair>) -> Result<Self::Output> {
+        fn run<E: Environment>(
+            self,
+            _: &E,
+            _: Option<&dyn TabularMdp>,
+            defaults: &dyn Fn() -> Result<PolicyPair>,
+        ) -> Result<Self::Output> {
             let d = defaults()?;
             Ok((d.behavior.to_spec(), d.eval.to_spec(), d.recipe))
         }
     }
     with_domain(domain, options, Task)
+}
+
+/// Iterations of REINFORCE after which the grid world's π1 ("early in learning") is taken.
+pub const PI1_ITERATIONS: usize = 10;
+/// Iterations after which π2 ("nearly converged") is taken.
+pub const PI2_ITERATIONS: usize = 300;
+
+/// The grid world's π1 and π2 of Section 3.5.1: REINFORCE started at the uniform softmax
+/// policy, batches of 100 episodes (Appendix F.1.3), step size 0.01; π1 after
+/// [`PI1_ITERATIONS`] iterations, π2 after [`PI2_ITERATIONS`].
+///
+/// # Errors
+/// An internal error if the policy cannot be built.
+pub fn gridworld_pi1_pi2(seed: u64) -> Result<(PolicySpec, PolicySpec, String)> {
+    use crate::learn::reinforce::{ReinforceOptions, reinforce};
+    use crate::policies::softmax::SoftmaxPolicy;
+    let env = Gridworld::new(0.0).map_err(Error::Internal)?;
+    let mut policy = SoftmaxPolicy::new(
+        &vec![vec![0.0; gridworld::NUM_ACTIONS]; gridworld::NUM_STATES],
+        1.0,
+    )
+    .map_err(Error::Internal)?;
+    let options = ReinforceOptions {
+        iterations: PI2_ITERATIONS,
+        batch: 100,
+        step_size: 0.01,
+        horizon: gridworld::HORIZON,
+        seed,
+    };
+    let mut pi1 = None;
+    reinforce(&env, &mut policy, &options, |it, p| {
+        if it == PI1_ITERATIONS {
+            pi1 = Some(p.to_spec());
+        }
+    });
+    let pi1 = pi1.ok_or_else(|| Error::Internal("REINFORCE stopped before pi1".into()))?;
+    let recipe = format!(
+        "REINFORCE from the uniform softmax policy, batches of 100 episodes, step size 0.01, seed {seed}: pi1 after {PI1_ITERATIONS} iterations, pi2 after {PI2_ITERATIONS}"
+    );
+    Ok((pi1, policy.to_spec(), recipe))
+}
+
+/// Writes every domain's default policy pair (`DOMAIN.behavior_policy.json`,
+/// `DOMAIN.eval_policy.json`), the grid world's π1 and π2 (`gridworld.pi1.json`,
+/// `gridworld.pi2.json`) and `RECIPES.md`, saying how each was made, into `dir`.
+///
+/// # Errors
+/// An I/O error when writing fails.
+pub fn write_policy_library(
+    dir: &std::path::Path,
+    options: &DomainOptions,
+) -> Result<Vec<std::path::PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut written = Vec::new();
+    let mut recipes = String::from(
+        "# Policies of the domains\n\nWritten by `ripe policies --out sample_data/policies`; every file is reproduced exactly by that command.\n\n| files | domain | how they were made |\n| --- | --- | --- |\n",
+    );
+    for domain in Domain::ALL {
+        let (behavior, eval, recipe) = default_policies(domain, options)?;
+        for (spec, role) in [(&behavior, "behavior"), (&eval, "eval")] {
+            let path = dir.join(format!("{}.{role}_policy.json", domain.name()));
+            std::fs::write(&path, spec.to_json()? + "\n").map_err(|e| Error::io(&path, e))?;
+            written.push(path);
+        }
+        recipes += &format!(
+            "| `{0}.behavior_policy.json`, `{0}.eval_policy.json` | {0} ({1}) | {2} |\n",
+            domain.name(),
+            domain.source(),
+            recipe
+        );
+    }
+    let (pi1, pi2, recipe) = gridworld_pi1_pi2(options.policy_seed)?;
+    for (spec, name) in [(&pi1, "gridworld.pi1.json"), (&pi2, "gridworld.pi2.json")] {
+        let path = dir.join(name);
+        std::fs::write(&path, spec.to_json()? + "\n").map_err(|e| Error::io(&path, e))?;
+        written.push(path);
+    }
+    recipes += &format!(
+        "| `gridworld.pi1.json`, `gridworld.pi2.json` | gridworld (Section 3.5.1) | {recipe} |\n"
+    );
+    let path = dir.join("RECIPES.md");
+    std::fs::write(&path, recipes).map_err(|e| Error::io(&path, e))?;
+    written.push(path);
+    Ok(written)
 }

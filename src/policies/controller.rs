@@ -52,7 +52,11 @@ impl GaussianControllerPolicy {
     pub fn new(controller: Controller, log_std: &[f64]) -> Result<Self, String> {
         let noise = DiagNormal::new(log_std)?;
         if noise.dim() != controller.dim() {
-            return Err(format!("log_std has {} entries, the controller acts in {} dimensions", noise.dim(), controller.dim()));
+            return Err(format!(
+                "log_std has {} entries, the controller acts in {} dimensions",
+                noise.dim(),
+                controller.dim()
+            ));
         }
         Ok(GaussianControllerPolicy { controller, noise })
     }
@@ -125,7 +129,10 @@ mod tests {
         let mu = CliffWorld::default_action(&[1.0, 0.5, 0.2, -0.1]);
         let a = Point::Vector(vec![mu[0] + 0.25, mu[1] - 1.0]);
         // ln N(0.25; 0, 0.5²) + ln N(−1; 0, 1) = −0.125 − ln(0.5√(2π)) − 0.5 − ln √(2π).
-        let want = -0.125 - (0.5 * (2.0 * std::f64::consts::PI).sqrt()).ln() - 0.5 - (2.0 * std::f64::consts::PI).sqrt().ln();
+        let want = -0.125
+            - (0.5 * (2.0 * std::f64::consts::PI).sqrt()).ln()
+            - 0.5
+            - (2.0 * std::f64::consts::PI).sqrt().ln();
         assert!((p.log_prob(&s, &a) - want).abs() < 1e-12);
         // ∂/∂λ: (0.25/0.5)² − 1 = −0.75 and (1/1)² − 1 = 0.
         let mut g = [0.0; 2];
