@@ -95,10 +95,10 @@ impl Policy for GaussianControllerPolicy {
 
     fn grad_log_prob(&self, observation: &Point, action: &Point, grad: &mut [f64]) {
         grad.fill(f64::NAN);
-        if let (Some(mut mu), Some(a)) = (self.mean(observation), action.as_vector()) {
-            if a.len() == mu.len() {
-                self.noise.grad(a, &mut mu, Some(grad));
-            }
+        if let (Some(mut mu), Some(a)) = (self.mean(observation), action.as_vector())
+            && a.len() == mu.len()
+        {
+            self.noise.grad(a, &mut mu, Some(grad));
         }
     }
 
