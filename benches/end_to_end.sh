@@ -26,3 +26,19 @@ run "IS, WIS, PDIS, PDWIS (eval_prob column)" estimate "$dir/log.parquet" --esti
 run "IS, WIS, PDIS, PDWIS (policy file)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json"
 run "all 8 estimators (two passes)" estimate "$dir/log.parquet" --eval-policy "$dir/log.eval_policy.json"
 run "weights stage to Parquet" weights "$dir/log.parquet" -o "$dir/weights.parquet"
+
+# Generation to Parquet (sampling in parallel, encoding on its own thread), ~10 M steps each.
+gen() {
+  local domain=$1 episodes=$2
+  local t0=$EPOCHREALTIME
+  local out; out=$("$bin" generate "$domain" --episodes "$episodes" --seed 1 --truth-episodes 2 -o "$dir/gen.parquet" | head -1)
+  local t1=$EPOCHREALTIME
+  local n; n=$(echo "$out" | sed -E 's/.*\(([0-9]+) steps\).*/\1/')
+  python3 -c "t=$t1-$t0; print(f'{\"generate $domain\":<44} {t:6.3f} s  {$n/t/1e6:6.1f} M steps/s  ({$n} steps)')"
+}
+gen gridworld 400000
+gen singlepath 2000000
+gen lds 500000
+gen cliff-world 250000
+gen cartpole 400000
+gen cartpole-swingup 200000

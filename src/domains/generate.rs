@@ -158,23 +158,43 @@ pub fn generate<E: Environment>(
         horizon,
         seed: options.seed,
     };
-    let mut sink: Option<ParquetSink> = None;
-    let mut steps = 0u64;
     let eval_column = options.eval_prob_column.then_some(eval);
-    sample(env, behavior, eval_column, &sample_options, |part| {
-        if sink.is_none() {
-            sink = Some(ParquetSink::create(
-                out,
-                Arc::new(trajectory_schema(&part)),
-                &write,
-            )?);
-        }
-        steps += part.len() as u64;
-        match sink.as_mut() {
-            Some(s) => s.write(&steps_to_batch(&part)?),
-            None => Err(Error::Internal("no sink".into())),
-        }
-    })?;
+    // Encoding runs on its own thread, fed in episode order, while the next chunks are sampled:
+    // Parquet encoding is sequential and would otherwise leave a core idle.
+    let (sender, receiver) = std::sync::mpsc::sync_channel::<crate::io::Steps>(2);
+    let (sampled, written) = std::thread::scope(|scope| {
+        let writer = scope.spawn(|| -> Result<(Option<ParquetSink>, u64)> {
+            let mut sink: Option<ParquetSink> = None;
+            let mut steps = 0u64;
+            for part in receiver {
+                if sink.is_none() {
+                    sink = Some(ParquetSink::create(
+                        out,
+                        Arc::new(trajectory_schema(&part)),
+                        &write,
+                    )?);
+                }
+                steps += part.len() as u64;
+                if let Some(s) = sink.as_mut() {
+                    s.write(&steps_to_batch(&part)?)?;
+                }
+            }
+            Ok((sink, steps))
+        });
+        let sampled = sample(env, behavior, eval_column, &sample_options, |part| {
+            sender
+                .send(part)
+                .map_err(|_| Error::Internal("the Parquet writer stopped".into()))
+        });
+        drop(sender);
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(Error::Internal("the Parquet writer panicked".into())));
+        (sampled, written)
+    });
+    // A writer error explains a failed send, so it goes first.
+    let (sink, steps) = written?;
+    sampled?;
     let sink = sink.ok_or_else(|| Error::Internal("no episodes were sampled".into()))?;
     behavior.to_spec().save(&behavior_path)?;
     eval.to_spec().save(&eval_path)?;
