@@ -579,6 +579,26 @@ mod tests {
     }
 
     #[test]
+    fn sample_with_prob_draws_as_sample_and_returns_prob() {
+        let mut rng = EnvRng::seed_from_u64(77);
+        for (p, observations) in one_of_each(&mut rng) {
+            for s in &observations {
+                let (mut r1, mut r2) = (EnvRng::seed_from_u64(5), EnvRng::seed_from_u64(5));
+                let (mut a1, mut a2) = (Point::Discrete(0), Point::Discrete(0));
+                p.sample(s, &mut r1, &mut a1);
+                let prob = p.sample_with_prob(s, &mut r2, &mut a2);
+                assert_eq!(a1, a2, "{}", p.to_spec().kind());
+                assert_eq!(
+                    prob.to_bits(),
+                    p.prob(s, &a2).to_bits(),
+                    "{}",
+                    p.to_spec().kind()
+                );
+            }
+        }
+    }
+
+    #[test]
     fn every_kind_round_trips_through_its_file() {
         let mut rng = EnvRng::seed_from_u64(51);
         let dir = tempfile::tempdir().unwrap();

@@ -45,7 +45,7 @@ pub fn draw(probs: &[f64], u: f64) -> usize {
 }
 
 /// Runs one episode of `policy` in `env`, at most `horizon` steps, drawing from `rng`, and calls
-/// `visit(S_t, A_t, transition)` after every step. `obs` and `action` are reusable buffers.
+/// `visit(S_t, A_t, π(A_t|S_t), transition)` after every step. `obs` and `action` are reusable buffers.
 /// Every episode ripe simulates goes through here, so logs, rollouts and Monte Carlo truths of
 /// the same seed draw the same numbers in the same order: reset, then per step the policy's
 /// draws and the environment's.
@@ -55,14 +55,14 @@ pub fn run_episode<E: Environment>(
     horizon: usize,
     rng: &mut ChaCha8Rng,
     (obs, action): (&mut Point, &mut Point),
-    mut visit: impl FnMut(&Point, &Point, Transition),
+    mut visit: impl FnMut(&Point, &Point, f64, Transition),
 ) {
     let mut state = env.reset(rng);
     for _ in 0..horizon {
         env.observe(&state, obs);
-        policy.sample(obs, rng, action);
+        let prob = policy.sample_with_prob(obs, rng, action);
         let tr = env.step(&mut state, action, rng);
-        visit(obs, action, tr);
+        visit(obs, action, prob, tr);
         if tr.terminal {
             break;
         }
@@ -147,8 +147,8 @@ fn sample_chunk<E: Environment>(
             options.horizon,
             &mut rng,
             (&mut obs, &mut action),
-            |obs, action, tr| {
-                behavior_prob.push(behavior.prob(obs, action));
+            |obs, action, prob, tr| {
+                behavior_prob.push(prob);
                 if let Some(p) = eval {
                     eval_prob.push(p.prob(obs, action));
                 }

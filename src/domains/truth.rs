@@ -59,7 +59,7 @@ fn rollout_with<E: Environment>(
         info.horizon,
         &mut rng,
         (&mut obs, &mut action),
-        |_, _, tr| {
+        |_, _, _, tr| {
             out.discounted_return += discount * tr.reward;
             discount *= info.gamma;
             out.steps += 1;

@@ -43,7 +43,7 @@ pub fn rollout<E: Environment>(
         horizon,
         &mut rng,
         (&mut obs, &mut action),
-        |obs, action, tr| {
+        |obs, action, _, tr| {
             out.observations.push(obs.clone());
             out.actions.push(action.clone());
             out.rewards.push(tr.reward);

@@ -287,6 +287,14 @@ impl Policy for GaussianLinearPolicy {
         self.noise.add_noise(x, rng);
     }
 
+    fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
+        let x = out.vector_mut(self.noise.dim());
+        self.mean(observation, x);
+        let mu = x.clone();
+        self.noise.add_noise(x, rng);
+        self.noise.log_density(x, &mu).exp()
+    }
+
     fn to_spec(&self) -> PolicySpec {
         PolicySpec::GaussianLinear {
             features: self.features.spec().clone(),

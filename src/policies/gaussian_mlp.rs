@@ -178,6 +178,14 @@ impl Policy for GaussianMlpPolicy {
         self.noise.add_noise(x, rng);
     }
 
+    fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
+        let x = out.vector_mut(self.noise.dim());
+        self.mean(observation, x);
+        let mu = x.clone();
+        self.noise.add_noise(x, rng);
+        self.noise.log_density(x, &mu).exp()
+    }
+
     fn to_spec(&self) -> PolicySpec {
         PolicySpec::GaussianMlp {
             observation_dim: self.net.input_dim(),

@@ -50,6 +50,13 @@ pub trait Policy: Send + Sync {
     fn grad_log_prob(&self, observation: &Point, action: &Point, grad: &mut [f64]);
     /// Draws A ~ π(·|s) into `out`.
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point);
+    /// Draws A ~ π(·|s) into `out` and returns π(A|s), the same number [`Policy::prob`] gives,
+    /// with the same draws as [`Policy::sample`]; policies whose π needs a network's output
+    /// compute it once instead of twice.
+    fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
+        self.sample(observation, rng, out);
+        self.prob(observation, out)
+    }
     /// The policy file.
     fn to_spec(&self) -> PolicySpec;
     /// Whether the policy reads observations of `observation` and acts in `action`.
