@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Policy;
-use super::gaussian::DiagNormal;
+use super::gaussian::{DiagNormal, sample_gaussian};
 use crate::domains::cliff_world::CliffWorld;
 use crate::domains::env::{EnvRng, Point};
 use crate::policy::PolicySpec;
@@ -103,10 +103,15 @@ impl Policy for GaussianControllerPolicy {
     }
 
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) {
-        let mu = self.mean(observation).unwrap_or([f64::NAN; 2]);
-        let x = out.vector_mut(mu.len());
-        x.copy_from_slice(&mu);
-        self.noise.add_noise(x, rng);
+        self.sample_with_prob(observation, rng, out);
+    }
+
+    fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
+        let mu = self.mean(observation);
+        sample_gaussian(&self.noise, out, rng, |x| {
+            x.copy_from_slice(&mu.unwrap_or([f64::NAN; 2]));
+            mu.is_some()
+        })
     }
 
     fn to_spec(&self) -> PolicySpec {

@@ -127,6 +127,21 @@ impl DiagNormal {
     }
 }
 
+/// Draws A = μ + σ ⊙ Z into `out`, with μ written by `mean`, and returns its density
+/// N(A; μ, diag σ²) — computed as [`Policy::prob`] computes it, so the two agree to the bit.
+pub(crate) fn sample_gaussian(
+    noise: &DiagNormal,
+    out: &mut Point,
+    rng: &mut EnvRng,
+    mean: impl FnOnce(&mut [f64]) -> bool,
+) -> f64 {
+    let x = out.vector_mut(noise.dim());
+    mean(x);
+    let mu = x.clone();
+    noise.add_noise(x, rng);
+    noise.log_density(x, &mu).exp()
+}
+
 /// A ~ N(W φ(s), diag(exp(2λ))).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaussianLinearPolicy {
@@ -282,17 +297,11 @@ impl Policy for GaussianLinearPolicy {
     }
 
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) {
-        let x = out.vector_mut(self.noise.dim());
-        self.mean(observation, x);
-        self.noise.add_noise(x, rng);
+        sample_gaussian(&self.noise, out, rng, |x| self.mean(observation, x));
     }
 
     fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
-        let x = out.vector_mut(self.noise.dim());
-        self.mean(observation, x);
-        let mu = x.clone();
-        self.noise.add_noise(x, rng);
-        self.noise.log_density(x, &mu).exp()
+        sample_gaussian(&self.noise, out, rng, |x| self.mean(observation, x))
     }
 
     fn to_spec(&self) -> PolicySpec {

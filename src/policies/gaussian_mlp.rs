@@ -31,7 +31,7 @@
 //! ```
 
 use super::Policy;
-use super::gaussian::{DiagNormal, check_box};
+use super::gaussian::{DiagNormal, check_box, sample_gaussian};
 use super::mlp::Mlp;
 use super::scratch::with_scratch;
 use crate::domains::env::{EnvRng, Point, Space};
@@ -173,17 +173,11 @@ impl Policy for GaussianMlpPolicy {
     }
 
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) {
-        let x = out.vector_mut(self.noise.dim());
-        self.mean(observation, x);
-        self.noise.add_noise(x, rng);
+        sample_gaussian(&self.noise, out, rng, |x| self.mean(observation, x));
     }
 
     fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
-        let x = out.vector_mut(self.noise.dim());
-        self.mean(observation, x);
-        let mu = x.clone();
-        self.noise.add_noise(x, rng);
-        self.noise.log_density(x, &mu).exp()
+        sample_gaussian(&self.noise, out, rng, |x| self.mean(observation, x))
     }
 
     fn to_spec(&self) -> PolicySpec {
