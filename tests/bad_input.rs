@@ -152,7 +152,8 @@ fn inspect_fails(path: &Path, needles: &[&str]) -> String {
     fails(&["inspect".to_string(), p(path)], 1, &all)
 }
 
-/// The row layouts a row-order check must survive: one row group, row groups of 1 and 2 rows,
+/// The row layouts a row-order check must survive (each row-order test runs on all of them, the
+/// whole file in one row group first): one row group, row groups of 1 and 2 rows,
 /// and decoded batches of 1 row.
 fn layouts(dir: &Path, batch: &RecordBatch) -> Vec<(PathBuf, Vec<&'static str>)> {
     vec![
@@ -530,15 +531,6 @@ fn steps_out_of_order() {
     // Episode 0 has steps 0, 2, 1: row 1 is the first row that cannot follow its predecessor.
     let mut rows = base();
     rows.step[..3].copy_from_slice(&[0, 2, 1]);
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(&path, &[], &["row 1", "episode 0", "column step", "step 2"]);
-}
-
-#[test]
-fn steps_out_of_order_straddling_row_groups() {
-    let mut rows = base();
-    rows.step[..3].copy_from_slice(&[0, 2, 1]);
     order_case(
         &rows.batch(),
         &["row 1", "episode 0", "column step", "step 2"],
@@ -550,19 +542,6 @@ fn step_going_back() {
     // Episode 0 has steps 0, 1, 0 (the id is not advanced): a step that goes back.
     let mut rows = base();
     rows.step[2] = 0;
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(
-        &path,
-        &[],
-        &["row 2", "episode 0", "column step", "goes back"],
-    );
-}
-
-#[test]
-fn step_going_back_straddling_row_groups() {
-    let mut rows = base();
-    rows.step[2] = 0;
     order_case(
         &rows.batch(),
         &["row 2", "episode 0", "column step", "goes back"],
@@ -571,19 +550,6 @@ fn step_going_back_straddling_row_groups() {
 
 #[test]
 fn repeated_step() {
-    let mut rows = base();
-    rows.step[..3].copy_from_slice(&[0, 1, 1]);
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(
-        &path,
-        &[],
-        &["row 2", "episode 0", "column step", "step 1 repeats"],
-    );
-}
-
-#[test]
-fn repeated_step_straddling_row_groups() {
     let mut rows = base();
     rows.step[..3].copy_from_slice(&[0, 1, 1]);
     order_case(
@@ -608,19 +574,6 @@ fn repeated_step_zero_straddling_row_groups() {
 fn gap_in_steps() {
     let mut rows = base();
     rows.step[..3].copy_from_slice(&[0, 1, 3]);
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(
-        &path,
-        &[],
-        &["row 2", "episode 0", "column step", "missing"],
-    );
-}
-
-#[test]
-fn gap_in_steps_straddling_row_groups() {
-    let mut rows = base();
-    rows.step[..3].copy_from_slice(&[0, 1, 3]);
     order_case(
         &rows.batch(),
         &["row 2", "episode 0", "column step", "missing"],
@@ -629,19 +582,6 @@ fn gap_in_steps_straddling_row_groups() {
 
 #[test]
 fn first_episode_not_starting_at_step_zero() {
-    let mut rows = base();
-    rows.step[..3].copy_from_slice(&[1, 2, 3]);
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(
-        &path,
-        &[],
-        &["row 0", "episode 0", "column step", "starts at step 1"],
-    );
-}
-
-#[test]
-fn first_episode_not_starting_at_step_zero_straddling_row_groups() {
     let mut rows = base();
     rows.step[..3].copy_from_slice(&[1, 2, 3]);
     order_case(
@@ -654,19 +594,6 @@ fn first_episode_not_starting_at_step_zero_straddling_row_groups() {
 fn later_episode_not_starting_at_step_zero() {
     let mut rows = base();
     rows.step[3..].copy_from_slice(&[1, 2]);
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(
-        &path,
-        &[],
-        &["row 3", "episode 1", "column step", "starts at step 1"],
-    );
-}
-
-#[test]
-fn later_episode_not_starting_at_step_zero_straddling_row_groups() {
-    let mut rows = base();
-    rows.step[3..].copy_from_slice(&[1, 2]);
     order_case(
         &rows.batch(),
         &["row 3", "episode 1", "column step", "starts at step 1"],
@@ -675,19 +602,6 @@ fn later_episode_not_starting_at_step_zero_straddling_row_groups() {
 
 #[test]
 fn episodes_not_sorted() {
-    let mut rows = base();
-    rows.episode = vec![3, 3, 3, 1, 1];
-    let dir = TempDir::new().unwrap();
-    let path = write(dir.path(), "log.parquet", &rows.batch(), 1 << 20);
-    estimate_fails(
-        &path,
-        &[],
-        &["row 3", "episode 1", "episode 1 follows episode 3"],
-    );
-}
-
-#[test]
-fn episodes_not_sorted_straddling_row_groups() {
     let mut rows = base();
     rows.episode = vec![3, 3, 3, 1, 1];
     order_case(
