@@ -13,9 +13,13 @@
 //! From Appendix F.1.2: γ = 1, L = 50, and Gaussian policies, so the action is a real
 //! torque τ on the elbow. Chosen here: τ is clipped to [−1, 1]·[`MAX_TORQUE`] with
 //! `MAX_TORQUE` = 1 N·m, the magnitude of Gym's discrete torques {−1, 0, +1} (NaN counts as 0).
-//! Goal and reward as in Gym: the episode ends when the tip's height above the pivot,
-//! −l₁ cos θ₁ − l₂ cos(θ₁ + θ₂), exceeds 1 m (one link length); R = −1 for every step that
-//! does not reach it and 0 for the step that does.
+//! Goal as in Gym: the episode ends when the tip's height above the pivot,
+//! h = −l₁ cos θ₁ − l₂ cos(θ₁ + θ₂), exceeds 1 m (one link length). Reward, chosen here:
+//! R = h(S_{t+1}) − 1, minus the distance of the tip below the goal line after the step
+//! (in [−3, 0)), and 0 on the step that reaches it. Gym's −1 per step cannot be used with
+//! L = 50: no torque-limited policy reaches the line within 10 s, so every return would
+//! be −50 and v(π_e) would not depend on π_e. The shaped reward keeps the goal and the
+//! termination and makes the value reward swinging higher, sooner.
 //!
 //! # Formula
 //! With d₁ = m₁l_c1² + m₂(l₁² + l_c2² + 2l₁l_c2 cos θ₂) + I₁ + I₂,
@@ -208,7 +212,7 @@ impl Environment for Acrobot {
                 ),
                 (
                     "reward".into(),
-                    "-1 per step, 0 on the step that reaches the goal".into(),
+                    "tip height after the step minus the goal height (<= 0); 0 on the step that reaches the goal".into(),
                 ),
             ],
         }
@@ -235,9 +239,10 @@ impl Environment for Acrobot {
             n[2].clamp(-MAX_VEL_1, MAX_VEL_1),
             n[3].clamp(-MAX_VEL_2, MAX_VEL_2),
         ];
-        let terminal = Self::tip_height(s) > GOAL_HEIGHT;
+        let below = Self::tip_height(s) - GOAL_HEIGHT;
+        let terminal = below > 0.0;
         Transition {
-            reward: if terminal { 0.0 } else { -1.0 },
+            reward: if terminal { 0.0 } else { below },
             terminal,
         }
     }
@@ -379,15 +384,20 @@ mod tests {
     fn goal_and_rewards() {
         let env = Acrobot::new();
         let mut rng = EnvRng::seed_from_u64(0);
-        // Hanging: tip height −2, far from the goal: −1, not terminal.
+        // Hanging at rest stays hanging: tip height −2, 3 m below the line, not terminal.
         let mut s = [0.0; 4];
         assert_eq!(
             env.step(&mut s, &Point::Vector(vec![0.0]), &mut rng),
             Transition {
-                reward: -1.0,
+                reward: -3.0,
                 terminal: false
             }
         );
+        // Link 1 horizontal at rest, link 2 along it: the height after the step is the reward + 1.
+        let mut s = [FRAC_PI_2, 0.0, 0.0, 0.0];
+        let t = env.step(&mut s, &Point::Vector(vec![0.0]), &mut rng);
+        assert!(!t.terminal && t.reward < -1.0 && t.reward > -3.0);
+        assert_eq!(t.reward, Acrobot::tip_height(&s) - 1.0);
         // Link 1 straight up, link 2 along it: tip height 2 > 1, and still above after 0.2 s.
         let mut s = [PI - 0.01, 0.0, 0.0, 0.0];
         assert_eq!(

@@ -19,6 +19,12 @@
 //! | `gridworld-rare` | 3.5.4 | 4×4 | (0,0) | as `gridworld` | (3,3) | 0 | UP at (0,0) → (3,3), +50 |
 //!
 //! Constants the text leaves open, and what we chose:
+//! - Every step pays the reward of the cell it ends in, also when a wall bump leaves the agent
+//!   where it was. That is the literal reading of F.1.1, and it has a consequence: with
+//!   L = 100 and γ = 1, bumping the wall at (1,3) pays +1 a step, more than the +10 terminal,
+//!   so REINFORCE converges to staying there (π2 of `ripe policies`, v ≈ 92.3 by dynamic
+//!   programming). The dissertation's π2 is only called "converged"; we keep the world as
+//!   written rather than invent a rule that the +1 is paid once.
 //! - `gridworld-pg`: L = 100 and γ = 1 (Section 6.4.1.1 states neither; we take Appendix
 //!   F.1.1's), deterministic moves, and the +100 "at termination" is the reward for entering
 //!   (3,3), as the +10 of F.1.1 is.
