@@ -13,8 +13,42 @@ use crate::io::{
     Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan,
 };
 use crate::models::{LastStep, ModelValues, TabularCounts};
-use crate::policy::TabularPolicy;
-use crate::weights::{EvalSource, StepWeights, check_pairs, discrete_pairs};
+use crate::policy::{PolicySpec, TabularPolicy};
+use crate::ris::fit::{BehaviorSummary, FitOptions, FittedBehavior, fit};
+use crate::ris::{BehaviorClass, PolicyBehavior, Window};
+use crate::weights::{BehaviorSource, EvalSource, StepWeights, check_pairs, discrete_pairs};
+
+/// Which π_b the importance weights divide by.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Behavior {
+    /// The log's `behavior_prob` column: ordinary importance sampling (OIS).
+    #[default]
+    Logged,
+    /// Regression importance sampling, RIS(n) (Chapter 5): π_D fitted from the log itself in
+    /// a first streaming pass.
+    Ris {
+        /// The history of each action's context.
+        window: Window,
+        /// π_D's class.
+        class: BehaviorClass,
+    },
+    /// A policy file evaluated at the logged steps: π_b when the log has no propensities, or
+    /// a π_D fitted on other data (the independent and extra-data estimates, Section 5.5.2.1).
+    Policy(PolicySpec),
+}
+
+impl Behavior {
+    /// How the report names it.
+    fn describe(&self, log: &LogSet) -> String {
+        match self {
+            Behavior::Logged => format!("{} column", log.map.label(Column::BehaviorProb)),
+            Behavior::Ris { window, .. } => {
+                format!("{} fitted on this log", crate::ris::Weighting::Ris(*window))
+            }
+            Behavior::Policy(spec) => format!("policy file ({})", spec.kind()),
+        }
+    }
+}
 
 /// What to estimate and how.
 #[derive(Debug, Clone)]
@@ -29,12 +63,15 @@ pub struct EstimateOptions {
     pub horizon: Option<usize>,
     /// Rows per decoded batch.
     pub batch_size: usize,
+    /// π_b of the weights.
+    pub behavior: Behavior,
 }
 
 impl Default for EstimateOptions {
     fn default() -> Self {
         EstimateOptions {
             estimators: EstimatorKind::ALL.to_vec(),
+            behavior: Behavior::Logged,
             eval_policy: None,
             gamma: None,
             horizon: None,
@@ -45,19 +82,22 @@ impl Default for EstimateOptions {
 
 impl EstimateOptions {
     /// The columns a log must have for these options: `behavior_prob` for any weighted
-    /// estimator, `state` and `action` when π_e is a policy file. Open the log with these so
-    /// a missing column is reported as the data error it is, naming the file.
+    /// estimator with logged propensities, `state` and `action` when π_e is a policy file or
+    /// π_b is fitted or given as one. Open the log with these so a missing column is reported
+    /// as the data error it is, naming the file.
     pub fn needs(&self) -> Needs {
         let weighted = self.estimators.iter().any(|k| k.needs_weights());
+        let logged = self.behavior == Behavior::Logged;
         let tabular = self.eval_policy.is_some()
             && self
                 .estimators
                 .iter()
                 .any(|k| k.needs_weights() || k.needs_model());
+        let modelled = weighted && !logged;
         Needs {
-            state: tabular,
-            action: tabular,
-            behavior_prob: weighted,
+            state: tabular || modelled,
+            action: tabular || modelled,
+            behavior_prob: weighted && logged,
             ..Needs::default()
         }
     }
@@ -111,6 +151,8 @@ pub struct Diagnostics {
     pub true_value: Option<f64>,
     /// Why each absent estimator did not run.
     pub unavailable: BTreeMap<String, String>,
+    /// π_D, when the weights used RIS.
+    pub behavior_fit: Option<BehaviorSummary>,
 }
 
 /// What was read.
@@ -120,6 +162,8 @@ pub struct InputSummary {
     pub files: Vec<String>,
     /// Where π_e(A_t|S_t) came from.
     pub eval_source: Option<String>,
+    /// Where π_b(A_t|·) came from, when weights were computed.
+    pub behavior_source: Option<String>,
     /// The `ripe.domain` metadata.
     pub domain: Option<String>,
     /// Every `ripe.*` metadata pair.
@@ -171,6 +215,38 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
     let use_model = run.iter().any(|k| k.needs_model());
     let uses_policy = matches!(source, Some(EvalSource::Policy(_))) && weighted;
 
+    // Pass 0: π_D for RIS, or π_b from a policy file.
+    let mut fit_stats = None;
+    let behavior_model: Option<FittedBehavior> = match (&options.behavior, weighted) {
+        (Behavior::Ris { window, class }, true) => {
+            let fit_options = FitOptions {
+                window: *window,
+                class: *class,
+                horizon: horizon_hint,
+                batch_size: options.batch_size,
+                ..FitOptions::default()
+            };
+            let (fitted, stats) = fit(log, &fit_options)?;
+            fit_stats = Some(stats);
+            Some(fitted)
+        }
+        _ => None,
+    };
+    let given_policy = match (&options.behavior, weighted) {
+        (Behavior::Policy(spec), true) => {
+            Some(PolicyBehavior::new(spec.to_policy().map_err(|m| {
+                Error::usage(format!("invalid behavior policy: {m}"))
+            })?))
+        }
+        _ => None,
+    };
+    let behavior = match (&behavior_model, &given_policy) {
+        (Some(f), _) => BehaviorSource::Model(f.model()),
+        (None, Some(p)) => BehaviorSource::Model(p),
+        (None, None) => BehaviorSource::Column,
+    };
+    let modelled = matches!(behavior, BehaviorSource::Model(_));
+
     // Pass 1: the tabular model.
     let mut model: Option<(ModelValues, (usize, usize))> = None;
     let mut first_stats = None;
@@ -204,9 +280,9 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
 
     // Pass 2: the estimators.
     let needs = Needs {
-        state: uses_policy || use_model,
-        action: uses_policy || use_model,
-        behavior_prob: weighted,
+        state: uses_policy || use_model || modelled,
+        action: uses_policy || use_model || modelled,
+        behavior_prob: weighted && !modelled,
         eval_prob: weighted && matches!(source, Some(EvalSource::Column)),
         terminal: true,
     };
@@ -219,14 +295,15 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         log,
         kinds: &run,
         source: if weighted { source } else { None },
+        behavior,
         values: model.as_ref().map(|(m, _)| m),
         gamma,
     };
     let (state, stats) = scan(log, &scan_options, &pass)?;
-    if let Some(first) = first_stats
-        && first != stats
-    {
-        return Err(Error::Internal("the two passes saw different data".into()));
+    for earlier in [first_stats, fit_stats].into_iter().flatten() {
+        if earlier != stats {
+            return Err(Error::Internal("the passes saw different data".into()));
+        }
     }
     let horizon = horizon_hint.unwrap_or(stats.longest);
     let horizon_source = match (options.horizon, log.metadata.horizon) {
@@ -282,6 +359,7 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         }),
         true_value: log.metadata.true_value,
         unavailable,
+        behavior_fit: behavior_model.as_ref().map(FittedBehavior::summary),
     };
     let eval_source = match (&source, &options.eval_policy) {
         (Some(EvalSource::Policy(_)), _) => Some("policy file".to_string()),
@@ -297,6 +375,7 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
             .map(|f| f.path.display().to_string())
             .collect(),
         eval_source,
+        behavior_source: weighted.then(|| options.behavior.describe(log)),
         domain: log.metadata.domain.clone(),
         metadata: log.metadata.all.iter().cloned().collect(),
     };
@@ -369,6 +448,7 @@ struct EstimatePass<'a> {
     log: &'a LogSet,
     kinds: &'a [EstimatorKind],
     source: Option<EvalSource<'a>>,
+    behavior: BehaviorSource<'a>,
     values: Option<&'a ModelValues>,
     gamma: f64,
 }
@@ -391,7 +471,12 @@ impl Visitor for EstimatePass<'_> {
 
     fn visit(&self, state: &mut EstimateState, episodes: &Episodes<'_>) -> Result<()> {
         let weights = match self.source {
-            Some(source) => Some(StepWeights::compute(episodes, source, self.log)?),
+            Some(source) => Some(StepWeights::compute(
+                episodes,
+                source,
+                self.behavior,
+                self.log,
+            )?),
             None => None,
         };
         if let Some(w) = &weights {

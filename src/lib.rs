@@ -10,6 +10,7 @@
 //! - [`policy`]: policy files and the tabular form of discrete policies.
 //! - [`policies`]: the policy classes (π, sampling, ∇θ ln π) behind policy files.
 //! - [`weights`]: per-decision importance weights ρ_t.
+//! - [`ris`]: regression importance sampling: π_D fitted from the data it weights (Ch. 5).
 //! - [`estimators`]: IS, WIS, PDIS, PDWIS, DR, WDR, MB and on-policy MC, one file each, each a
 //!   state with `update` / `merge` / `finish`.
 //! - [`models`]: the tabular model of the environment and its value functions.
@@ -41,6 +42,7 @@ pub mod learn;
 pub mod models;
 pub mod policies;
 pub mod policy;
+pub mod ris;
 pub mod weights;
 pub mod weights_stage;
 

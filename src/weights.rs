@@ -19,6 +19,34 @@ pub enum EvalSource<'a> {
     Policy(&'a TabularPolicy),
 }
 
+/// A behavior policy evaluated at the logged steps: the π_b (or π_D, Chapter 5) that the
+/// weights divide by when it does not come from the `behavior_prob` column.
+pub trait BehaviorModel: Sync {
+    /// π_b(A_t | ·) for every step of `episodes`, appended to `out`.
+    ///
+    /// # Errors
+    /// A data error naming the step where π_b cannot be evaluated or is not positive.
+    fn probs(&self, episodes: &Episodes<'_>, log: &LogSet, out: &mut Vec<f64>) -> Result<()>;
+}
+
+/// Where π_b(A_t|·) comes from.
+#[derive(Clone, Copy)]
+pub enum BehaviorSource<'a> {
+    /// The log's `behavior_prob` column (ordinary importance sampling).
+    Column,
+    /// A model: RIS's π_D, or a policy file.
+    Model(&'a dyn BehaviorModel),
+}
+
+impl std::fmt::Debug for BehaviorSource<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BehaviorSource::Column => "Column",
+            BehaviorSource::Model(_) => "Model",
+        })
+    }
+}
+
 /// Below this a running product ρ_t is recomputed in log space.
 pub const SAFE_MIN: f64 = 1e-200;
 /// Above this a running product ρ_t is recomputed in log space.
@@ -42,17 +70,32 @@ pub struct StepWeights {
 }
 
 impl StepWeights {
-    /// Computes the weights of `episodes` (with `behavior_prob`, and `eval_prob` or discrete
-    /// `state`/`action` decoded).
+    /// Computes the weights of `episodes` (with `behavior_prob` or what `behavior` reads, and
+    /// `eval_prob` or discrete `state`/`action` decoded).
     ///
     /// # Errors
     /// A data error naming file, row, episode and column for a state or action outside the
-    /// policy's range; an internal error when a needed column was not decoded.
-    pub fn compute(episodes: &Episodes<'_>, source: EvalSource<'_>, log: &LogSet) -> Result<Self> {
+    /// policy's range, or where the behavior model fails; an internal error when a needed
+    /// column was not decoded.
+    pub fn compute(
+        episodes: &Episodes<'_>,
+        source: EvalSource<'_>,
+        behavior: BehaviorSource<'_>,
+        log: &LogSet,
+    ) -> Result<Self> {
         let steps = &episodes.steps;
-        let behavior = steps
-            .behavior_prob
-            .ok_or_else(|| Error::Internal("behavior_prob was not decoded".into()))?;
+        let fitted;
+        let behavior: &[f64] = match behavior {
+            BehaviorSource::Column => steps
+                .behavior_prob
+                .ok_or_else(|| Error::Internal("behavior_prob was not decoded".into()))?,
+            BehaviorSource::Model(model) => {
+                let mut out = Vec::with_capacity(steps.episode.len());
+                model.probs(episodes, log, &mut out)?;
+                fitted = out;
+                &fitted
+            }
+        };
         let eval_prob = match source {
             EvalSource::Column => steps
                 .eval_prob

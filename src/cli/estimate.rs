@@ -7,7 +7,9 @@ use clap::Args;
 use ripe::estimate::{EstimateOptions, EstimateReport, estimate};
 use ripe::estimators::EstimatorKind;
 
-use super::{Format, LogArgs, load_policy, num};
+use ripe::ris::fit::BehaviorSummary;
+
+use super::{BehaviorArgs, Format, LogArgs, load_policy, num};
 
 /// Arguments of `ripe estimate`.
 #[derive(Debug, Args)]
@@ -37,6 +39,9 @@ pub struct EstimateArgs {
     #[arg(long, value_name = "L")]
     pub horizon: Option<usize>,
 
+    #[command(flatten)]
+    pub behavior: BehaviorArgs,
+
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -52,6 +57,7 @@ pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
         gamma: args.gamma,
         horizon: args.horizon,
         batch_size: args.log.batch_size,
+        behavior: args.behavior.behavior()?,
     };
     let log = args.log.open(options.needs())?;
     let report = estimate(&log, &options)?;
@@ -127,6 +133,38 @@ fn table(report: &EstimateReport) -> String {
     }
     if let Some(src) = &report.input.eval_source {
         out += &format!("pi_e from               {src}\n");
+    }
+    if let Some(src) = &report.input.behavior_source {
+        out += &format!("pi_b from               {src}\n");
+    }
+    match &d.behavior_fit {
+        Some(BehaviorSummary::Counts(c)) => {
+            out += &format!(
+                "pi_D                    counts over {} windows of n = {}, log-likelihood {} ({} per step)\n",
+                c.contexts,
+                if c.n == usize::MAX {
+                    "all".to_string()
+                } else {
+                    c.n.to_string()
+                },
+                num(c.log_likelihood),
+                num(c.log_likelihood / c.steps.max(1) as f64)
+            );
+        }
+        Some(BehaviorSummary::Linear {
+            std,
+            log_likelihood,
+            steps,
+        }) => {
+            let std: Vec<String> = std.iter().map(|s| num(*s)).collect();
+            out += &format!(
+                "pi_D                    linear-Gaussian by least squares, std [{}], log-likelihood {} ({} per step)\n",
+                std.join(", "),
+                num(*log_likelihood),
+                num(log_likelihood / (*steps).max(1) as f64)
+            );
+        }
+        None => {}
     }
     for (name, why) in &d.unavailable {
         out += &format!("not run: {name}: {why}\n");

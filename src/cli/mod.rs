@@ -2,6 +2,7 @@
 //! library and printing. No logic lives here.
 
 pub mod estimate;
+pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
 pub mod policies;
@@ -12,8 +13,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use ripe::estimate::Behavior;
 use ripe::io::{ColumnMap, LogSet, Needs};
 use ripe::policy::{PolicySpec, TabularPolicy};
+use ripe::ris::{BehaviorClass, Weighting};
 
 /// ripe: how good would this untested policy be, and how sure are we?
 #[derive(Debug, Parser)]
@@ -32,6 +35,8 @@ pub struct Cli {
 pub enum Command {
     /// Estimate v(π_e) from logged trajectories with IS, WIS, PDIS, PDWIS, DR, WDR, MB, MC.
     Estimate(estimate::EstimateArgs),
+    /// Fit the empirical behavior policy π_D of a log (Chapter 5) and write it as a policy file.
+    FitBehavior(fit_behavior::FitBehaviorArgs),
     /// Add importance weights (ratio, rho, log_rho) to a log, as Parquet or Arrow IPC.
     Weights(weights::WeightsArgs),
     /// Summarise a log: schema, episodes, lengths, rewards, states, actions, probabilities.
@@ -69,6 +74,48 @@ impl LogArgs {
     }
 }
 
+/// How the weights get π_b: every command that importance-weights takes these.
+#[derive(Debug, Args)]
+pub struct BehaviorArgs {
+    /// π_b of the weights: ois (the behavior_prob column), ris:N (regression importance
+    /// sampling: π_D fitted on this log, each action conditioned on the N previous steps;
+    /// ris = ris:0) or ris:full (the whole history).
+    #[arg(long, default_value = "ois", value_name = "WEIGHTS")]
+    pub weights: String,
+
+    /// π_D's class for ris:N: auto (counts for discrete actions, linear:2 for real ones),
+    /// counts, or linear:DEGREE (a Gaussian with a mean linear in polynomial features of
+    /// the state, by least squares).
+    #[arg(long, default_value = "auto", value_name = "CLASS")]
+    pub behavior_model: String,
+
+    /// π_b as a policy file instead of the behavior_prob column: a known π_b, or a π_D that
+    /// `ripe fit-behavior` fitted on other data.
+    #[arg(long, value_name = "FILE")]
+    pub behavior_policy: Option<PathBuf>,
+}
+
+impl BehaviorArgs {
+    /// The library's choice of π_b.
+    pub fn behavior(&self) -> anyhow::Result<Behavior> {
+        let weighting: Weighting = self.weights.parse()?;
+        let class: BehaviorClass = self.behavior_model.parse()?;
+        match (&self.behavior_policy, weighting) {
+            (Some(path), Weighting::Ois) => {
+                let spec = PolicySpec::read(path)
+                    .with_context(|| format!("reading --behavior-policy {}", path.display()))?;
+                Ok(Behavior::Policy(spec))
+            }
+            (Some(_), Weighting::Ris(_)) => Err(ripe::Error::usage(
+                "--behavior-policy and --weights ris:* both choose π_b: give one",
+            )
+            .into()),
+            (None, Weighting::Ois) => Ok(Behavior::Logged),
+            (None, Weighting::Ris(window)) => Ok(Behavior::Ris { window, class }),
+        }
+    }
+}
+
 /// Output formats of the reporting commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Format {
@@ -100,6 +147,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
     match cli.command {
         Command::Estimate(args) => estimate::run(args),
+        Command::FitBehavior(args) => fit_behavior::run(args),
         Command::Weights(args) => weights::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Generate(args) => generate::run(args),

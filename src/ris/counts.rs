@@ -1,0 +1,209 @@
+//! π_D^(n) by count-based maximum likelihood (eq. 5.1, Section 5.2.1):
+//! π_D(a | h) = c(h, a) / c(h), with c counting windows h = H_{t−n:t} over every step of
+//! every episode, or with Laplace smoothing α for a π_D fitted on other data (Section
+//! 5.5.2.1): (c(h, a) + α) / (c(h) + α·|A|), so no logged action gets probability 0.
+//!
+//! The counts are group-by tables over the 128-bit keys of [`super::window`], built by a
+//! streaming pass and merged across threads; memory grows with the number of distinct windows.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+use serde::Serialize;
+
+use super::window::{StepKeys, for_each_key};
+use crate::error::Result;
+use crate::io::{Episodes, ValuesRef};
+
+/// Hasher for keys that already are uniform hashes: folds the 128 bits to 64.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PreHashed(u64);
+
+impl Hasher for PreHashed {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = self.0.rotate_left(8) ^ u64::from(b);
+        }
+    }
+
+    fn write_u128(&mut self, n: u128) {
+        self.0 = (n as u64) ^ ((n >> 64) as u64);
+    }
+}
+
+type KeyMap = HashMap<u128, u64, BuildHasherDefault<PreHashed>>;
+
+/// Laplace smoothing of a count-based π_D.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Smoothing {
+    /// α, added to every (window, action) count.
+    pub alpha: f64,
+    /// |A|, the number of actions.
+    pub num_actions: usize,
+}
+
+/// Mergeable counts c(h) and c(h, a) of windows of length n.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HistoryCounts {
+    n: usize,
+    contexts: KeyMap,
+    pairs: KeyMap,
+    steps: u64,
+    smoothing: Option<Smoothing>,
+    /// The largest (state, action) ids seen, while both columns are discrete.
+    max_ids: Option<(i64, i64)>,
+    /// Some step had a vector state or action.
+    vectors: bool,
+}
+
+/// What a fitted π_D looks like.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CountsSummary {
+    /// n, the number of earlier steps in a window.
+    pub n: usize,
+    /// Steps counted.
+    pub steps: u64,
+    /// Distinct windows h.
+    pub contexts: usize,
+    /// Distinct (h, a).
+    pub pairs: usize,
+    /// Σ_t ln π_D(A_t | H_{t−n:t}) over the fitting data, unsmoothed: the maximum of (5.1).
+    pub log_likelihood: f64,
+    /// The smoothing applied when π_D is evaluated.
+    pub smoothing: Option<Smoothing>,
+}
+
+impl HistoryCounts {
+    /// Empty counts for windows of `n` earlier steps.
+    pub fn new(n: usize) -> Self {
+        HistoryCounts {
+            n,
+            ..Self::default()
+        }
+    }
+
+    /// n.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Evaluates π_D with Laplace smoothing (for a π_D fitted on data other than what it
+    /// weights).
+    pub fn with_smoothing(mut self, smoothing: Option<Smoothing>) -> Self {
+        self.smoothing = smoothing;
+        self
+    }
+
+    /// Counts every step of `episodes` (states and actions decoded).
+    ///
+    /// # Errors
+    /// Internal, when the columns were not decoded.
+    pub fn add_episodes(&mut self, episodes: &Episodes<'_>) -> Result<()> {
+        let (contexts, pairs) = (&mut self.contexts, &mut self.pairs);
+        for_each_key(episodes, self.n, |_, k| {
+            *contexts.entry(k.context).or_default() += 1;
+            *pairs.entry(k.pair).or_default() += 1;
+        })?;
+        self.steps += episodes.steps.episode.len() as u64;
+        match (episodes.steps.state, episodes.steps.action) {
+            (Some(ValuesRef::Discrete(s)), Some(ValuesRef::Discrete(a))) => {
+                let max = |v: &[i64]| v.iter().copied().max();
+                if let (Some(ms), Some(ma)) = (max(s), max(a)) {
+                    let (ps, pa) = self.max_ids.unwrap_or((ms, ma));
+                    self.max_ids = Some((ps.max(ms), pa.max(ma)));
+                }
+            }
+            _ => self.vectors = true,
+        }
+        Ok(())
+    }
+
+    /// (|S|, |A|) as the largest logged ids + 1, for discrete states and actions.
+    pub fn discrete_extent(&self) -> Option<(usize, usize)> {
+        if self.vectors {
+            return None;
+        }
+        let (s, a) = self.max_ids?;
+        Some((usize::try_from(s).ok()? + 1, usize::try_from(a).ok()? + 1))
+    }
+
+    /// The number of action ids 0..=max logged id (1 when unknown).
+    pub fn action_ids(&self) -> usize {
+        self.discrete_extent().map_or(1, |(_, a)| a)
+    }
+
+    /// Folds in counts of the same n.
+    pub fn merge(&mut self, mut other: HistoryCounts) {
+        if other.contexts.len() > self.contexts.len() {
+            std::mem::swap(&mut self.contexts, &mut other.contexts);
+            std::mem::swap(&mut self.pairs, &mut other.pairs);
+        }
+        for (k, v) in other.contexts {
+            *self.contexts.entry(k).or_default() += v;
+        }
+        for (k, v) in other.pairs {
+            *self.pairs.entry(k).or_default() += v;
+        }
+        self.steps += other.steps;
+        self.vectors |= other.vectors;
+        self.max_ids = match (self.max_ids, other.max_ids) {
+            (Some((s1, a1)), Some((s2, a2))) => Some((s1.max(s2), a1.max(a2))),
+            (a, b) => a.or(b),
+        };
+    }
+
+    /// π_D(a | h) for the step with `keys`: c(h, a) / c(h), or smoothed; 0 for a window never
+    /// seen without smoothing, 1/|A| with it.
+    #[inline]
+    pub fn prob(&self, keys: StepKeys) -> f64 {
+        let pair = self.pairs.get(&keys.pair).copied().unwrap_or(0) as f64;
+        let context = self.contexts.get(&keys.context).copied().unwrap_or(0) as f64;
+        match self.smoothing {
+            Some(s) => (pair + s.alpha) / (context + s.alpha * s.num_actions as f64),
+            None if context > 0.0 => pair / context,
+            None => 0.0,
+        }
+    }
+
+    /// π_D(a | h), or NaN for a window never seen when there is no smoothing.
+    pub fn prob_or_nan(&self, keys: StepKeys) -> f64 {
+        if self.smoothing.is_none() && !self.contexts.contains_key(&keys.context) {
+            f64::NAN
+        } else {
+            self.prob(keys)
+        }
+    }
+
+    /// π_D(A_t | H_{t−n:t}) for every step of `episodes`, appended to `out`.
+    ///
+    /// # Errors
+    /// Internal, when states and actions were not decoded.
+    pub fn probs(&self, episodes: &Episodes<'_>, out: &mut Vec<f64>) -> Result<()> {
+        for_each_key(episodes, self.n, |_, k| out.push(self.prob(k)))
+    }
+
+    /// The fit's size and log-likelihood.
+    pub fn summary(&self) -> CountsSummary {
+        let sum_c_ln_c = |m: &KeyMap| -> f64 {
+            m.values()
+                .map(|&c| {
+                    let c = c as f64;
+                    c * c.ln()
+                })
+                .sum()
+        };
+        CountsSummary {
+            n: self.n,
+            steps: self.steps,
+            contexts: self.contexts.len(),
+            pairs: self.pairs.len(),
+            // Σ_{h,a} c(h,a) ln(c(h,a)/c(h)) = Σ c(h,a) ln c(h,a) − Σ_h c(h) ln c(h).
+            log_likelihood: sum_c_ln_c(&self.pairs) - sum_c_ln_c(&self.contexts),
+            smoothing: self.smoothing,
+        }
+    }
+}

@@ -1,0 +1,304 @@
+//! Fitting π_D over a log: one streaming, parallel pass (the first of RIS's two), and
+//! [`fit_behavior`], which writes π_D as a policy file for inspection and reuse.
+
+use serde::Serialize;
+
+use super::counts::{CountsSummary, HistoryCounts, Smoothing};
+use super::linear::{LinearGaussianFit, LinearGaussianSums, polynomial_features};
+use super::window::markov_keys;
+use super::{AUTO_DEGREE, BehaviorClass, PolicyBehavior, Window};
+use crate::error::{Error, Result};
+use crate::io::scan::DEFAULT_BATCH_SIZE;
+use crate::io::{Episodes, LogSet, Needs, ScanOptions, ScanStats, ValueKind, Visitor, scan};
+use crate::policy::PolicySpec;
+use crate::weights::BehaviorModel;
+
+/// How to fit π_D.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitOptions {
+    /// The history each action is conditioned on (counts only; regressions use S_t).
+    pub window: Window,
+    /// The policy class.
+    pub class: BehaviorClass,
+    /// Laplace smoothing α for counts (for a π_D that weights other data); `None`: none.
+    pub smoothing: Option<f64>,
+    /// |A| for the smoothing; default: the largest logged action id + 1.
+    pub num_actions: Option<usize>,
+    /// L, when known: an episode longer than it is an error.
+    pub horizon: Option<usize>,
+    /// Rows per decoded batch.
+    pub batch_size: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            window: Window::Steps(0),
+            class: BehaviorClass::Auto,
+            smoothing: None,
+            num_actions: None,
+            horizon: None,
+            batch_size: DEFAULT_BATCH_SIZE,
+        }
+    }
+}
+
+/// A fitted π_D.
+#[derive(Debug)]
+pub enum FittedBehavior {
+    /// Counts over windows.
+    Counts(HistoryCounts),
+    /// A linear-Gaussian regression.
+    Linear {
+        /// The fit.
+        fit: LinearGaussianFit,
+        /// The fit as a policy, evaluated at the logged steps.
+        policy: PolicyBehavior,
+    },
+}
+
+/// What was fitted, for reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "class", rename_all = "snake_case")]
+pub enum BehaviorSummary {
+    /// Counts.
+    Counts(CountsSummary),
+    /// Linear-Gaussian.
+    Linear {
+        /// Steps fitted.
+        steps: u64,
+        /// σ̂ per action coordinate.
+        std: Vec<f64>,
+        /// Σ_t ln π_D(A_t|S_t) over the fitting data.
+        log_likelihood: f64,
+    },
+}
+
+impl FittedBehavior {
+    /// π_D as the weights use it.
+    pub fn model(&self) -> &dyn BehaviorModel {
+        match self {
+            FittedBehavior::Counts(c) => c,
+            FittedBehavior::Linear { policy, .. } => policy,
+        }
+    }
+
+    /// What was fitted.
+    pub fn summary(&self) -> BehaviorSummary {
+        match self {
+            FittedBehavior::Counts(c) => BehaviorSummary::Counts(c.summary()),
+            FittedBehavior::Linear { fit, .. } => BehaviorSummary::Linear {
+                steps: fit.steps,
+                std: fit.std.clone(),
+                log_likelihood: fit.log_likelihood,
+            },
+        }
+    }
+}
+
+/// The window length for the counts: `ris:full` conditions on the whole prefix, which the
+/// keys of [`super::window`] give for any n at least the episode length.
+fn window_steps(window: Window) -> usize {
+    match window {
+        Window::Steps(n) => n,
+        Window::Full => usize::MAX,
+    }
+}
+
+/// The class that `options.class` resolves to on `log`.
+fn resolve_class(log: &LogSet, class: BehaviorClass) -> Result<BehaviorClass> {
+    let action = log.schema().action_kind;
+    Ok(match (class, action) {
+        (BehaviorClass::Auto, Some(ValueKind::Discrete)) => BehaviorClass::Counts,
+        (BehaviorClass::Auto, Some(ValueKind::Vector { .. })) => BehaviorClass::Linear {
+            degree: AUTO_DEGREE,
+        },
+        (BehaviorClass::Auto, None) => {
+            return Err(Error::Internal("action column not resolved".into()));
+        }
+        (c, _) => c,
+    })
+}
+
+/// The columns a fit needs.
+pub fn fit_needs() -> Needs {
+    Needs {
+        state: true,
+        action: true,
+        terminal: true,
+        ..Needs::default()
+    }
+}
+
+/// Fits π_D on `log` in one streaming pass over its files.
+///
+/// # Errors
+/// A usage error for a linear fit on discrete states or actions, a window on a regression,
+/// or too little data; any data error of the scan.
+pub fn fit(log: &LogSet, options: &FitOptions) -> Result<(FittedBehavior, ScanStats)> {
+    let class = resolve_class(log, options.class)?;
+    if matches!(class, BehaviorClass::Linear { .. }) && options.window != Window::Steps(0) {
+        return Err(Error::usage(format!(
+            "a linear-Gaussian π_D conditions on S_t only: use ris:0, not {}",
+            super::Weighting::Ris(options.window)
+        )));
+    }
+    let scan_options = ScanOptions {
+        needs: fit_needs(),
+        batch_size: options.batch_size,
+        horizon: options.horizon,
+    };
+    let pass = FitPass {
+        class,
+        n: window_steps(options.window),
+    };
+    let (state, stats) = scan(log, &scan_options, &pass)?;
+    let fitted = match state {
+        FitState::Counts(c) => {
+            let smoothing = match options.smoothing {
+                None => None,
+                Some(alpha) if alpha > 0.0 && alpha.is_finite() => Some(Smoothing {
+                    alpha,
+                    num_actions: options.num_actions.unwrap_or(c.action_ids()),
+                }),
+                Some(alpha) => {
+                    return Err(Error::usage(format!(
+                        "--smoothing {alpha} must be positive and finite"
+                    )));
+                }
+            };
+            FittedBehavior::Counts(c.with_smoothing(smoothing))
+        }
+        FitState::Linear(sums) => {
+            let sums = sums.ok_or_else(|| Error::usage("the log has no steps to fit π_D on"))?;
+            let fit = sums.fit()?;
+            let policy = fit
+                .policy
+                .to_policy()
+                .map_err(|m| Error::Internal(format!("fitted policy is invalid: {m}")))?;
+            FittedBehavior::Linear {
+                fit,
+                policy: PolicyBehavior::new(policy),
+            }
+        }
+    };
+    Ok((fitted, stats))
+}
+
+/// The fitting pass.
+struct FitPass {
+    class: BehaviorClass,
+    n: usize,
+}
+
+/// Its running state.
+enum FitState {
+    Counts(HistoryCounts),
+    /// Built at the first batch, which fixes the state's length.
+    Linear(Option<LinearGaussianSums>),
+}
+
+impl Visitor for FitPass {
+    type State = FitState;
+
+    fn init(&self) -> FitState {
+        match self.class {
+            BehaviorClass::Linear { .. } => FitState::Linear(None),
+            _ => FitState::Counts(HistoryCounts::new(self.n)),
+        }
+    }
+
+    fn visit(&self, state: &mut FitState, episodes: &Episodes<'_>) -> Result<()> {
+        match state {
+            FitState::Counts(c) => c.add_episodes(episodes),
+            FitState::Linear(sums) => {
+                if sums.is_none() {
+                    let (s, a) = super::linear::state_action(episodes)?;
+                    let degree = match self.class {
+                        BehaviorClass::Linear { degree } => degree,
+                        _ => AUTO_DEGREE,
+                    };
+                    let dim = match a {
+                        crate::io::ValuesRef::Vector { dim, .. } => dim,
+                        crate::io::ValuesRef::Discrete(_) => {
+                            return Err(Error::usage(
+                                "a linear-Gaussian π_D needs real (vector) actions; use counts for discrete ones",
+                            ));
+                        }
+                    };
+                    *sums = Some(LinearGaussianSums::new(
+                        polynomial_features(&s, degree)?,
+                        dim,
+                    ));
+                }
+                match sums {
+                    Some(s) => s.add_episodes(episodes),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+
+    fn merge(&self, into: &mut FitState, other: FitState) {
+        match (into, other) {
+            (FitState::Counts(a), FitState::Counts(b)) => a.merge(b),
+            (FitState::Linear(a), FitState::Linear(Some(b))) => match a {
+                Some(a) => a.merge(&b),
+                None => *a = Some(b),
+            },
+            _ => {}
+        }
+    }
+}
+
+/// π_D as a policy file with how it was fitted.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BehaviorFile {
+    /// The policy.
+    pub policy: PolicySpec,
+    /// The fit.
+    pub summary: BehaviorSummary,
+}
+
+/// Fits π_D on `log` and returns it as a policy file: a table for counts (n = 0, discrete
+/// states), `gaussian_linear` for a regression. A state never logged gets the uniform row.
+///
+/// # Errors
+/// A usage error for counts with n > 0 (a history-conditioned π_D is no policy over states),
+/// or for vector states with counts; the errors of [`fit`].
+pub fn fit_behavior(log: &LogSet, options: &FitOptions) -> Result<BehaviorFile> {
+    let (fitted, _) = fit(log, options)?;
+    let summary = fitted.summary();
+    let policy = match &fitted {
+        FittedBehavior::Linear { fit, .. } => fit.policy.clone(),
+        FittedBehavior::Counts(c) => {
+            if c.n() != 0 {
+                return Err(Error::usage(
+                    "only π_D^(0) is a policy over states; RIS(n) with n > 0 is fitted in place by ripe estimate --weights ris:N",
+                ));
+            }
+            let (states, actions) = c.discrete_extent().ok_or_else(|| {
+                Error::usage("a policy table needs discrete (integer) states and actions")
+            })?;
+            let actions = options.num_actions.unwrap_or(actions).max(actions);
+            let probs = (0..states)
+                .map(|s| {
+                    let row: Vec<f64> = (0..actions)
+                        .map(|a| c.prob_or_nan(markov_keys(s as i64, a as i64)))
+                        .collect();
+                    if row.iter().any(|p| p.is_nan()) {
+                        vec![1.0 / actions as f64; actions]
+                    } else {
+                        row
+                    }
+                })
+                .collect();
+            PolicySpec::Tabular {
+                num_states: states,
+                num_actions: actions,
+                probs,
+            }
+        }
+    };
+    Ok(BehaviorFile { policy, summary })
+}
