@@ -83,27 +83,37 @@ impl LogMetadata {
         })
     }
 
-    /// The metadata of several files: each key must agree wherever it is present.
+    /// The metadata of several files. γ, L and the domain must agree wherever they are
+    /// present; any other key whose files disagree (a seed, an episode count, a Monte Carlo
+    /// truth) describes no file of the combination and is left out.
     ///
     /// # Errors
-    /// A data error naming both files when a key differs.
+    /// A data error naming both files when γ, L or the domain differ.
     pub fn combine(files: &[(&Path, &LogMetadata)]) -> Result<LogMetadata> {
         let Some((first_path, first)) = files.first() else {
             return Ok(LogMetadata::default());
         };
         let mut out = (*first).clone();
+        let mut dropped: Vec<String> = Vec::new();
         for (path, meta) in &files[1..] {
             for (key, value) in &meta.all {
-                match out.all.iter().find(|(k, _)| k == key) {
-                    Some((_, v)) if v != value => {
-                        return Err(Error::data(
-                            Location::file(*path),
-                            format!(
-                                "metadata {key} = {value} differs from {} in {}; pass the value as an option (e.g. --gamma) to override",
-                                v,
-                                first_path.display()
-                            ),
-                        ));
+                if dropped.contains(key) {
+                    continue;
+                }
+                match out.all.iter().position(|(k, _)| k == key) {
+                    Some(i) if out.all[i].1 != *value => {
+                        if [GAMMA, HORIZON, DOMAIN].contains(&key.as_str()) {
+                            return Err(Error::data(
+                                Location::file(*path),
+                                format!(
+                                    "metadata {key} = {value} differs from {} in {}: the files do not come from one process",
+                                    out.all[i].1,
+                                    first_path.display()
+                                ),
+                            ));
+                        }
+                        out.all.remove(i);
+                        dropped.push(key.clone());
                     }
                     Some(_) => {}
                     None => out.all.push((key.clone(), value.clone())),
@@ -114,6 +124,10 @@ impl LogMetadata {
             out.true_value = out.true_value.or(meta.true_value);
             out.domain = out.domain.clone().or(meta.domain.clone());
         }
+        if dropped.iter().any(|k| k == TRUE_VALUE) {
+            out.true_value = None;
+        }
+        out.all.sort();
         Ok(out)
     }
 }
@@ -158,5 +172,35 @@ mod tests {
         let b = LogMetadata::from_pairs(&pairs(&[(GAMMA, "1")]), Path::new("b")).unwrap();
         let err = LogMetadata::combine(&[(Path::new("a"), &a), (Path::new("b"), &b)]).unwrap_err();
         assert!(err.to_string().contains("ripe.gamma"));
+    }
+
+    #[test]
+    fn combining_keeps_agreeing_keys_and_drops_the_rest() {
+        let a = LogMetadata::from_pairs(
+            &pairs(&[(GAMMA, "1"), (TRUE_VALUE, "2.5"), ("ripe.seed", "1")]),
+            Path::new("a"),
+        )
+        .unwrap();
+        let b = LogMetadata::from_pairs(
+            &pairs(&[(GAMMA, "1"), (TRUE_VALUE, "2.25"), ("ripe.seed", "2")]),
+            Path::new("b"),
+        )
+        .unwrap();
+        let c = LogMetadata::from_pairs(&pairs(&[("ripe.seed", "1")]), Path::new("c")).unwrap();
+        let m = LogMetadata::combine(&[
+            (Path::new("a"), &a),
+            (Path::new("b"), &b),
+            (Path::new("c"), &c),
+        ])
+        .unwrap();
+        assert_eq!(m.gamma, Some(1.0));
+        assert_eq!(m.true_value, None);
+        assert_eq!(m.all, vec![(GAMMA.to_string(), "1".to_string())]);
+        let d = LogMetadata::from_pairs(&pairs(&[(GAMMA, "0.9")]), Path::new("d")).unwrap();
+        let err = LogMetadata::combine(&[(Path::new("a"), &a), (Path::new("d"), &d)]).unwrap_err();
+        assert!(
+            err.to_string().contains("ripe.gamma = 0.9 differs from 1"),
+            "{err}"
+        );
     }
 }

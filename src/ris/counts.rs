@@ -207,3 +207,171 @@ impl HistoryCounts {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::super::window::markov_keys;
+    use super::*;
+    use crate::io::StepsView;
+
+    /// Episodes of discrete (states, actions), flattened into columns.
+    struct Flat {
+        states: Vec<i64>,
+        actions: Vec<i64>,
+        episode: Vec<i64>,
+        offsets: Vec<usize>,
+    }
+
+    impl Flat {
+        fn new(episodes: &[(&[i64], &[i64])]) -> Flat {
+            let mut f = Flat {
+                states: vec![],
+                actions: vec![],
+                episode: vec![],
+                offsets: vec![0],
+            };
+            for (i, (s, a)) in episodes.iter().enumerate() {
+                f.states.extend_from_slice(s);
+                f.actions.extend_from_slice(a);
+                f.episode.extend(std::iter::repeat_n(i as i64, s.len()));
+                f.offsets.push(f.states.len());
+            }
+            f
+        }
+
+        fn episodes(&self) -> Episodes<'_> {
+            Episodes {
+                steps: StepsView {
+                    file: 0,
+                    first_row: 0,
+                    episode: &self.episode,
+                    step: &[],
+                    reward: &[],
+                    state: Some(ValuesRef::Discrete(&self.states)),
+                    action: Some(ValuesRef::Discrete(&self.actions)),
+                    behavior_prob: None,
+                    eval_prob: None,
+                    terminal: None,
+                },
+                offsets: self.offsets.clone(),
+            }
+        }
+
+        fn counts(&self, n: usize) -> HistoryCounts {
+            let mut c = HistoryCounts::new(n);
+            c.add_episodes(&self.episodes()).unwrap();
+            c
+        }
+    }
+
+    /// π_D of every step of `episodes`, fitted on them with n.
+    fn fitted(episodes: &[(&[i64], &[i64])], n: usize) -> Vec<f64> {
+        let flat = Flat::new(episodes);
+        let mut out = Vec::new();
+        flat.counts(n).probs(&flat.episodes(), &mut out).unwrap();
+        out
+    }
+
+    fn close(got: &[f64], want: &[f64]) {
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-15, "{got:?} vs {want:?}");
+        }
+    }
+
+    /// Three episodes: (s0 a0, s1 a1, s0 a0), (s0 a1, s1 a1), (s0 a0, s1 a0, s0 a1).
+    const LOG: [(&[i64], &[i64]); 3] = [
+        (&[0, 1, 0], &[0, 1, 0]),
+        (&[0, 1], &[1, 1]),
+        (&[0, 1, 0], &[0, 0, 1]),
+    ];
+
+    #[test]
+    fn ris0_by_hand() {
+        // c(s0) = 5 with a0 ×3, a1 ×2; c(s1) = 3 with a1 ×2, a0 ×1.
+        let (a, b) = (2.0 / 3.0, 1.0 / 3.0);
+        close(&fitted(&LOG, 0), &[0.6, a, 0.6, 0.4, a, 0.6, b, 0.4]);
+    }
+
+    #[test]
+    fn ris1_by_hand_with_truncated_windows() {
+        // t = 0: the window is (S_0) alone, a context of its own: s0 at the start three
+        // times, a0 twice → 2/3, 1/3, 2/3 (not the 3/5 of s0 anywhere).
+        // t = 1: (s0, a0, s1) twice (then a1, a0) → 1/2 each; (s0, a1, s1) once → 1.
+        // t = 2: (s1, a1, s0) and (s1, a0, s0) once each → 1.
+        let (a, b) = (2.0 / 3.0, 1.0 / 3.0);
+        close(&fitted(&LOG, 1), &[a, 0.5, 1.0, b, 1.0, a, 0.5, 1.0]);
+    }
+
+    #[test]
+    fn full_history_conditions_on_the_whole_prefix() {
+        // n ≥ L − 1: episodes 0 and 2 share (s0 a0 s1) and then differ.
+        let (a, b) = (2.0 / 3.0, 1.0 / 3.0);
+        close(
+            &fitted(&LOG, usize::MAX),
+            &[a, 0.5, 1.0, b, 1.0, a, 0.5, 1.0],
+        );
+        // A window that is full-length at t = n equals the same window later: n = 1, the
+        // window (s1, a0, s0) at t = 1 of one episode (then a1) and at t = 2 of another
+        // (then a0).
+        let p = fitted(&[(&[1, 0], &[0, 1]), (&[2, 1, 0], &[0, 0, 0])], 1);
+        assert_eq!((p[1], p[4]), (0.5, 0.5));
+    }
+
+    #[test]
+    fn summary_log_likelihood_and_smoothing() {
+        let flat = Flat::new(&LOG);
+        let c = flat.counts(0);
+        let summary = c.summary();
+        let want: f64 = fitted(&LOG, 0).iter().map(|p| p.ln()).sum();
+        assert!((summary.log_likelihood - want).abs() < 1e-12);
+        assert_eq!((summary.contexts, summary.pairs, summary.steps), (2, 4, 8));
+        assert_eq!(c.discrete_extent(), Some((2, 2)));
+        assert!(c.prob_or_nan(markov_keys(7, 0)).is_nan());
+        // Laplace α = 1, |A| = 3: (3 + 1) / (5 + 3) for (s0, a0); an unseen state: 1/3.
+        let c = c.with_smoothing(Some(Smoothing {
+            alpha: 1.0,
+            num_actions: 3,
+        }));
+        assert_eq!(c.prob(markov_keys(0, 0)), 0.5);
+        assert_eq!(c.prob(markov_keys(7, 0)), 1.0 / 3.0);
+        assert_eq!(c.prob_or_nan(markov_keys(7, 0)), 1.0 / 3.0);
+    }
+
+    #[test]
+    fn merged_counts_equal_one_pass() {
+        let parts = [Flat::new(&LOG[..1]), Flat::new(&LOG[1..])];
+        for n in [0, 1, 2] {
+            let mut merged = HistoryCounts::new(n);
+            for p in &parts {
+                merged.merge(p.counts(n));
+            }
+            let mut got = Vec::new();
+            for p in &parts {
+                merged.probs(&p.episodes(), &mut got).unwrap();
+            }
+            assert_eq!(got, fitted(&LOG, n), "n = {n}");
+        }
+    }
+
+    proptest! {
+        /// π_D never gives a logged action probability 0 (nor more than 1).
+        #[test]
+        fn logged_actions_have_positive_probability(
+            episodes in proptest::collection::vec(
+                proptest::collection::vec((0i64..3, 0i64..3), 1..8), 1..12),
+            n in 0usize..4,
+        ) {
+            let split: Vec<(Vec<i64>, Vec<i64>)> = episodes
+                .iter()
+                .map(|ep| ep.iter().copied().unzip())
+                .collect();
+            let refs: Vec<(&[i64], &[i64])> =
+                split.iter().map(|(s, a)| (s.as_slice(), a.as_slice())).collect();
+            let p = fitted(&refs, n);
+            prop_assert!(p.iter().all(|&x| x > 0.0 && x <= 1.0));
+        }
+    }
+}

@@ -290,7 +290,94 @@ fn cholesky_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
+    use rand::{RngExt, SeedableRng};
+
     use super::*;
+    use crate::domains::env::EnvRng;
+    use crate::domains::noise::standard_normal;
+    use crate::io::StepsView;
+
+    #[test]
+    fn least_squares_recovers_a_known_linear_gaussian_policy() {
+        // A ~ N(W φ(s), diag(0.6², 0.3²)), φ the degree-2 monomials of s ∈ [−1, 1]².
+        let map = FeatureMap::new(&FeatureSpec::Polynomial { dim: 2, degree: 2 }).unwrap();
+        let w = [
+            [0.5, -1.0, 2.0, 0.3, -0.7, 1.1],
+            [-0.2, 0.4, 0.0, -1.5, 0.9, 0.25],
+        ];
+        let sigma = [0.6, 0.3];
+        let m = 20_000;
+        let mut rng = EnvRng::seed_from_u64(11);
+        let (mut states, mut actions) = (Vec::new(), Vec::new());
+        let mut phi = vec![0.0; map.num_features()];
+        for _ in 0..m {
+            let s = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            map.write(&Point::Vector(s.to_vec()), &mut phi);
+            for j in 0..2 {
+                let mean: f64 = w[j].iter().zip(&phi).map(|(a, b)| a * b).sum();
+                actions.push(mean + sigma[j] * standard_normal(&mut rng));
+            }
+            states.extend(s);
+        }
+        let episode: Vec<i64> = (0..m as i64).collect();
+        let episodes = Episodes {
+            steps: StepsView {
+                file: 0,
+                first_row: 0,
+                episode: &episode,
+                step: &[],
+                reward: &[],
+                state: Some(ValuesRef::Vector {
+                    dim: 2,
+                    data: &states,
+                }),
+                action: Some(ValuesRef::Vector {
+                    dim: 2,
+                    data: &actions,
+                }),
+                behavior_prob: None,
+                eval_prob: None,
+                terminal: None,
+            },
+            offsets: (0..=m).collect(),
+        };
+        let mut sums = LinearGaussianSums::new(map.clone(), 2);
+        sums.add_episodes(&episodes).unwrap();
+        let fit = sums.fit().unwrap();
+        let PolicySpec::GaussianLinear { weights, .. } = &fit.policy else {
+            panic!("not gaussian_linear");
+        };
+        for j in 0..2 {
+            for k in 0..6 {
+                let z = (weights[j][k] - w[j][k]) / fit.weight_std_errors[j][k];
+                assert!(
+                    z.abs() < 4.0,
+                    "W[{j}][{k}] = {} vs {}, z = {z}",
+                    weights[j][k],
+                    w[j][k]
+                );
+                assert!(fit.weight_std_errors[j][k] < 0.05);
+            }
+            // se(σ̂) ≈ σ / √(2m).
+            let z = (fit.std[j] - sigma[j]) / (sigma[j] / (2.0 * m as f64).sqrt());
+            assert!(z.abs() < 4.0, "σ[{j}] = {}, z = {z}", fit.std[j]);
+        }
+        // The log-likelihood is that of the fitted policy on the data.
+        let policy = fit.policy.to_policy().unwrap();
+        let ll: f64 = (0..m)
+            .map(|i| {
+                policy.log_prob(
+                    &Point::Vector(states[2 * i..2 * i + 2].to_vec()),
+                    &Point::Vector(actions[2 * i..2 * i + 2].to_vec()),
+                )
+            })
+            .sum();
+        assert!(
+            (ll - fit.log_likelihood).abs() < 1e-6 * ll.abs(),
+            "{ll} vs {}",
+            fit.log_likelihood
+        );
+    }
 
     #[test]
     fn cholesky_solves_and_ridges_a_singular_design() {
