@@ -11,7 +11,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use serde::Serialize;
 
-use super::window::{StepKeys, for_each_key};
+use super::window::{StepKeys, for_each_key, markov_keys};
 use crate::error::Result;
 use crate::io::{Episodes, ValuesRef};
 
@@ -46,10 +46,93 @@ pub struct Smoothing {
     pub num_actions: usize,
 }
 
+/// States below this and actions below [`DENSE_ACTIONS`] are counted in arrays when n = 0.
+pub const DENSE_STATES: i64 = 1 << 20;
+/// See [`DENSE_STATES`].
+pub const DENSE_ACTIONS: i64 = 16;
+
+/// c(s) and c(s, a) for n = 0 over small discrete ids: arrays, no hashing (the common case,
+/// and twice as fast as the hashed path).
+#[derive(Debug, Clone, Default, PartialEq)]
+struct DenseCounts {
+    /// c(s), indexed by s.
+    states: Vec<u64>,
+    /// c(s, a), indexed by s·[`DENSE_ACTIONS`] + a.
+    pairs: Vec<u64>,
+}
+
+impl DenseCounts {
+    /// Whether every (state, action) of the columns fits the arrays.
+    fn fits(states: &[i64], actions: &[i64]) -> bool {
+        states.iter().all(|s| (0..DENSE_STATES).contains(s))
+            && actions.iter().all(|a| (0..DENSE_ACTIONS).contains(a))
+    }
+
+    fn grow(&mut self, states: usize) {
+        if self.states.len() < states {
+            self.states.resize(states, 0);
+            self.pairs.resize(states * DENSE_ACTIONS as usize, 0);
+        }
+    }
+
+    fn add(&mut self, states: &[i64], actions: &[i64]) {
+        if let Some(&max) = states.iter().max() {
+            self.grow(max as usize + 1);
+        }
+        for (&s, &a) in states.iter().zip(actions) {
+            self.states[s as usize] += 1;
+            self.pairs[s as usize * DENSE_ACTIONS as usize + a as usize] += 1;
+        }
+    }
+
+    fn merge(&mut self, other: &DenseCounts) {
+        self.grow(other.states.len());
+        for (a, b) in self.states.iter_mut().zip(&other.states) {
+            *a += b;
+        }
+        for (a, b) in self.pairs.iter_mut().zip(&other.pairs) {
+            *a += b;
+        }
+    }
+
+    /// (c(s, a), c(s)), 0 outside the arrays.
+    #[inline]
+    fn get(&self, s: i64, a: i64) -> (u64, u64) {
+        if (0..DENSE_ACTIONS).contains(&a) && s >= 0 && (s as usize) < self.states.len() {
+            let s = s as usize;
+            (
+                self.pairs[s * DENSE_ACTIONS as usize + a as usize],
+                self.states[s],
+            )
+        } else {
+            (0, 0)
+        }
+    }
+
+    /// The same counts keyed as the hashed path keys them.
+    fn spill(&self, contexts: &mut KeyMap, pairs: &mut KeyMap) {
+        for (s, &c) in self.states.iter().enumerate().filter(|(_, c)| **c > 0) {
+            let row = &self.pairs[s * DENSE_ACTIONS as usize..(s + 1) * DENSE_ACTIONS as usize];
+            // The context key is the state's alone: it is counted once, with c(s).
+            let mut context = None;
+            for (a, &n) in row.iter().enumerate().filter(|(_, n)| **n > 0) {
+                let k = markov_keys(s as i64, a as i64);
+                *pairs.entry(k.pair).or_default() += n;
+                context.get_or_insert(k.context);
+            }
+            if let Some(key) = context {
+                *contexts.entry(key).or_default() += c;
+            }
+        }
+    }
+}
+
 /// Mergeable counts c(h) and c(h, a) of windows of length n.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct HistoryCounts {
     n: usize,
+    /// The array path, while n = 0 and every id fits.
+    dense: Option<DenseCounts>,
     contexts: KeyMap,
     pairs: KeyMap,
     steps: u64,
@@ -82,6 +165,7 @@ impl HistoryCounts {
     pub fn new(n: usize) -> Self {
         HistoryCounts {
             n,
+            dense: (n == 0).then(DenseCounts::default),
             ..Self::default()
         }
     }
@@ -98,28 +182,45 @@ impl HistoryCounts {
         self
     }
 
+    /// Moves the array counts into the hashed maps.
+    fn spill(&mut self) {
+        if let Some(d) = self.dense.take() {
+            d.spill(&mut self.contexts, &mut self.pairs);
+        }
+    }
+
     /// Counts every step of `episodes` (states and actions decoded).
     ///
     /// # Errors
     /// Internal, when the columns were not decoded.
     pub fn add_episodes(&mut self, episodes: &Episodes<'_>) -> Result<()> {
-        let (contexts, pairs) = (&mut self.contexts, &mut self.pairs);
-        for_each_key(episodes, self.n, |_, k| {
-            *contexts.entry(k.context).or_default() += 1;
-            *pairs.entry(k.pair).or_default() += 1;
-        })?;
         self.steps += episodes.steps.episode.len() as u64;
-        match (episodes.steps.state, episodes.steps.action) {
+        let discrete = match (episodes.steps.state, episodes.steps.action) {
             (Some(ValuesRef::Discrete(s)), Some(ValuesRef::Discrete(a))) => {
                 let max = |v: &[i64]| v.iter().copied().max();
                 if let (Some(ms), Some(ma)) = (max(s), max(a)) {
                     let (ps, pa) = self.max_ids.unwrap_or((ms, ma));
                     self.max_ids = Some((ps.max(ms), pa.max(ma)));
                 }
+                Some((s, a))
             }
-            _ => self.vectors = true,
+            _ => {
+                self.vectors = true;
+                None
+            }
+        };
+        if let (Some(dense), Some((s, a))) = (&mut self.dense, discrete)
+            && DenseCounts::fits(s, a)
+        {
+            dense.add(s, a);
+            return Ok(());
         }
-        Ok(())
+        self.spill();
+        let (contexts, pairs) = (&mut self.contexts, &mut self.pairs);
+        for_each_key(episodes, self.n, |_, k| {
+            *contexts.entry(k.context).or_default() += 1;
+            *pairs.entry(k.pair).or_default() += 1;
+        })
     }
 
     /// (|S|, |A|) as the largest logged ids + 1, for discrete states and actions.
@@ -138,15 +239,22 @@ impl HistoryCounts {
 
     /// Folds in counts of the same n.
     pub fn merge(&mut self, mut other: HistoryCounts) {
-        if other.contexts.len() > self.contexts.len() {
-            std::mem::swap(&mut self.contexts, &mut other.contexts);
-            std::mem::swap(&mut self.pairs, &mut other.pairs);
-        }
-        for (k, v) in other.contexts {
-            *self.contexts.entry(k).or_default() += v;
-        }
-        for (k, v) in other.pairs {
-            *self.pairs.entry(k).or_default() += v;
+        match (&mut self.dense, &other.dense) {
+            (Some(a), Some(b)) => a.merge(b),
+            _ => {
+                self.spill();
+                other.spill();
+                if other.contexts.len() > self.contexts.len() {
+                    std::mem::swap(&mut self.contexts, &mut other.contexts);
+                    std::mem::swap(&mut self.pairs, &mut other.pairs);
+                }
+                for (k, v) in other.contexts {
+                    *self.contexts.entry(k).or_default() += v;
+                }
+                for (k, v) in other.pairs {
+                    *self.pairs.entry(k).or_default() += v;
+                }
+            }
         }
         self.steps += other.steps;
         self.vectors |= other.vectors;
@@ -156,12 +264,11 @@ impl HistoryCounts {
         };
     }
 
-    /// π_D(a | h) for the step with `keys`: c(h, a) / c(h), or smoothed; 0 for a window never
-    /// seen without smoothing, 1/|A| with it.
+    /// π_D from counts c(h, a) and c(h): their ratio, or smoothed; 0 for a window never seen
+    /// without smoothing, 1/|A| with it.
     #[inline]
-    pub fn prob(&self, keys: StepKeys) -> f64 {
-        let pair = self.pairs.get(&keys.pair).copied().unwrap_or(0) as f64;
-        let context = self.contexts.get(&keys.context).copied().unwrap_or(0) as f64;
+    fn ratio(&self, pair: u64, context: u64) -> f64 {
+        let (pair, context) = (pair as f64, context as f64);
         match self.smoothing {
             Some(s) => (pair + s.alpha) / (context + s.alpha * s.num_actions as f64),
             None if context > 0.0 => pair / context,
@@ -169,13 +276,29 @@ impl HistoryCounts {
         }
     }
 
-    /// π_D(a | h), or NaN for a window never seen when there is no smoothing.
-    pub fn prob_or_nan(&self, keys: StepKeys) -> f64 {
-        if self.smoothing.is_none() && !self.contexts.contains_key(&keys.context) {
-            f64::NAN
-        } else {
-            self.prob(keys)
-        }
+    /// π_D(a | h) for the step with `keys` (the hashed path).
+    #[inline]
+    fn prob(&self, keys: StepKeys) -> f64 {
+        self.ratio(
+            self.pairs.get(&keys.pair).copied().unwrap_or(0),
+            self.contexts.get(&keys.context).copied().unwrap_or(0),
+        )
+    }
+
+    /// π_D^(0)(a | s) for discrete s and a, `None` for a state never seen when there is no
+    /// smoothing (only meaningful for n = 0).
+    pub fn markov_prob(&self, s: i64, a: i64) -> Option<f64> {
+        let (pair, context) = match &self.dense {
+            Some(d) => d.get(s, a),
+            None => {
+                let k = markov_keys(s, a);
+                (
+                    self.pairs.get(&k.pair).copied().unwrap_or(0),
+                    self.contexts.get(&k.context).copied().unwrap_or(0),
+                )
+            }
+        };
+        (context > 0 || self.smoothing.is_some()).then(|| self.ratio(pair, context))
     }
 
     /// π_D(A_t | H_{t−n:t}) for every step of `episodes`, appended to `out`.
@@ -183,26 +306,45 @@ impl HistoryCounts {
     /// # Errors
     /// Internal, when states and actions were not decoded.
     pub fn probs(&self, episodes: &Episodes<'_>, out: &mut Vec<f64>) -> Result<()> {
+        if let (Some(d), Some(ValuesRef::Discrete(s)), Some(ValuesRef::Discrete(a))) =
+            (&self.dense, episodes.steps.state, episodes.steps.action)
+        {
+            out.extend(s.iter().zip(a).map(|(&s, &a)| {
+                let (pair, context) = d.get(s, a);
+                self.ratio(pair, context)
+            }));
+            return Ok(());
+        }
         for_each_key(episodes, self.n, |_, k| out.push(self.prob(k)))
     }
 
     /// The fit's size and log-likelihood.
     pub fn summary(&self) -> CountsSummary {
-        let sum_c_ln_c = |m: &KeyMap| -> f64 {
-            m.values()
-                .map(|&c| {
-                    let c = c as f64;
-                    c * c.ln()
-                })
-                .sum()
+        let c_ln_c = |c: u64| {
+            let c = c as f64;
+            if c > 0.0 { c * c.ln() } else { 0.0 }
+        };
+        let (contexts, pairs, pair_sum, context_sum) = match &self.dense {
+            Some(d) => (
+                d.states.iter().filter(|c| **c > 0).count(),
+                d.pairs.iter().filter(|c| **c > 0).count(),
+                d.pairs.iter().map(|&c| c_ln_c(c)).sum::<f64>(),
+                d.states.iter().map(|&c| c_ln_c(c)).sum::<f64>(),
+            ),
+            None => (
+                self.contexts.len(),
+                self.pairs.len(),
+                self.pairs.values().map(|&c| c_ln_c(c)).sum::<f64>(),
+                self.contexts.values().map(|&c| c_ln_c(c)).sum::<f64>(),
+            ),
         };
         CountsSummary {
             n: self.n,
             steps: self.steps,
-            contexts: self.contexts.len(),
-            pairs: self.pairs.len(),
+            contexts,
+            pairs,
             // Σ_{h,a} c(h,a) ln(c(h,a)/c(h)) = Σ c(h,a) ln c(h,a) − Σ_h c(h) ln c(h).
-            log_likelihood: sum_c_ln_c(&self.pairs) - sum_c_ln_c(&self.contexts),
+            log_likelihood: pair_sum - context_sum,
             smoothing: self.smoothing,
         }
     }
@@ -212,7 +354,6 @@ impl HistoryCounts {
 mod tests {
     use proptest::prelude::*;
 
-    use super::super::window::markov_keys;
     use super::*;
     use crate::io::StepsView;
 
@@ -329,15 +470,23 @@ mod tests {
         assert!((summary.log_likelihood - want).abs() < 1e-12);
         assert_eq!((summary.contexts, summary.pairs, summary.steps), (2, 4, 8));
         assert_eq!(c.discrete_extent(), Some((2, 2)));
-        assert!(c.prob_or_nan(markov_keys(7, 0)).is_nan());
+        assert_eq!(c.markov_prob(7, 0), None);
+        assert_eq!(c.markov_prob(1, 0), Some(1.0 / 3.0));
         // Laplace α = 1, |A| = 3: (3 + 1) / (5 + 3) for (s0, a0); an unseen state: 1/3.
         let c = c.with_smoothing(Some(Smoothing {
             alpha: 1.0,
             num_actions: 3,
         }));
-        assert_eq!(c.prob(markov_keys(0, 0)), 0.5);
-        assert_eq!(c.prob(markov_keys(7, 0)), 1.0 / 3.0);
-        assert_eq!(c.prob_or_nan(markov_keys(7, 0)), 1.0 / 3.0);
+        assert_eq!(c.markov_prob(0, 0), Some(0.5));
+        assert_eq!(c.markov_prob(7, 0), Some(1.0 / 3.0));
+        // The hashed path gives the same numbers.
+        let mut hashed = c.clone();
+        hashed.spill();
+        assert!(hashed.dense.is_none());
+        for (s, a) in [(0, 0), (0, 1), (1, 0), (1, 1), (7, 0)] {
+            assert_eq!(hashed.markov_prob(s, a), c.markov_prob(s, a));
+        }
+        assert_eq!(hashed.summary(), c.summary());
     }
 
     #[test]

@@ -5,7 +5,6 @@ use serde::Serialize;
 
 use super::counts::{CountsSummary, HistoryCounts, Smoothing};
 use super::linear::{LinearGaussianFit, LinearGaussianSums, polynomial_features};
-use super::window::markov_keys;
 use super::{AUTO_DEGREE, BehaviorClass, PolicyBehavior, Window};
 use crate::error::{Error, Result};
 use crate::io::scan::DEFAULT_BATCH_SIZE;
@@ -283,14 +282,10 @@ pub fn fit_behavior(log: &LogSet, options: &FitOptions) -> Result<BehaviorFile> 
             let actions = options.num_actions.unwrap_or(actions).max(actions);
             let probs = (0..states)
                 .map(|s| {
-                    let row: Vec<f64> = (0..actions)
-                        .map(|a| c.prob_or_nan(markov_keys(s as i64, a as i64)))
+                    let row: Option<Vec<f64>> = (0..actions)
+                        .map(|a| c.markov_prob(s as i64, a as i64))
                         .collect();
-                    if row.iter().any(|p| p.is_nan()) {
-                        vec![1.0 / actions as f64; actions]
-                    } else {
-                        row
-                    }
+                    row.unwrap_or_else(|| vec![1.0 / actions as f64; actions])
                 })
                 .collect();
             PolicySpec::Tabular {
