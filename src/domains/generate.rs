@@ -176,7 +176,7 @@ pub fn generate<E: Environment>(
                 }
                 steps += part.len() as u64;
                 if let Some(s) = sink.as_mut() {
-                    s.write(&steps_to_batch(&part)?)?;
+                    s.write(&steps_to_batch(part)?)?;
                 }
             }
             Ok((sink, steps))

@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::env::{Environment, Point, Space, Transition};
+use super::env::{EnvInfo, Environment, Point, Space, Transition};
 use crate::error::Result;
 use crate::io::{Steps, Values};
 use crate::policies::Policy;
@@ -54,15 +54,35 @@ pub fn run_episode<E: Environment>(
     policy: &dyn Policy,
     horizon: usize,
     rng: &mut ChaCha8Rng,
+    buffers: (&mut Point, &mut Point),
+    visit: impl FnMut(&Point, &Point, f64, Transition),
+) {
+    run_episode_with(
+        env,
+        horizon,
+        rng,
+        buffers,
+        |obs, rng, action| policy.sample_with_prob(obs, rng, action),
+        visit,
+    );
+}
+
+/// [`run_episode`] with the policy's step as a closure: `act(S_t, rng, A_t)` draws A_t into its
+/// buffer and returns what `visit` receives with it (π(A_t|S_t), or more).
+fn run_episode_with<E: Environment, P>(
+    env: &E,
+    horizon: usize,
+    rng: &mut ChaCha8Rng,
     (obs, action): (&mut Point, &mut Point),
-    mut visit: impl FnMut(&Point, &Point, f64, Transition),
+    mut act: impl FnMut(&Point, &mut ChaCha8Rng, &mut Point) -> P,
+    mut visit: impl FnMut(&Point, &Point, P, Transition),
 ) {
     let mut state = env.reset(rng);
     for _ in 0..horizon {
         env.observe(&state, obs);
-        let prob = policy.sample_with_prob(obs, rng, action);
+        let probs = act(obs, rng, action);
         let tr = env.step(&mut state, action, rng);
-        visit(obs, action, prob, tr);
+        visit(obs, action, probs, tr);
         if tr.terminal {
             break;
         }
@@ -102,13 +122,13 @@ pub fn sample<E: Environment>(
     Ok(())
 }
 
-/// A column of observations or actions being filled.
-fn column_for(space: &Space) -> Values {
+/// A column of observations or actions being filled, with room for `rows` steps.
+fn column_for(space: &Space, rows: usize) -> Values {
     match space {
-        Space::Discrete { .. } => Values::Discrete(Vec::new()),
+        Space::Discrete { .. } => Values::Discrete(Vec::with_capacity(rows)),
         Space::Box { low, .. } => Values::Vector {
             dim: low.len(),
-            data: Vec::new(),
+            data: Vec::with_capacity(rows.saturating_mul(low.len())),
         },
     }
 }
@@ -122,6 +142,63 @@ fn push(column: &mut Values, point: &Point) {
     }
 }
 
+/// π(a|s) of every (s, a) of a discrete observation space and a discrete action space, looked
+/// up per step instead of asked: a policy's probability is a function of s and a, so the table
+/// holds the numbers [`Policy::prob`] gives. Empty for other spaces (and more than
+/// [`MAX_TABLE`] pairs), where every lookup asks the policy.
+struct ProbTable {
+    actions: usize,
+    probs: Vec<f64>,
+}
+
+impl ProbTable {
+    /// The table of `policy` in the spaces of `info`.
+    fn new(policy: &dyn Policy, info: &EnvInfo) -> Self {
+        let (Space::Discrete { n: states }, Space::Discrete { n: actions }) =
+            (&info.observation, &info.action)
+        else {
+            return ProbTable {
+                actions: 0,
+                probs: Vec::new(),
+            };
+        };
+        let len = states
+            .checked_mul(*actions)
+            .filter(|&n| n <= MAX_TABLE)
+            .unwrap_or(0);
+        let probs = (0..len)
+            .map(|i| policy.prob(&Point::Discrete(i / actions), &Point::Discrete(i % actions)))
+            .collect();
+        ProbTable {
+            actions: *actions,
+            probs,
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.probs.is_empty()
+    }
+
+    /// π(`action`|`obs`) of `policy`, from the table where it holds the pair.
+    #[inline]
+    fn prob(&self, policy: &dyn Policy, obs: &Point, action: &Point) -> f64 {
+        let entry = match (obs, action) {
+            (Point::Discrete(s), Point::Discrete(a)) if *a < self.actions => s
+                .checked_mul(self.actions)
+                .and_then(|i| self.probs.get(i + a)),
+            _ => None,
+        };
+        entry.copied().unwrap_or_else(|| policy.prob(obs, action))
+    }
+}
+
+/// The most entries a [`ProbTable`] holds.
+const MAX_TABLE: usize = 1 << 16;
+
+/// The most rows a chunk reserves per column up front (its episodes × L, capped so that a long
+/// horizon does not reserve far more than it fills).
+const MAX_RESERVED_ROWS: usize = 1 << 22;
+
 fn sample_chunk<E: Environment>(
     env: &E,
     behavior: &dyn Policy,
@@ -130,27 +207,53 @@ fn sample_chunk<E: Environment>(
     episodes: std::ops::Range<u64>,
 ) -> Steps {
     let info = env.info();
-    let mut out = Steps::default();
-    let mut states = column_for(&info.observation);
-    let mut actions = column_for(&info.action);
-    let mut behavior_prob = Vec::new();
-    let mut eval_prob = Vec::new();
-    let mut terminal = Vec::new();
+    let rows = usize::try_from(episodes.end - episodes.start)
+        .unwrap_or(usize::MAX)
+        .saturating_mul(options.horizon)
+        .min(MAX_RESERVED_ROWS);
+    let mut out = Steps {
+        episode: Vec::with_capacity(rows),
+        step: Vec::with_capacity(rows),
+        reward: Vec::with_capacity(rows),
+        ..Steps::default()
+    };
+    let mut states = column_for(&info.observation, rows);
+    let mut actions = column_for(&info.action, rows);
+    let mut behavior_prob = Vec::with_capacity(rows);
+    let mut eval_prob = Vec::with_capacity(if eval.is_some() { rows } else { 0 });
+    let mut terminal = Vec::with_capacity(rows);
     let mut obs = info.observation.point();
     let mut action = info.action.point();
+    let behavior_table = ProbTable::new(behavior, &info);
+    let eval_table = eval.map(|p| (p, ProbTable::new(p, &info)));
+    // (π_b(A|s), π_e(A|s)) of the action drawn; π_e's is NaN (and unused) without `eval`.
+    let mut paired = eval.map(|e| behavior.paired_sampler(e));
+    let mut act = |obs: &Point, rng: &mut ChaCha8Rng, action: &mut Point| {
+        if behavior_table.is_empty() {
+            return match &mut paired {
+                Some(sampler) => sampler(obs, rng, action),
+                None => (behavior.sample_with_prob(obs, rng, action), f64::NAN),
+            };
+        }
+        behavior.sample(obs, rng, action);
+        let e = eval_table
+            .as_ref()
+            .map_or(f64::NAN, |(p, table)| table.prob(*p, obs, action));
+        (behavior_table.prob(behavior, obs, action), e)
+    };
     for e in episodes {
         let mut rng = episode_rng(options.seed, e);
         let mut t = 0;
-        run_episode(
+        run_episode_with(
             env,
-            behavior,
             options.horizon,
             &mut rng,
             (&mut obs, &mut action),
-            |obs, action, prob, tr| {
-                behavior_prob.push(prob);
-                if let Some(p) = eval {
-                    eval_prob.push(p.prob(obs, action));
+            &mut act,
+            |obs, action, (b, p), tr| {
+                behavior_prob.push(b);
+                if eval.is_some() {
+                    eval_prob.push(p);
                 }
                 out.episode.push(e as i64);
                 out.step.push(t);

@@ -4,13 +4,19 @@
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use arrow_array::RecordBatch;
+use arrow_array::{RecordBatch, new_empty_array};
 use arrow_ipc::writer::StreamWriter;
 use arrow_schema::SchemaRef;
 use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_writer::{
+    ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, compute_leaves,
+};
 use parquet::basic::{Compression, ZstdLevel};
+use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::file::writer::SerializedFileWriter;
+use rayon::prelude::*;
 use tempfile::NamedTempFile;
 
 use crate::error::{Error, Result};
@@ -69,9 +75,25 @@ impl WriteOptions {
 }
 
 /// A Parquet file being written under a temporary name; [`ParquetSink::finish`] renames it.
+///
+/// The columns of each batch are encoded in parallel (rayon), one task per top-level column,
+/// into the row group's column writers; a full row group is closed column by column in
+/// parallel and appended in schema order. The writers see the same slices, in the same order,
+/// as parquet's `ArrowWriter` would hand them, so the file's bytes are the same as its.
 pub struct ParquetSink {
     dest: PathBuf,
-    writer: ArrowWriter<NamedTempFile>,
+    file: SerializedFileWriter<NamedTempFile>,
+    factory: ArrowRowGroupWriterFactory,
+    schema: SchemaRef,
+    /// How many Parquet leaf columns each top-level field has (a nested field has several).
+    leaves: Vec<usize>,
+    /// The row group being filled: one writer per leaf column, and its rows so far.
+    row_group: Option<(Vec<ArrowColumnWriter>, usize)>,
+    /// Rows per row group.
+    max_rows: usize,
+    /// The sink's own threads: encoding never waits for a pool that may be busy sampling, or
+    /// blocked waiting for this very sink (generation inside a parallel loop of trials).
+    pool: rayon::ThreadPool,
 }
 
 impl ParquetSink {
@@ -89,11 +111,33 @@ impl ParquetSink {
             .suffix(".tmp")
             .tempfile_in(&dir)
             .map_err(|e| Error::io(&dir, e))?;
-        let writer = ArrowWriter::try_new(tmp, schema, Some(options.properties()))
-            .map_err(|e| Error::Internal(format!("cannot start a Parquet writer: {e}")))?;
+        let start =
+            |e: ParquetError| Error::Internal(format!("cannot start a Parquet writer: {e}"));
+        let properties = options.properties();
+        let max_rows = properties.max_row_group_row_count().unwrap_or(usize::MAX);
+        // The ArrowWriter adds the Arrow schema to the file's metadata; its parts then encode.
+        let (file, factory) = ArrowWriter::try_new(tmp, schema.clone(), Some(properties))
+            .and_then(ArrowWriter::into_serialized_writer)
+            .map_err(start)?;
+        let leaves = schema
+            .fields()
+            .iter()
+            .map(|f| compute_leaves(f, &new_empty_array(f.data_type())).map(|l| l.len()))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(start)?;
         Ok(ParquetSink {
             dest: dest.to_path_buf(),
-            writer,
+            file,
+            factory,
+            schema,
+            leaves,
+            row_group: None,
+            max_rows,
+            pool: rayon::ThreadPoolBuilder::new()
+                .num_threads(rayon::current_num_threads())
+                .thread_name(|i| format!("ripe-parquet-{i}"))
+                .build()
+                .map_err(|e| Error::Internal(format!("cannot start the Parquet encoders: {e}")))?,
         })
     }
 
@@ -102,23 +146,102 @@ impl ParquetSink {
     /// # Errors
     /// An I/O error when the disk write fails.
     pub fn write(&mut self, batch: &RecordBatch) -> Result<()> {
-        self.writer
-            .write(batch)
-            .map_err(|e| Error::io(&self.dest, std::io::Error::other(e.to_string())))
+        let mut rest = batch.clone();
+        while rest.num_rows() > 0 {
+            let (writers, rows) = match &mut self.row_group {
+                Some(group) => group,
+                none => {
+                    let index = self.file.flushed_row_groups().len();
+                    let writers = self
+                        .factory
+                        .create_column_writers(index)
+                        .map_err(|e| write_error(&self.dest, e))?;
+                    none.insert((writers, 0))
+                }
+            };
+            let take = (self.max_rows - *rows).min(rest.num_rows());
+            let part = rest.slice(0, take);
+            rest = rest.slice(take, rest.num_rows() - take);
+            let (schema, leaves) = (&self.schema, &self.leaves);
+            self.pool
+                .install(|| encode(schema, leaves, writers, &part))
+                .map_err(|e| write_error(&self.dest, e))?;
+            *rows += take;
+            if *rows >= self.max_rows {
+                self.flush()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Closes the row group being filled, if any, and appends it to the file.
+    fn flush(&mut self) -> Result<()> {
+        let Some((writers, _)) = self.row_group.take() else {
+            return Ok(());
+        };
+        let append = || -> std::result::Result<(), ParquetError> {
+            let chunks: Vec<ArrowColumnChunk> = self.pool.install(|| {
+                writers
+                    .into_par_iter()
+                    .map(ArrowColumnWriter::close)
+                    .collect::<std::result::Result<_, _>>()
+            })?;
+            let mut group = self.file.next_row_group()?;
+            for chunk in chunks {
+                chunk.append_to_row_group(&mut group)?;
+            }
+            group.close().map(drop)
+        };
+        append().map_err(|e| write_error(&self.dest, e))?;
+        Ok(())
     }
 
     /// Closes the file and renames it to its destination.
     ///
     /// # Errors
     /// An I/O error when closing or renaming fails (the temporary file is then removed).
-    pub fn finish(self) -> Result<()> {
+    pub fn finish(mut self) -> Result<()> {
+        self.flush()?;
         let dest = self.dest;
-        let tmp = self
-            .writer
-            .into_inner()
-            .map_err(|e| Error::io(&dest, std::io::Error::other(e.to_string())))?;
+        let tmp = self.file.into_inner().map_err(|e| write_error(&dest, e))?;
         publish(tmp, &dest)
     }
+}
+
+/// Encodes the columns of `batch` into `writers` (one per leaf column; `leaves[i]` of them
+/// for field i), one rayon task per field.
+fn encode(
+    schema: &SchemaRef,
+    leaves: &[usize],
+    writers: &mut [ArrowColumnWriter],
+    batch: &RecordBatch,
+) -> std::result::Result<(), ParquetError> {
+    if batch.num_columns() != leaves.len() {
+        return Err(ParquetError::General(format!(
+            "a batch of {} columns for a schema of {}",
+            batch.num_columns(),
+            leaves.len()
+        )));
+    }
+    let mut tasks = Vec::with_capacity(leaves.len());
+    let mut rest = writers;
+    for ((field, column), &n) in schema.fields().iter().zip(batch.columns()).zip(leaves) {
+        let (mine, tail) = std::mem::take(&mut rest).split_at_mut(n);
+        tasks.push((field, column, mine));
+        rest = tail;
+    }
+    tasks
+        .into_par_iter()
+        .try_for_each(|(field, column, writers)| {
+            for (writer, leaf) in writers.iter_mut().zip(compute_leaves(field, column)?) {
+                writer.write(&leaf)?;
+            }
+            Ok(())
+        })
+}
+
+fn write_error(dest: &Path, e: ParquetError) -> Error {
+    Error::io(dest, std::io::Error::other(e.to_string()))
 }
 
 /// Where `ripe weights` sends batches: a Parquet file, or Arrow IPC on standard output.
@@ -273,16 +396,17 @@ pub fn trajectory_schema(steps: &crate::io::Steps) -> arrow_schema::Schema {
     arrow_schema::Schema::new(fields)
 }
 
-/// `steps` as a record batch of [`trajectory_schema`].
+/// `steps` as a record batch of [`trajectory_schema`], its columns moved, not copied.
 ///
 /// # Errors
 /// An internal error when the columns disagree in length.
-pub fn steps_to_batch(steps: &crate::io::Steps) -> Result<RecordBatch> {
+pub fn steps_to_batch(steps: crate::io::Steps) -> Result<RecordBatch> {
     use arrow_array::{ArrayRef, BooleanArray, FixedSizeListArray, Float64Array, Int64Array};
     use std::sync::Arc;
-    let values_array = |v: &crate::io::Values| -> Result<ArrayRef> {
+    let schema = Arc::new(trajectory_schema(&steps));
+    let values_array = |v: crate::io::Values| -> Result<ArrayRef> {
         Ok(match v {
-            crate::io::Values::Discrete(x) => Arc::new(Int64Array::from(x.clone())),
+            crate::io::Values::Discrete(x) => Arc::new(Int64Array::from(x)),
             crate::io::Values::Vector { dim, data } => {
                 let field = Arc::new(arrow_schema::Field::new(
                     "item",
@@ -292,8 +416,8 @@ pub fn steps_to_batch(steps: &crate::io::Steps) -> Result<RecordBatch> {
                 Arc::new(
                     FixedSizeListArray::try_new(
                         field,
-                        *dim as i32,
-                        Arc::new(Float64Array::from(data.clone())),
+                        dim as i32,
+                        Arc::new(Float64Array::from(data)),
                         None,
                     )
                     .map_err(|e| Error::Internal(format!("vector column: {e}")))?,
@@ -302,25 +426,25 @@ pub fn steps_to_batch(steps: &crate::io::Steps) -> Result<RecordBatch> {
         })
     };
     let mut columns: Vec<ArrayRef> = vec![
-        Arc::new(Int64Array::from(steps.episode.clone())),
-        Arc::new(Int64Array::from(steps.step.clone())),
+        Arc::new(Int64Array::from(steps.episode)),
+        Arc::new(Int64Array::from(steps.step)),
     ];
-    if let Some(v) = &steps.state {
+    if let Some(v) = steps.state {
         columns.push(values_array(v)?);
     }
-    if let Some(v) = &steps.action {
+    if let Some(v) = steps.action {
         columns.push(values_array(v)?);
     }
-    columns.push(Arc::new(Float64Array::from(steps.reward.clone())));
-    if let Some(v) = &steps.behavior_prob {
-        columns.push(Arc::new(Float64Array::from(v.clone())));
+    columns.push(Arc::new(Float64Array::from(steps.reward)));
+    if let Some(v) = steps.behavior_prob {
+        columns.push(Arc::new(Float64Array::from(v)));
     }
-    if let Some(v) = &steps.eval_prob {
-        columns.push(Arc::new(Float64Array::from(v.clone())));
+    if let Some(v) = steps.eval_prob {
+        columns.push(Arc::new(Float64Array::from(v)));
     }
-    if let Some(v) = &steps.terminal {
-        columns.push(Arc::new(BooleanArray::from(v.clone())));
+    if let Some(v) = steps.terminal {
+        columns.push(Arc::new(BooleanArray::from(v)));
     }
-    RecordBatch::try_new(Arc::new(trajectory_schema(steps)), columns)
+    RecordBatch::try_new(schema, columns)
         .map_err(|e| Error::Internal(format!("cannot assemble a trajectory batch: {e}")))
 }

@@ -26,9 +26,9 @@
 //! # Ok::<(), String>(())
 //! ```
 
-use super::Policy;
 use super::features::{Encoded, FeatureMap};
 use super::scratch::with_scratch;
+use super::{PairedSampler, Policy, separate_sampler};
 use crate::domains::env::{EnvRng, Point, Space};
 use crate::domains::noise::normal_pair;
 use crate::policy::PolicySpec;
@@ -135,11 +135,72 @@ pub(crate) fn sample_gaussian(
     rng: &mut EnvRng,
     mean: impl FnOnce(&mut [f64]) -> bool,
 ) -> f64 {
+    draw_gaussian(noise, out, rng, mean, |_, _| ()).0
+}
+
+/// The sampler of [`Policy::paired_sampler`] for two Gaussian policies of the same mean:
+/// `mean(s, μ)` writes μ(s) and says whether it could read s; `other` is the second policy's
+/// noise. Its density of A is N(A; μ, diag σ'²), computed as its [`Policy::prob`] computes
+/// it; where the mean cannot read s, `other` itself is asked.
+pub(crate) fn shared_mean_sampler<'a>(
+    noise: &'a DiagNormal,
+    other_noise: DiagNormal,
+    other: &'a dyn Policy,
+    mean: impl Fn(&Point, &mut [f64]) -> bool + 'a,
+) -> PairedSampler<'a> {
+    Box::new(move |observation, rng, out| {
+        let mut read = false;
+        let (p, q) = draw_gaussian(
+            noise,
+            out,
+            rng,
+            |x| {
+                read = mean(observation, x);
+                read
+            },
+            |a, mu| other_noise.log_density(a, mu).exp(),
+        );
+        (
+            p,
+            if read {
+                q
+            } else {
+                other.prob(observation, out)
+            },
+        )
+    })
+}
+
+/// Action lengths up to this keep the copy of μ on the stack while sampling.
+const STACK_DIM: usize = 8;
+
+/// Draws A = μ + σ ⊙ Z into `out` and returns N(A; μ, diag σ²) and `then(A, μ)`.
+#[inline]
+fn draw_gaussian<R>(
+    noise: &DiagNormal,
+    out: &mut Point,
+    rng: &mut EnvRng,
+    mean: impl FnOnce(&mut [f64]) -> bool,
+    then: impl FnOnce(&[f64], &[f64]) -> R,
+) -> (f64, R) {
     let x = out.vector_mut(noise.dim());
     mean(x);
-    let mu = x.clone();
+    let mut stack = [0.0; STACK_DIM];
+    let mut heap = Vec::new();
+    let mu = if x.len() <= STACK_DIM {
+        &mut stack[..x.len()]
+    } else {
+        heap.resize(x.len(), 0.0);
+        &mut heap[..]
+    };
+    mu.copy_from_slice(x);
     noise.add_noise(x, rng);
-    noise.log_density(x, &mu).exp()
+    (noise.log_density(x, mu).exp(), then(x, mu))
+}
+
+/// Whether `a` and `b` hold the same numbers, bit for bit.
+pub(crate) fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// A ~ N(W φ(s), diag(exp(2λ))).
@@ -302,6 +363,28 @@ impl Policy for GaussianLinearPolicy {
 
     fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
         sample_gaussian(&self.noise, out, rng, |x| self.mean(observation, x))
+    }
+
+    fn paired_sampler<'a>(&'a self, other: &'a dyn Policy) -> PairedSampler<'a> {
+        // The same features and weights (π_b a wider copy of π_e): one mean for both.
+        match other.to_spec() {
+            PolicySpec::GaussianLinear {
+                features,
+                weights,
+                log_std,
+                ..
+            } if features == *self.features.spec()
+                && same_bits(&weights.concat(), &self.weights) =>
+            {
+                match DiagNormal::new(&log_std) {
+                    Ok(other_noise) => {
+                        shared_mean_sampler(&self.noise, other_noise, other, |s, x| self.mean(s, x))
+                    }
+                    Err(_) => separate_sampler(self, other),
+                }
+            }
+            _ => separate_sampler(self, other),
+        }
     }
 
     fn to_spec(&self) -> PolicySpec {

@@ -30,10 +30,10 @@
 //! # Ok::<(), String>(())
 //! ```
 
-use super::Policy;
-use super::gaussian::{DiagNormal, check_box, sample_gaussian};
+use super::gaussian::{DiagNormal, check_box, same_bits, sample_gaussian, shared_mean_sampler};
 use super::mlp::Mlp;
 use super::scratch::with_scratch;
+use super::{PairedSampler, Policy, separate_sampler};
 use crate::domains::env::{EnvRng, Point, Space};
 use crate::policy::PolicySpec;
 
@@ -178,6 +178,34 @@ impl Policy for GaussianMlpPolicy {
 
     fn sample_with_prob(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) -> f64 {
         sample_gaussian(&self.noise, out, rng, |x| self.mean(observation, x))
+    }
+
+    fn paired_sampler<'a>(&'a self, other: &'a dyn Policy) -> PairedSampler<'a> {
+        // The same network (π_b a wider copy of π_e): one forward pass for both.
+        let same_net = |input_dim, activation, layers: &[_]| {
+            Mlp::from_layers(input_dim, activation, layers).is_ok_and(|net| {
+                net.sizes() == self.net.sizes()
+                    && net.activation() == self.net.activation()
+                    && same_bits(net.params(), self.net.params())
+            })
+        };
+        match other.to_spec() {
+            PolicySpec::GaussianMlp {
+                observation_dim,
+                activation,
+                layers,
+                log_std,
+                ..
+            } if same_net(observation_dim, activation, &layers) => {
+                match DiagNormal::new(&log_std) {
+                    Ok(other_noise) => {
+                        shared_mean_sampler(&self.noise, other_noise, other, |s, x| self.mean(s, x))
+                    }
+                    Err(_) => separate_sampler(self, other),
+                }
+            }
+            _ => separate_sampler(self, other),
+        }
     }
 
     fn to_spec(&self) -> PolicySpec {

@@ -51,7 +51,11 @@ impl Activation {
     #[inline]
     fn apply(self, x: &mut [f64]) {
         match self {
-            Activation::Tanh => x.iter_mut().for_each(|v| *v = fast_tanh(*v)),
+            Activation::Tanh => {
+                // fast_tanh in two passes, so that the second runs in vector registers.
+                x.iter_mut().for_each(|v| *v = (2.0 * *v).exp());
+                x.iter_mut().for_each(|v| *v = 1.0 - 2.0 / (*v + 1.0));
+            }
             Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
         }
     }
@@ -89,7 +93,12 @@ pub struct Mlp {
     sizes: Vec<usize>,
     activation: Activation,
     params: Vec<f64>,
+    /// The weights again, in [`PANEL`]-row panels for the forward pass (see [`affine`]).
+    panels: Vec<f64>,
 }
+
+/// Output units computed together by [`affine`], four accumulators each.
+const PANEL: usize = 4;
 
 impl Mlp {
     /// The network of layer `sizes` (input, hidden…, output) with parameters `params` in the
@@ -109,11 +118,31 @@ impl Mlp {
         if let Some(i) = params.iter().position(|x| !x.is_finite()) {
             return Err(format!("parameter {i} = {} is not finite", params[i]));
         }
-        Ok(Mlp {
+        let mut net = Mlp {
             sizes: sizes.to_vec(),
             activation,
             params,
-        })
+            panels: Vec::new(),
+        };
+        net.refresh_panels();
+        Ok(net)
+    }
+
+    /// Rebuilds `panels` from θ: per layer, each group of [`PANEL`] consecutive weight rows
+    /// interleaved column by column (`[j * PANEL + r]` = W_l(i₀ + r, j)); rows past the last
+    /// whole group are read from θ directly.
+    fn refresh_panels(&mut self) {
+        self.panels.clear();
+        let mut p_off = 0;
+        for w in self.sizes.windows(2) {
+            let (nin, nout) = (w[0], w[1]);
+            let weights = &self.params[p_off..p_off + nin * nout];
+            for group in weights.chunks_exact(nin * PANEL) {
+                self.panels
+                    .extend((0..nin * PANEL).map(|k| group[(k % PANEL) * nin + k / PANEL]));
+            }
+            p_off += nin * nout + nout;
+        }
     }
 
     /// The network of layer `sizes` with Glorot-uniform weights drawn from `rng` and zero biases.
@@ -245,6 +274,7 @@ impl Mlp {
     /// Replaces θ (`params.len() == self.params().len()`).
     pub fn set_params(&mut self, params: &[f64]) {
         self.params.copy_from_slice(params);
+        self.refresh_panels();
     }
 
     /// Length of the activation buffer of [`Mlp::forward_into`]: Σ_l n_l.
@@ -270,17 +300,20 @@ impl Mlp {
     pub fn forward_into<'a>(&self, x: &[f64], acts: &'a mut [f64]) -> &'a [f64] {
         let layers = self.sizes.len() - 1;
         acts[..self.sizes[0]].copy_from_slice(x);
-        let (mut in_off, mut p_off) = (0, 0);
+        let (mut in_off, mut p_off, mut panel_off) = (0, 0, 0);
         for l in 0..layers {
             let (nin, nout) = (self.sizes[l], self.sizes[l + 1]);
             let (before, after) = acts.split_at_mut(in_off + nin);
             let input = &before[in_off..];
             let output = &mut after[..nout];
             let (w, rest) = self.params[p_off..].split_at(nin * nout);
-            for ((o, row), &b) in output
+            let grouped = nout / PANEL * PANEL;
+            let panels = &self.panels[panel_off..panel_off + nin * grouped];
+            affine(panels, &rest[..nout], input, &mut output[..grouped]);
+            for ((o, row), &b) in output[grouped..]
                 .iter_mut()
-                .zip(w.chunks_exact(nin))
-                .zip(&rest[..nout])
+                .zip(w[nin * grouped..].chunks_exact(nin))
+                .zip(&rest[grouped..nout])
             {
                 *o = b + dot(row, input);
             }
@@ -289,6 +322,7 @@ impl Mlp {
             }
             in_off += nin;
             p_off += nin * nout + nout;
+            panel_off += nin * grouped;
         }
         &acts[in_off..in_off + self.output_dim()]
     }
@@ -339,6 +373,40 @@ impl Mlp {
             }
             out_off = in_off;
             p_end = p_off;
+        }
+    }
+}
+
+/// `out[i] = bias[i] + dot(W_i, x)` for the rows in `panels` (`out.len()` a multiple of
+/// [`PANEL`], `panels` as [`Mlp::refresh_panels`] lays them out), with the very additions of
+/// [`dot`] (four accumulators over j mod 4, then the tail), so every output has the same bits;
+/// [`PANEL`] rows at a time, so they run in vector registers.
+#[inline]
+fn affine(panels: &[f64], bias: &[f64], x: &[f64], out: &mut [f64]) {
+    let nin = x.len();
+    let body = nin / 4 * 4;
+    for ((panel, out), bias) in panels
+        .chunks_exact(nin * PANEL)
+        .zip(out.chunks_exact_mut(PANEL))
+        .zip(bias.chunks_exact(PANEL))
+    {
+        let (head, tail_cols) = panel.split_at(body * PANEL);
+        let mut acc = [[0.0; PANEL]; 4];
+        for (cols, xs) in head.chunks_exact(4 * PANEL).zip(x.chunks_exact(4)) {
+            for (k, (acc, col)) in acc.iter_mut().zip(cols.chunks_exact(PANEL)).enumerate() {
+                for (a, &w) in acc.iter_mut().zip(col) {
+                    *a += w * xs[k];
+                }
+            }
+        }
+        let mut tail = [0.0; PANEL];
+        for (col, &xj) in tail_cols.chunks_exact(PANEL).zip(&x[body..]) {
+            for (t, &w) in tail.iter_mut().zip(col) {
+                *t += w * xj;
+            }
+        }
+        for r in 0..PANEL {
+            out[r] = bias[r] + ((acc[0][r] + acc[1][r]) + (acc[2][r] + acc[3][r]) + tail[r]);
         }
     }
 }

@@ -57,6 +57,14 @@ pub trait Policy: Send + Sync {
         self.sample(observation, rng, out);
         self.prob(observation, out)
     }
+    /// A sampler of this policy that also gives `other`'s probability of each action it draws:
+    /// each call draws A ~ π(·|s) into its `out` and returns (π(A|s), `other`(A|s)), the numbers
+    /// of [`Policy::sample_with_prob`] (with its draws) and of `other`'s [`Policy::prob`].
+    /// Made once per run of episodes, so that a pair sharing its mean (π_b a wider copy of π_e,
+    /// as in the continuous domains' default pairs) can compute the mean once per step.
+    fn paired_sampler<'a>(&'a self, other: &'a dyn Policy) -> PairedSampler<'a> {
+        separate_sampler(self, other)
+    }
     /// The policy file.
     fn to_spec(&self) -> PolicySpec;
     /// Whether the policy reads observations of `observation` and acts in `action`.
@@ -67,6 +75,20 @@ pub trait Policy: Send + Sync {
         let _ = (observation, action);
         Ok(())
     }
+}
+
+/// A sampler of [`Policy::paired_sampler`]: `(observation, rng, out)` → (π(A|s), π'(A|s)).
+pub type PairedSampler<'a> = Box<dyn FnMut(&Point, &mut EnvRng, &mut Point) -> (f64, f64) + 'a>;
+
+/// The sampler of [`Policy::paired_sampler`] that asks each policy separately.
+pub(crate) fn separate_sampler<'a, P: Policy + ?Sized>(
+    policy: &'a P,
+    other: &'a dyn Policy,
+) -> PairedSampler<'a> {
+    Box::new(move |observation, rng, out| {
+        let p = policy.sample_with_prob(observation, rng, out);
+        (p, other.prob(observation, out))
+    })
 }
 
 /// Whether a tabular policy of `num_states` × `num_actions` fits discrete spaces.
