@@ -25,6 +25,9 @@ run "decode + on_policy_mc" estimate "$dir/log.parquet" --estimators on_policy_m
 run "IS, WIS, PDIS, PDWIS (eval_prob column)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis
 run "IS, WIS, PDIS, PDWIS (policy file)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json"
 run "all 8 estimators (two passes)" estimate "$dir/log.parquet" --eval-policy "$dir/log.eval_policy.json"
+run "IS family, RIS(0) weights (pi_D by counts)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:0
+run "IS family, RIS(1) weights" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:1
+run "IS family, RIS(3) weights" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:3
 run "weights stage to Parquet" weights "$dir/log.parquet" -o "$dir/weights.parquet"
 
 # Generation to Parquet (sampling in parallel, encoding on its own thread), ~10 M steps each.
@@ -37,8 +40,13 @@ gen() {
   python3 -c "t=$t1-$t0; print(f'{\"generate $domain\":<44} {t:6.3f} s  {$n/t/1e6:6.1f} M steps/s  ({$n} steps)')"
 }
 gen gridworld 400000
+gen gridworld-pg 400000
+gen gridworld-stochastic 200000
+gen gridworld-rare 1400000
 gen singlepath 2000000
+gen mountain-car 100000
 gen lds 500000
 gen cliff-world 250000
 gen cartpole 400000
 gen cartpole-swingup 200000
+gen acrobot 200000
