@@ -10,11 +10,12 @@ use crate::estimators::accumulate::WeightSpread;
 use crate::estimators::{Batch, EstimatorKind, EstimatorState, ModelTerms};
 use crate::io::scan::DEFAULT_BATCH_SIZE;
 use crate::io::{
-    Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ValueKind, Visitor, scan,
+    Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ScanStats, ValueKind, Visitor, scan,
 };
 use crate::models::{LastStep, ModelValues, TabularCounts};
 use crate::policy::{PolicySpec, TabularPolicy};
 use crate::ris::fit::{BehaviorSummary, FitOptions, FittedBehavior, fit};
+use crate::ris::mlp::MlpTraining;
 use crate::ris::{BehaviorClass, PolicyBehavior, Window};
 use crate::weights::{BehaviorSource, EvalSource, StepWeights, check_pairs, discrete_pairs};
 
@@ -65,6 +66,8 @@ pub struct EstimateOptions {
     pub batch_size: usize,
     /// π_b of the weights.
     pub behavior: Behavior,
+    /// Gradient descent for an MLP π_D (`Behavior::Ris` with `BehaviorClass::Mlp`).
+    pub training: MlpTraining,
 }
 
 impl Default for EstimateOptions {
@@ -76,6 +79,7 @@ impl Default for EstimateOptions {
             gamma: None,
             horizon: None,
             batch_size: DEFAULT_BATCH_SIZE,
+            training: MlpTraining::default(),
         }
     }
 }
@@ -176,136 +180,14 @@ pub struct InputSummary {
 /// A usage error when an estimator needs π_e and there is neither a policy nor an `eval_prob`
 /// column; any data error of the scan (see [`crate::io::scan()`]).
 pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateReport> {
-    let kinds = &options.estimators;
-    let weighted = kinds.iter().any(|k| k.needs_weights());
-    let source = match &options.eval_policy {
-        Some(p) => Some(EvalSource::Policy(p)),
-        None if log.all_have(Column::EvalProb) => Some(EvalSource::Column),
-        None => None,
+    let prepared = Prepared::new(log, options)?;
+    let visitor = Estimators {
+        kinds: &prepared.run,
     };
-    if weighted && source.is_none() {
-        return Err(Error::usage(
-            "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)",
-        ));
-    }
-    let required = options.needs();
-    for file in &log.files {
-        LogSchema::resolve(&file.arrow_schema, &log.map, required, &file.path)?;
-    }
-    let mut unavailable = BTreeMap::new();
-    let model_reason = model_unavailable(log, options.eval_policy.as_ref());
-    let mut run: Vec<EstimatorKind> = Vec::new();
-    for &k in kinds {
-        match (&model_reason, k.needs_model()) {
-            (Some(reason), true) => {
-                unavailable.insert(k.name().to_string(), reason.clone());
-            }
-            _ => run.push(k),
-        }
-    }
-    let (gamma, gamma_source) = match (options.gamma, log.metadata.gamma) {
-        (Some(g), _) => (g, "option"),
-        (None, Some(g)) => (g, "metadata"),
-        (None, None) => (1.0, "default"),
-    };
-    if !(0.0..=1.0).contains(&gamma) {
-        return Err(Error::usage(format!("--gamma {gamma} is not in [0, 1]")));
-    }
-    let horizon_hint = options.horizon.or(log.metadata.horizon);
-    let use_model = run.iter().any(|k| k.needs_model());
-    let uses_policy = matches!(source, Some(EvalSource::Policy(_))) && weighted;
-
-    // Pass 0: π_D for RIS, or π_b from a policy file.
-    let mut fit_stats = None;
-    let behavior_model: Option<FittedBehavior> = match (&options.behavior, weighted) {
-        (Behavior::Ris { window, class }, true) => {
-            let fit_options = FitOptions {
-                window: *window,
-                class: *class,
-                horizon: horizon_hint,
-                batch_size: options.batch_size,
-                ..FitOptions::default()
-            };
-            let (fitted, stats) = fit(log, &fit_options)?;
-            fit_stats = Some(stats);
-            Some(fitted)
-        }
-        _ => None,
-    };
-    let given_policy = match (&options.behavior, weighted) {
-        (Behavior::Policy(spec), true) => {
-            Some(PolicyBehavior::new(spec.to_policy().map_err(|m| {
-                Error::usage(format!("invalid behavior policy: {m}"))
-            })?))
-        }
-        _ => None,
-    };
-    let behavior = match (&behavior_model, &given_policy) {
-        (Some(f), _) => BehaviorSource::Model(f.model()),
-        (None, Some(p)) => BehaviorSource::Model(p),
-        (None, None) => BehaviorSource::Column,
-    };
-    let modelled = matches!(behavior, BehaviorSource::Model(_));
-
-    // Pass 1: the tabular model.
-    let mut model: Option<(ModelValues, (usize, usize))> = None;
-    let mut first_stats = None;
-    if use_model {
-        let policy = options
-            .eval_policy
-            .as_ref()
-            .ok_or_else(|| Error::Internal("model without a policy".into()))?;
-        let needs = Needs {
-            state: true,
-            action: true,
-            terminal: true,
-            ..Needs::default()
-        };
-        let scan_options = ScanOptions {
-            needs,
-            batch_size: options.batch_size,
-            horizon: horizon_hint,
-        };
-        let pass = ModelPass {
-            log,
-            policy,
-            horizon: horizon_hint,
-            has_terminal: log.all_have(Column::Terminal),
-        };
-        let (counts, stats) = scan(log, &scan_options, &pass)?;
-        let horizon = horizon_hint.unwrap_or(stats.longest);
-        model = Some((counts.solve(policy, gamma, horizon), counts.pair_coverage()));
-        first_stats = Some(stats);
-    }
-
-    // Pass 2: the estimators.
-    let needs = Needs {
-        state: uses_policy || use_model || modelled,
-        action: uses_policy || use_model || modelled,
-        behavior_prob: weighted && !modelled,
-        eval_prob: weighted && matches!(source, Some(EvalSource::Column)),
-        terminal: true,
-    };
-    let scan_options = ScanOptions {
-        needs,
-        batch_size: options.batch_size,
-        horizon: horizon_hint,
-    };
-    let pass = EstimatePass {
-        log,
-        kinds: &run,
-        source: if weighted { source } else { None },
-        behavior,
-        values: model.as_ref().map(|(m, _)| m),
-        gamma,
-    };
-    let (state, stats) = scan(log, &scan_options, &pass)?;
-    for earlier in [first_stats, fit_stats].into_iter().flatten() {
-        if earlier != stats {
-            return Err(Error::Internal("the passes saw different data".into()));
-        }
-    }
-    let horizon = horizon_hint.unwrap_or(stats.longest);
+    let (state, stats) = prepared.pass(log, options, &visitor)?;
+    let weighted = prepared.weighted;
+    let mut unavailable = prepared.unavailable.clone();
+    let horizon = prepared.horizon_hint.unwrap_or(stats.longest);
     let horizon_source = match (options.horizon, log.metadata.horizon) {
         (Some(_), _) => "option",
         (None, Some(_)) => "metadata",
@@ -335,13 +217,14 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         }
     }
     let spread = weighted.then_some(state.spread);
+    let model = prepared.model.as_ref();
     let diagnostics = Diagnostics {
         episodes: stats.episodes,
         steps: stats.steps,
         horizon,
         horizon_source: horizon_source.into(),
-        gamma,
-        gamma_source: gamma_source.into(),
+        gamma: prepared.gamma,
+        gamma_source: prepared.gamma_source.into(),
         episode_length: (stats.shortest, stats.longest),
         terminal_episodes: stats.terminal_episodes,
         std_errors,
@@ -349,8 +232,8 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         max_weight: spread.map(|s| s.max_weight()),
         max_weight_share: spread.and_then(|s| s.max_share()),
         zero_weight_episodes: spread.map(|s| s.zeros()),
-        model_pairs: model.as_ref().map(|(_, (seen, _))| *seen),
-        rare_pair_share: model.as_ref().map(|(_, (seen, rare))| {
+        model_pairs: model.map(|(_, (seen, _))| *seen),
+        rare_pair_share: model.map(|(_, (seen, rare))| {
             if *seen == 0 {
                 0.0
             } else {
@@ -359,14 +242,15 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         }),
         true_value: log.metadata.true_value,
         unavailable,
-        behavior_fit: behavior_model.as_ref().map(FittedBehavior::summary),
+        behavior_fit: prepared
+            .behavior_model
+            .as_ref()
+            .map(FittedBehavior::summary),
     };
-    let eval_source = match (&source, &options.eval_policy) {
-        (Some(EvalSource::Policy(_)), _) => Some("policy file".to_string()),
-        (Some(EvalSource::Column), _) => {
-            Some(format!("{} column", log.map.label(Column::EvalProb)))
-        }
-        (None, _) => None,
+    let eval_source = match &prepared.source {
+        Some(EvalSource::Policy(_)) => Some("policy file".to_string()),
+        Some(EvalSource::Column) => Some(format!("{} column", log.map.label(Column::EvalProb))),
+        None => None,
     };
     let input = InputSummary {
         files: log
@@ -384,6 +268,225 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         diagnostics,
         input,
     })
+}
+
+/// What pass 2 of [`estimate`] does with every batch of complete episodes, their weights and
+/// model terms: run the estimators, or collect per-episode statistics (the bootstrap of
+/// [`crate::bound`]).
+pub trait BatchVisitor: Sync {
+    /// The running state.
+    type State: Send;
+    /// A fresh, empty state.
+    fn init(&self) -> Self::State;
+    /// Folds `batch` into `state`.
+    fn visit(&self, state: &mut Self::State, batch: &Batch<'_>);
+    /// Folds `other`, the state of rows that come after `into`'s, into `into`.
+    fn merge(&self, into: &mut Self::State, other: Self::State);
+}
+
+/// Pass 2 of [`estimate`] with any [`BatchVisitor`].
+#[derive(Debug)]
+pub struct WeightedScan<S> {
+    /// The visitor's state after every episode, merged in file order.
+    pub state: S,
+    /// What the scan counted.
+    pub stats: ScanStats,
+    /// γ used.
+    pub gamma: f64,
+}
+
+/// Runs passes 0 and 1 of [`estimate`] (π_D for RIS, the tabular model) and then `visitor`
+/// over every batch, with the weights and model terms `options.estimators` need.
+///
+/// # Errors
+/// As [`estimate`], and a usage error saying why when an estimator of `options` cannot run
+/// (DR, WDR and MB need a tabular model), where [`estimate`] reports it as unavailable.
+pub fn scan_weighted<V: BatchVisitor>(
+    log: &LogSet,
+    options: &EstimateOptions,
+    visitor: &V,
+) -> Result<WeightedScan<V::State>> {
+    let prepared = Prepared::new(log, options)?;
+    if let Some((name, why)) = prepared.unavailable.first_key_value() {
+        return Err(Error::usage(format!("{name} {why}")));
+    }
+    let (state, stats) = prepared.pass(log, options, visitor)?;
+    Ok(WeightedScan {
+        state,
+        stats,
+        gamma: prepared.gamma,
+    })
+}
+
+/// Everything passes 0 and 1 of [`estimate`] find before the estimators run.
+struct Prepared<'a> {
+    run: Vec<EstimatorKind>,
+    unavailable: BTreeMap<String, String>,
+    weighted: bool,
+    source: Option<EvalSource<'a>>,
+    gamma: f64,
+    gamma_source: &'static str,
+    horizon_hint: Option<usize>,
+    behavior_model: Option<FittedBehavior>,
+    given_policy: Option<PolicyBehavior>,
+    model: Option<(ModelValues, (usize, usize))>,
+    earlier_stats: Vec<ScanStats>,
+}
+
+impl<'a> Prepared<'a> {
+    /// Checks `options` against `log` and runs pass 0 (π_D) and pass 1 (the model).
+    fn new(log: &LogSet, options: &'a EstimateOptions) -> Result<Self> {
+        let kinds = &options.estimators;
+        let weighted = kinds.iter().any(|k| k.needs_weights());
+        let source = match &options.eval_policy {
+            Some(p) => Some(EvalSource::Policy(p)),
+            None if log.all_have(Column::EvalProb) => Some(EvalSource::Column),
+            None => None,
+        };
+        if weighted && source.is_none() {
+            return Err(Error::usage(
+                "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)",
+            ));
+        }
+        let required = options.needs();
+        for file in &log.files {
+            LogSchema::resolve(&file.arrow_schema, &log.map, required, &file.path)?;
+        }
+        let mut unavailable = BTreeMap::new();
+        let model_reason = model_unavailable(log, options.eval_policy.as_ref());
+        let mut run: Vec<EstimatorKind> = Vec::new();
+        for &k in kinds {
+            match (&model_reason, k.needs_model()) {
+                (Some(reason), true) => {
+                    unavailable.insert(k.name().to_string(), reason.clone());
+                }
+                _ => run.push(k),
+            }
+        }
+        let (gamma, gamma_source) = match (options.gamma, log.metadata.gamma) {
+            (Some(g), _) => (g, "option"),
+            (None, Some(g)) => (g, "metadata"),
+            (None, None) => (1.0, "default"),
+        };
+        if !(0.0..=1.0).contains(&gamma) {
+            return Err(Error::usage(format!("--gamma {gamma} is not in [0, 1]")));
+        }
+        let horizon_hint = options.horizon.or(log.metadata.horizon);
+        let use_model = run.iter().any(|k| k.needs_model());
+        let mut earlier_stats = Vec::new();
+
+        // Pass 0: π_D for RIS, or π_b from a policy file.
+        let behavior_model: Option<FittedBehavior> = match (&options.behavior, weighted) {
+            (Behavior::Ris { window, class }, true) => {
+                let fit_options = FitOptions {
+                    window: *window,
+                    class: *class,
+                    horizon: horizon_hint,
+                    batch_size: options.batch_size,
+                    training: options.training,
+                    ..FitOptions::default()
+                };
+                let (fitted, stats) = fit(log, &fit_options)?;
+                earlier_stats.push(stats);
+                Some(fitted)
+            }
+            _ => None,
+        };
+        let given_policy = match (&options.behavior, weighted) {
+            (Behavior::Policy(spec), true) => {
+                Some(PolicyBehavior::new(spec.to_policy().map_err(|m| {
+                    Error::usage(format!("invalid behavior policy: {m}"))
+                })?))
+            }
+            _ => None,
+        };
+
+        // Pass 1: the tabular model.
+        let mut model: Option<(ModelValues, (usize, usize))> = None;
+        if use_model {
+            let policy = options
+                .eval_policy
+                .as_ref()
+                .ok_or_else(|| Error::Internal("model without a policy".into()))?;
+            let needs = Needs {
+                state: true,
+                action: true,
+                terminal: true,
+                ..Needs::default()
+            };
+            let scan_options = ScanOptions {
+                needs,
+                batch_size: options.batch_size,
+                horizon: horizon_hint,
+            };
+            let pass = ModelPass {
+                log,
+                policy,
+                horizon: horizon_hint,
+                has_terminal: log.all_have(Column::Terminal),
+            };
+            let (counts, stats) = scan(log, &scan_options, &pass)?;
+            let horizon = horizon_hint.unwrap_or(stats.longest);
+            model = Some((counts.solve(policy, gamma, horizon), counts.pair_coverage()));
+            earlier_stats.push(stats);
+        }
+        Ok(Prepared {
+            run,
+            unavailable,
+            weighted,
+            source,
+            gamma,
+            gamma_source,
+            horizon_hint,
+            behavior_model,
+            given_policy,
+            model,
+            earlier_stats,
+        })
+    }
+
+    /// Pass 2: weights and model terms for every batch, handed to `visitor`.
+    fn pass<V: BatchVisitor>(
+        &self,
+        log: &LogSet,
+        options: &EstimateOptions,
+        visitor: &V,
+    ) -> Result<(V::State, ScanStats)> {
+        let weighted = self.weighted;
+        let behavior = match (&self.behavior_model, &self.given_policy) {
+            (Some(f), _) => BehaviorSource::Model(f.model()),
+            (None, Some(p)) => BehaviorSource::Model(p),
+            (None, None) => BehaviorSource::Column,
+        };
+        let modelled = matches!(behavior, BehaviorSource::Model(_));
+        let use_model = self.model.is_some();
+        let uses_policy = matches!(self.source, Some(EvalSource::Policy(_))) && weighted;
+        let needs = Needs {
+            state: uses_policy || use_model || modelled,
+            action: uses_policy || use_model || modelled,
+            behavior_prob: weighted && !modelled,
+            eval_prob: weighted && matches!(self.source, Some(EvalSource::Column)),
+            terminal: true,
+        };
+        let scan_options = ScanOptions {
+            needs,
+            batch_size: options.batch_size,
+            horizon: self.horizon_hint,
+        };
+        let pass = EstimatePass {
+            log,
+            visitor,
+            source: if weighted { self.source } else { None },
+            behavior,
+            values: self.model.as_ref().map(|(m, _)| m),
+            gamma: self.gamma,
+        };
+        let (state, stats) = scan(log, &scan_options, &pass)?;
+        if self.earlier_stats.iter().any(|earlier| *earlier != stats) {
+            return Err(Error::Internal("the passes saw different data".into()));
+        }
+        Ok((state, stats))
+    }
 }
 
 /// Why DR/WDR/MB cannot run on `log`, or `None` when they can.
@@ -443,33 +546,24 @@ impl Visitor for ModelPass<'_> {
     }
 }
 
-/// Pass 2: weights, model terms and every estimator.
-struct EstimatePass<'a> {
+/// Pass 2: weights and model terms for every batch, handed to a [`BatchVisitor`].
+struct EstimatePass<'a, V> {
     log: &'a LogSet,
-    kinds: &'a [EstimatorKind],
+    visitor: &'a V,
     source: Option<EvalSource<'a>>,
     behavior: BehaviorSource<'a>,
     values: Option<&'a ModelValues>,
     gamma: f64,
 }
 
-/// The running states of pass 2.
-struct EstimateState {
-    states: Vec<EstimatorState>,
-    spread: WeightSpread,
-}
+impl<V: BatchVisitor> Visitor for EstimatePass<'_, V> {
+    type State = V::State;
 
-impl Visitor for EstimatePass<'_> {
-    type State = EstimateState;
-
-    fn init(&self) -> EstimateState {
-        EstimateState {
-            states: self.kinds.iter().map(|&k| EstimatorState::new(k)).collect(),
-            spread: WeightSpread::default(),
-        }
+    fn init(&self) -> V::State {
+        self.visitor.init()
     }
 
-    fn visit(&self, state: &mut EstimateState, episodes: &Episodes<'_>) -> Result<()> {
+    fn visit(&self, state: &mut V::State, episodes: &Episodes<'_>) -> Result<()> {
         let weights = match self.source {
             Some(source) => Some(StepWeights::compute(
                 episodes,
@@ -479,11 +573,6 @@ impl Visitor for EstimatePass<'_> {
             )?),
             None => None,
         };
-        if let Some(w) = &weights {
-            for r in episodes.ranges() {
-                state.spread.add(w.log_rho_at(r.end - 1));
-            }
-        }
         let model = match self.values {
             Some(values) => {
                 let (states, actions) = discrete_pairs(episodes, self.log)?;
@@ -499,10 +588,45 @@ impl Visitor for EstimatePass<'_> {
             model: model.as_ref(),
             gamma: self.gamma,
         };
-        for s in &mut state.states {
-            s.update(&batch);
-        }
+        self.visitor.visit(state, &batch);
         Ok(())
+    }
+
+    fn merge(&self, into: &mut V::State, other: V::State) {
+        self.visitor.merge(into, other);
+    }
+}
+
+/// The estimators of `ripe estimate`, as pass 2's visitor.
+struct Estimators<'a> {
+    kinds: &'a [EstimatorKind],
+}
+
+/// The running states of [`Estimators`].
+struct EstimateState {
+    states: Vec<EstimatorState>,
+    spread: WeightSpread,
+}
+
+impl BatchVisitor for Estimators<'_> {
+    type State = EstimateState;
+
+    fn init(&self) -> EstimateState {
+        EstimateState {
+            states: self.kinds.iter().map(|&k| EstimatorState::new(k)).collect(),
+            spread: WeightSpread::default(),
+        }
+    }
+
+    fn visit(&self, state: &mut EstimateState, batch: &Batch<'_>) {
+        if let Some(w) = batch.weights {
+            for r in batch.episodes.ranges() {
+                state.spread.add(w.log_rho_at(r.end - 1));
+            }
+        }
+        for s in &mut state.states {
+            s.update(batch);
+        }
     }
 
     fn merge(&self, into: &mut EstimateState, other: EstimateState) {

@@ -17,6 +17,7 @@
 //! - [`estimate`]: the `ripe estimate` pipeline as a library call.
 //! - [`weights_stage`]: the `ripe weights` pipeline stage.
 //! - [`inspect`]: the `ripe inspect` summary.
+//! - [`experiments`]: Chapter 5's RIS experiments (Figs. 5.4–5.8) as CSV, SVG and a summary.
 //! - [`learn`]: REINFORCE and the cross-entropy method, which make the domains' policies.
 //! - [`domains`]: environments and policies that generate logs with known ground truth.
 //! - `polars` (feature `polars`): polars `DataFrame`s / `LazyFrame`s in and out.
@@ -36,6 +37,7 @@ pub mod domains;
 pub mod error;
 pub mod estimate;
 pub mod estimators;
+pub mod experiments;
 pub mod inspect;
 pub mod io;
 pub mod learn;

@@ -7,8 +7,6 @@ use clap::Args;
 use ripe::estimate::{EstimateOptions, EstimateReport, estimate};
 use ripe::estimators::EstimatorKind;
 
-use ripe::ris::fit::BehaviorSummary;
-
 use super::{BehaviorArgs, Format, LogArgs, load_policy, num};
 
 /// Arguments of `ripe estimate`.
@@ -58,6 +56,7 @@ pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
         horizon: args.horizon,
         batch_size: args.log.batch_size,
         behavior: args.behavior.behavior()?,
+        training: args.behavior.training.training(),
     };
     let log = args.log.open(options.needs())?;
     let report = estimate(&log, &options)?;
@@ -137,34 +136,13 @@ fn table(report: &EstimateReport) -> String {
     if let Some(src) = &report.input.behavior_source {
         out += &format!("pi_b from               {src}\n");
     }
-    match &d.behavior_fit {
-        Some(BehaviorSummary::Counts(c)) => {
-            out += &format!(
-                "pi_D                    counts over {} windows of n = {}, log-likelihood {} ({} per step)\n",
-                c.contexts,
-                if c.n == usize::MAX {
-                    "all".to_string()
-                } else {
-                    c.n.to_string()
-                },
-                num(c.log_likelihood),
-                num(c.log_likelihood / c.steps.max(1) as f64)
-            );
-        }
-        Some(BehaviorSummary::Linear {
-            std,
-            log_likelihood,
-            steps,
-        }) => {
-            let std: Vec<String> = std.iter().map(|s| num(*s)).collect();
-            out += &format!(
-                "pi_D                    linear-Gaussian by least squares, std [{}], log-likelihood {} ({} per step)\n",
-                std.join(", "),
-                num(*log_likelihood),
-                num(log_likelihood / (*steps).max(1) as f64)
-            );
-        }
-        None => {}
+    if let Some(fit) = &d.behavior_fit {
+        out += &format!(
+            "pi_D                    {}, log-likelihood {} ({} per step)\n",
+            fit.describe(),
+            num(fit.log_likelihood()),
+            num(fit.log_likelihood() / fit.steps().max(1) as f64)
+        );
     }
     for (name, why) in &d.unavailable {
         out += &format!("not run: {name}: {why}\n");

@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use ripe::ris::fit::{BehaviorSummary, FitOptions, fit_behavior, fit_needs};
+use ripe::ris::fit::{FitOptions, fit_behavior, fit_needs};
 use ripe::ris::{BehaviorClass, Window};
 
 use super::{LogArgs, num};
@@ -30,7 +30,8 @@ pub struct FitBehaviorArgs {
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub n: usize,
 
-    /// π_D's class: auto (counts for discrete actions, linear:2 for real ones), counts, linear:DEGREE.
+    /// π_D's class: auto (counts for discrete actions, linear:2 for real ones), counts,
+    /// linear:DEGREE, or mlp:LAYERSxWIDTH (a tanh MLP mean by gradient descent, e.g. mlp:2x64).
     #[arg(long, default_value = "auto", value_name = "CLASS")]
     pub behavior_model: String,
 
@@ -42,9 +43,12 @@ pub struct FitBehaviorArgs {
     #[arg(long, value_name = "N")]
     pub num_actions: Option<usize>,
 
-    /// Print the summary as JSON.
+    /// Print the summary as JSON (with the MLP's loss curves).
     #[arg(long)]
     pub json: bool,
+
+    #[command(flatten)]
+    pub training: super::TrainingArgs,
 }
 
 /// Runs `ripe fit-behavior`.
@@ -57,6 +61,7 @@ pub fn run(args: FitBehaviorArgs) -> anyhow::Result<()> {
         smoothing: args.smoothing,
         num_actions: args.num_actions,
         batch_size: args.log.batch_size,
+        training: args.training.training(),
         ..FitOptions::default()
     };
     let file = fit_behavior(&log, &options)?;
@@ -64,28 +69,11 @@ pub fn run(args: FitBehaviorArgs) -> anyhow::Result<()> {
     let text = if args.json {
         serde_json::to_string_pretty(&file.summary)? + "\n"
     } else {
-        let (steps, ll, what) = match &file.summary {
-            BehaviorSummary::Counts(c) => (
-                c.steps,
-                c.log_likelihood,
-                format!(
-                    "counts over {} states, {} (state, action) pairs",
-                    c.contexts, c.pairs
-                ),
-            ),
-            BehaviorSummary::Linear {
-                steps,
-                std,
-                log_likelihood,
-            } => {
-                let std: Vec<String> = std.iter().map(|s| num(*s)).collect();
-                (
-                    *steps,
-                    *log_likelihood,
-                    format!("linear-Gaussian, std [{}]", std.join(", ")),
-                )
-            }
-        };
+        let (steps, ll, what) = (
+            file.summary.steps(),
+            file.summary.log_likelihood(),
+            file.summary.describe(),
+        );
         format!(
             "wrote {} ({})\n{what}; {steps} steps; log-likelihood {} ({} per step)\n",
             args.output.display(),

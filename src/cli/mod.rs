@@ -2,6 +2,7 @@
 //! library and printing. No logic lives here.
 
 pub mod estimate;
+pub mod experiment;
 pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
@@ -16,6 +17,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use ripe::estimate::Behavior;
 use ripe::io::{ColumnMap, LogSet, Needs};
 use ripe::policy::{PolicySpec, TabularPolicy};
+use ripe::ris::mlp::MlpTraining;
 use ripe::ris::{BehaviorClass, Weighting};
 
 /// ripe: how good would this untested policy be, and how sure are we?
@@ -47,6 +49,8 @@ pub enum Command {
     Truth(truth::TruthArgs),
     /// Write every domain's default policies, and the grid world's π1 and π2, with recipes.
     Policies(policies::PoliciesArgs),
+    /// Rerun a Chapter 5 experiment (Figs. 5.4–5.8): MSE per dataset size as CSV, SVG, summary.
+    Experiment(experiment::ExperimentArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -84,8 +88,9 @@ pub struct BehaviorArgs {
     pub weights: String,
 
     /// π_D's class for ris:N: auto (counts for discrete actions, linear:2 for real ones),
-    /// counts, or linear:DEGREE (a Gaussian with a mean linear in polynomial features of
-    /// the state, by least squares).
+    /// counts, linear:DEGREE (a Gaussian with a mean linear in polynomial features of the
+    /// state, by least squares), or mlp:LAYERSxWIDTH (a Gaussian with a tanh MLP mean, by
+    /// gradient descent with early stopping on held-out episodes).
     #[arg(long, default_value = "auto", value_name = "CLASS")]
     pub behavior_model: String,
 
@@ -93,6 +98,47 @@ pub struct BehaviorArgs {
     /// `ripe fit-behavior` fitted on other data.
     #[arg(long, value_name = "FILE")]
     pub behavior_policy: Option<PathBuf>,
+
+    #[command(flatten)]
+    pub training: TrainingArgs,
+}
+
+/// Gradient descent for `--behavior-model mlp:…`.
+#[derive(Debug, Args)]
+pub struct TrainingArgs {
+    /// The most full-batch Adam steps.
+    #[arg(long, default_value_t = MlpTraining::default().max_steps, value_name = "N")]
+    pub max_steps: usize,
+
+    /// Adam's step size.
+    #[arg(long, default_value_t = MlpTraining::default().learning_rate, value_name = "RATE")]
+    pub learning_rate: f64,
+
+    /// Share of the episodes held out for validation and early stopping.
+    #[arg(long, default_value_t = MlpTraining::default().validation, value_name = "SHARE")]
+    pub validation: f64,
+
+    /// Stop after this many steps without a lower validation loss (the best is kept).
+    #[arg(long, default_value_t = MlpTraining::default().patience, value_name = "N")]
+    pub patience: usize,
+
+    /// Seeds the initial weights and the split.
+    #[arg(long, default_value_t = 0, value_name = "S")]
+    pub seed: u64,
+}
+
+impl TrainingArgs {
+    /// The library's training settings.
+    pub fn training(&self) -> MlpTraining {
+        MlpTraining {
+            max_steps: self.max_steps,
+            learning_rate: self.learning_rate,
+            validation: self.validation,
+            patience: self.patience,
+            seed: self.seed,
+            ..MlpTraining::default()
+        }
+    }
 }
 
 impl BehaviorArgs {
@@ -153,6 +199,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Generate(args) => generate::run(args),
         Command::Truth(args) => truth::run(args),
         Command::Policies(args) => policies::run(args),
+        Command::Experiment(args) => experiment::run(args),
     }
 }
 

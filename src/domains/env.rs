@@ -156,7 +156,7 @@ pub struct Outcome {
 }
 
 /// A finite MDP whose dynamics are known exactly, so values can be solved for.
-pub trait TabularMdp {
+pub trait TabularMdp: Send + Sync {
     /// |S|.
     fn num_states(&self) -> usize;
     /// |A|.

@@ -5,10 +5,12 @@ use serde::Serialize;
 
 use super::counts::{CountsSummary, HistoryCounts, Smoothing};
 use super::linear::{LinearGaussianFit, LinearGaussianSums, polynomial_features};
+use super::mlp::{LossPoint, MlpArchitecture, MlpData, MlpFit, MlpTraining, fit_mlp};
 use super::{AUTO_DEGREE, BehaviorClass, PolicyBehavior, Window};
 use crate::error::{Error, Result};
 use crate::io::scan::DEFAULT_BATCH_SIZE;
 use crate::io::{Episodes, LogSet, Needs, ScanOptions, ScanStats, ValueKind, Visitor, scan};
+use crate::policies::Policy;
 use crate::policy::PolicySpec;
 use crate::weights::BehaviorModel;
 
@@ -27,6 +29,8 @@ pub struct FitOptions {
     pub horizon: Option<usize>,
     /// Rows per decoded batch.
     pub batch_size: usize,
+    /// Gradient descent for an MLP π_D.
+    pub training: MlpTraining,
 }
 
 impl Default for FitOptions {
@@ -38,6 +42,7 @@ impl Default for FitOptions {
             num_actions: None,
             horizon: None,
             batch_size: DEFAULT_BATCH_SIZE,
+            training: MlpTraining::default(),
         }
     }
 }
@@ -51,6 +56,13 @@ pub enum FittedBehavior {
     Linear {
         /// The fit.
         fit: LinearGaussianFit,
+        /// The fit as a policy, evaluated at the logged steps.
+        policy: PolicyBehavior,
+    },
+    /// A Gaussian with an MLP mean.
+    Mlp {
+        /// The fit.
+        fit: MlpFit,
         /// The fit as a policy, evaluated at the logged steps.
         policy: PolicyBehavior,
     },
@@ -71,6 +83,82 @@ pub enum BehaviorSummary {
         /// Σ_t ln π_D(A_t|S_t) over the fitting data.
         log_likelihood: f64,
     },
+    /// A Gaussian with an MLP mean.
+    Mlp {
+        /// The network.
+        architecture: MlpArchitecture,
+        /// Steps in the training and validation splits.
+        split: (usize, usize),
+        /// Gradient steps taken, and the one kept (lowest validation loss).
+        gradient_steps: usize,
+        /// The step kept.
+        best_step: usize,
+        /// Its mean negative log-likelihood per validation step.
+        best_validation: f64,
+        /// σ̂ per action coordinate.
+        std: Vec<f64>,
+        /// Σ_t ln π_D(A_t|S_t) over the fitting data.
+        log_likelihood: f64,
+        /// Mean negative log-likelihood of both splits along the gradient steps.
+        curve: Vec<LossPoint>,
+    },
+}
+
+impl BehaviorSummary {
+    /// Steps fitted.
+    pub fn steps(&self) -> u64 {
+        match self {
+            BehaviorSummary::Counts(c) => c.steps,
+            BehaviorSummary::Linear { steps, .. } => *steps,
+            BehaviorSummary::Mlp { split, .. } => (split.0 + split.1) as u64,
+        }
+    }
+
+    /// Σ_t ln π_D(A_t|S_t) over the fitting data.
+    pub fn log_likelihood(&self) -> f64 {
+        match self {
+            BehaviorSummary::Counts(c) => c.log_likelihood,
+            BehaviorSummary::Linear { log_likelihood, .. }
+            | BehaviorSummary::Mlp { log_likelihood, .. } => *log_likelihood,
+        }
+    }
+
+    /// The fit in a line of words, e.g. `linear-Gaussian by least squares, std [0.6, 0.61]`.
+    pub fn describe(&self) -> String {
+        let std_list = |std: &[f64]| {
+            let v: Vec<String> = std.iter().map(|s| format!("{s:.4}")).collect();
+            v.join(", ")
+        };
+        match self {
+            BehaviorSummary::Counts(c) => format!(
+                "counts over {} windows of n = {} ({} (window, action) pairs)",
+                c.contexts,
+                if c.n == usize::MAX {
+                    "all".to_string()
+                } else {
+                    c.n.to_string()
+                },
+                c.pairs
+            ),
+            BehaviorSummary::Linear { std, .. } => {
+                format!("linear-Gaussian by least squares, std [{}]", std_list(std))
+            }
+            BehaviorSummary::Mlp {
+                architecture,
+                split,
+                gradient_steps,
+                best_step,
+                best_validation,
+                std,
+                ..
+            } => format!(
+                "Gaussian {architecture} (tanh) by Adam, std [{}]; kept step {best_step} of {gradient_steps}, validation NLL {best_validation:.4} per step ({} train / {} validation steps)",
+                std_list(std),
+                split.0,
+                split.1
+            ),
+        }
+    }
 }
 
 impl FittedBehavior {
@@ -78,7 +166,7 @@ impl FittedBehavior {
     pub fn model(&self) -> &dyn BehaviorModel {
         match self {
             FittedBehavior::Counts(c) => c,
-            FittedBehavior::Linear { policy, .. } => policy,
+            FittedBehavior::Linear { policy, .. } | FittedBehavior::Mlp { policy, .. } => policy,
         }
     }
 
@@ -90,6 +178,16 @@ impl FittedBehavior {
                 steps: fit.steps,
                 std: fit.std.clone(),
                 log_likelihood: fit.log_likelihood,
+            },
+            FittedBehavior::Mlp { fit, .. } => BehaviorSummary::Mlp {
+                architecture: fit.architecture,
+                split: fit.split,
+                gradient_steps: fit.steps,
+                best_step: fit.best_step,
+                best_validation: fit.best_validation,
+                std: fit.policy.log_std().iter().map(|l| l.exp()).collect(),
+                log_likelihood: fit.log_likelihood,
+                curve: fit.curve.clone(),
             },
         }
     }
@@ -136,9 +234,11 @@ pub fn fit_needs() -> Needs {
 /// or too little data; any data error of the scan.
 pub fn fit(log: &LogSet, options: &FitOptions) -> Result<(FittedBehavior, ScanStats)> {
     let class = resolve_class(log, options.class)?;
-    if matches!(class, BehaviorClass::Linear { .. }) && options.window != Window::Steps(0) {
+    if matches!(class, BehaviorClass::Linear { .. } | BehaviorClass::Mlp(_))
+        && options.window != Window::Steps(0)
+    {
         return Err(Error::usage(format!(
-            "a linear-Gaussian π_D conditions on S_t only: use ris:0, not {}",
+            "a regression π_D (linear or MLP) conditions on S_t only: use ris:0, not {}",
             super::Weighting::Ris(options.window)
         )));
     }
@@ -180,6 +280,14 @@ pub fn fit(log: &LogSet, options: &FitOptions) -> Result<(FittedBehavior, ScanSt
                 policy: PolicyBehavior::new(policy),
             }
         }
+        FitState::Mlp(data) => {
+            let BehaviorClass::Mlp(architecture) = class else {
+                return Err(Error::Internal("an MLP fit of another class".into()));
+            };
+            let fit = fit_mlp(&data, architecture, &options.training)?;
+            let policy = PolicyBehavior::new(Box::new(fit.policy.clone()));
+            FittedBehavior::Mlp { fit, policy }
+        }
     };
     Ok((fitted, stats))
 }
@@ -195,6 +303,8 @@ enum FitState {
     Counts(HistoryCounts),
     /// Built at the first batch, which fixes the state's length.
     Linear(Option<LinearGaussianSums>),
+    /// The steps, for gradient descent.
+    Mlp(MlpData),
 }
 
 impl Visitor for FitPass {
@@ -203,6 +313,7 @@ impl Visitor for FitPass {
     fn init(&self) -> FitState {
         match self.class {
             BehaviorClass::Linear { .. } => FitState::Linear(None),
+            BehaviorClass::Mlp(_) => FitState::Mlp(MlpData::new()),
             _ => FitState::Counts(HistoryCounts::new(self.n)),
         }
     }
@@ -210,6 +321,7 @@ impl Visitor for FitPass {
     fn visit(&self, state: &mut FitState, episodes: &Episodes<'_>) -> Result<()> {
         match state {
             FitState::Counts(c) => c.add_episodes(episodes),
+            FitState::Mlp(data) => data.add_episodes(episodes),
             FitState::Linear(sums) => {
                 if sums.is_none() {
                     let (s, a) = super::linear::state_action(episodes)?;
@@ -241,6 +353,7 @@ impl Visitor for FitPass {
     fn merge(&self, into: &mut FitState, other: FitState) {
         match (into, other) {
             (FitState::Counts(a), FitState::Counts(b)) => a.merge(b),
+            (FitState::Mlp(a), FitState::Mlp(b)) => a.merge(b),
             (FitState::Linear(a), FitState::Linear(Some(b))) => match a {
                 Some(a) => a.merge(&b),
                 None => *a = Some(b),
@@ -270,6 +383,7 @@ pub fn fit_behavior(log: &LogSet, options: &FitOptions) -> Result<BehaviorFile> 
     let summary = fitted.summary();
     let policy = match &fitted {
         FittedBehavior::Linear { fit, .. } => fit.policy.clone(),
+        FittedBehavior::Mlp { fit, .. } => fit.policy.to_spec(),
         FittedBehavior::Counts(c) => {
             if c.n() != 0 {
                 return Err(Error::usage(

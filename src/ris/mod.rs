@@ -7,7 +7,9 @@
 //! - [`window`]: the history windows H_{t−n:t} as 128-bit keys.
 //! - [`counts`]: π_D by counts over those keys (discrete actions, Section 5.2.1).
 //! - [`linear`]: π_D as a linear-Gaussian policy by least squares (real actions, Section 5.4).
+//! - [`mlp`]: π_D as a Gaussian with an MLP mean by gradient descent (Section 5.5.2.4).
 //! - [`fit`]: the streaming pass that fits π_D over a log, and [`fit::fit_behavior`].
+//! - [`reg`]: the REG estimator (Appendix D.3), RIS(L − 1)'s reference where P is known.
 //!
 //! A π_D fitted on other data (the *independent* and *extra-data* estimates of Section
 //! 5.5.2.1) is a policy file, used through [`PolicyBehavior`].
@@ -15,6 +17,8 @@
 pub mod counts;
 pub mod fit;
 pub mod linear;
+pub mod mlp;
+pub mod reg;
 pub mod window;
 
 use std::fmt;
@@ -111,6 +115,8 @@ pub enum BehaviorClass {
         /// Degree of the polynomial features.
         degree: usize,
     },
+    /// A ~ N(net(s), diag σ²), a tanh MLP fitted by gradient descent (`mlp:LAYERSxWIDTH`).
+    Mlp(mlp::MlpArchitecture),
 }
 
 impl FromStr for BehaviorClass {
@@ -120,20 +126,32 @@ impl FromStr for BehaviorClass {
         let s = s.trim().to_ascii_lowercase();
         let bad = || {
             Error::usage(format!(
-                "unknown behavior model {s:?}: expected auto, counts or linear:DEGREE"
+                "unknown behavior model {s:?}: expected auto, counts, linear:DEGREE or mlp:LAYERSxWIDTH (e.g. mlp:2x64, mlp:0 for a mean linear in the state)"
             ))
         };
         match s.as_str() {
             "auto" => Ok(BehaviorClass::Auto),
             "counts" => Ok(BehaviorClass::Counts),
             "linear" => Ok(BehaviorClass::Linear { degree: 1 }),
-            other => match other.strip_prefix("linear:") {
-                Some(d) => d
-                    .parse()
-                    .map(|degree| BehaviorClass::Linear { degree })
-                    .map_err(|_| bad()),
-                None => Err(bad()),
-            },
+            other => {
+                if let Some(d) = other.strip_prefix("linear:") {
+                    return d
+                        .parse()
+                        .map(|degree| BehaviorClass::Linear { degree })
+                        .map_err(|_| bad());
+                }
+                let arch = other.strip_prefix("mlp:").ok_or_else(bad)?;
+                let (layers, width) = arch.split_once('x').unwrap_or((arch, "0"));
+                let hidden_layers: usize = layers.parse().map_err(|_| bad())?;
+                let width: usize = width.parse().map_err(|_| bad())?;
+                if hidden_layers > 0 && width == 0 {
+                    return Err(bad());
+                }
+                Ok(BehaviorClass::Mlp(mlp::MlpArchitecture {
+                    hidden_layers,
+                    width,
+                }))
+            }
         }
     }
 }

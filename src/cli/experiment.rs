@@ -1,0 +1,66 @@
+//! `ripe experiment NAME --out DIR [--trials K] [--seed S]`: reruns one of Chapter 5's
+//! experiments (Figs. 5.4–5.6) and writes `results.csv`, one SVG per figure and `summary.md`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use ripe::experiments::{self, Experiment};
+
+/// Arguments of `ripe experiment`.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
+    /// (Fig. 5.6) or ris-nn (Figs. 5.7–5.8).
+    #[arg(value_name = "NAME")]
+    pub name: Experiment,
+
+    /// The folder for results.csv, the figures and summary.md (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+
+    /// Trials K per dataset size (default: 100 for ris-gridworld, 20 for ris-nn, 200 otherwise).
+    #[arg(long, value_name = "K")]
+    pub trials: Option<usize>,
+
+    /// The seed every trial's datasets derive from.
+    #[arg(long, default_value_t = 0, value_name = "S")]
+    pub seed: u64,
+
+    /// Dataset sizes m, comma-separated (default: 10,20,50,100,200,500,1000,2000; ris-singlepath
+    /// adds 5000,10000,20000).
+    #[arg(long, value_delimiter = ',', value_name = "M,...", hide = true)]
+    pub sizes: Option<Vec<u64>>,
+
+    /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn).
+    #[arg(long, value_name = "N", hide = true)]
+    pub truth_episodes: Option<u64>,
+}
+
+/// Runs `ripe experiment`.
+pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
+    let mut config = args.name.default_config();
+    config.seed = args.seed;
+    if let Some(k) = args.trials {
+        config.trials = k;
+    }
+    if let Some(sizes) = args.sizes {
+        config.sizes = sizes;
+    }
+    if let Some(n) = args.truth_episodes {
+        config.truth_episodes = n;
+    }
+    let start = std::time::Instant::now();
+    let result = experiments::run(args.name, &config, &mut |line| eprintln!("{line}"))?;
+    let written = experiments::write(&result, &args.out)
+        .with_context(|| format!("writing the results to {}", args.out.display()))?;
+    for path in written {
+        println!("{}", path.display());
+    }
+    eprintln!(
+        "{} done in {:.1} s",
+        args.name,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

@@ -1,0 +1,305 @@
+//! `ripe experiment`: Chapter 5's empirical study of regression importance sampling
+//! (Section 5.5) rerun on ripe's domains, each experiment one figure family:
+//!
+//! - [`gridworld`]: `ris-gridworld`, Fig. 5.4a–d (IS, WIS, PDIS, DR, WDR with OIS and RIS(0)
+//!   weights; the independent and extra-data π_D; off- and on-policy).
+//! - [`singlepath`]: `ris-singlepath`, Fig. 5.5 (IS with OIS, RIS(0), RIS(3), RIS(4)).
+//! - [`lds`]: `ris-lds`, Fig. 5.6 (IS, WIS, PDIS with OIS and linear-Gaussian RIS(0) weights;
+//!   the independent and extra-data π_D).
+//! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
+//!   estimate along the gradient steps of the fit).
+//!
+//! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop), [`table`] (MSE, its 95% half-width,
+//! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
+
+pub mod gridworld;
+pub mod lds;
+pub mod nn;
+pub mod plan;
+pub mod singlepath;
+pub mod summary;
+pub mod svg;
+pub mod table;
+pub mod trials;
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use crate::error::{Error, Result};
+use crate::estimators::EstimatorKind;
+use crate::io::write::write_text_atomic;
+use table::Row;
+use trials::{Estimates, Scale, Weights};
+
+/// The experiments, by their `ripe experiment` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    /// Fig. 5.4: the grid world.
+    RisGridworld,
+    /// Fig. 5.5: the single-path MDP.
+    RisSinglepath,
+    /// Fig. 5.6: the linear dynamical system.
+    RisLds,
+    /// Figs. 5.7–5.8: MLP π_D on a continuous-control domain.
+    RisNn,
+}
+
+impl Experiment {
+    /// Every experiment.
+    pub const ALL: [Experiment; 4] = [
+        Experiment::RisGridworld,
+        Experiment::RisSinglepath,
+        Experiment::RisLds,
+        Experiment::RisNn,
+    ];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::RisGridworld => "ris-gridworld",
+            Experiment::RisSinglepath => "ris-singlepath",
+            Experiment::RisLds => "ris-lds",
+            Experiment::RisNn => "ris-nn",
+        }
+    }
+
+    /// The default configuration: the dissertation's trial counts (100 for the grid world,
+    /// 200 otherwise) over log-spaced dataset sizes; `ris-nn` one batch size, m = 100, over
+    /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks).
+    pub fn default_config(self) -> ExperimentConfig {
+        let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
+        if self == Experiment::RisSinglepath {
+            // RIS(4) and REG become exact only once D holds (nearly) every trajectory.
+            sizes.extend([5000, 10_000, 20_000]);
+        }
+        if self == Experiment::RisNn {
+            sizes = vec![100];
+        }
+        let trials = match self {
+            Experiment::RisGridworld => 100,
+            Experiment::RisSinglepath | Experiment::RisLds => 200,
+            Experiment::RisNn => 20,
+        };
+        ExperimentConfig {
+            sizes,
+            trials,
+            seed: 0,
+            truth_episodes: 1_000_000,
+        }
+    }
+}
+
+impl FromStr for Experiment {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Experiment::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Experiment::ALL.iter().map(|e| e.name()).collect();
+                Error::usage(format!(
+                    "unknown experiment {s:?}: expected one of {}",
+                    names.join(", ")
+                ))
+            })
+    }
+}
+
+impl fmt::Display for Experiment {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How big an experiment is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentConfig {
+    /// The dataset sizes m (episodes per dataset).
+    pub sizes: Vec<u64>,
+    /// K, trials per size.
+    pub trials: usize,
+    /// The seed every trial's datasets derive from.
+    pub seed: u64,
+    /// Monte Carlo rollouts for the truth where it is not exact (the LDS).
+    pub truth_episodes: u64,
+}
+
+impl ExperimentConfig {
+    /// Checks the configuration.
+    ///
+    /// # Errors
+    /// A usage error for no sizes, a zero size or fewer than 2 trials.
+    pub fn validate(&self) -> Result<Scale> {
+        if self.sizes.is_empty() || self.sizes.contains(&0) {
+            return Err(Error::usage(
+                "dataset sizes must be a non-empty list of m ≥ 1",
+            ));
+        }
+        if self.trials < 2 {
+            return Err(Error::usage("--trials must be at least 2"));
+        }
+        let mut sizes = self.sizes.clone();
+        sizes.sort_unstable();
+        sizes.dedup();
+        Ok(Scale {
+            sizes,
+            trials: self.trials,
+            seed: self.seed,
+        })
+    }
+}
+
+/// One figure: its file, title and series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// The SVG's file name, e.g. `fig5_4a.svg`.
+    pub file: String,
+    /// Its title.
+    pub title: String,
+    /// The setting its series come from.
+    pub setting: &'static str,
+    /// The series, (estimator, weights).
+    pub series: Vec<(EstimatorKind, Weights)>,
+}
+
+/// A comparison for `summary.md`: a candidate weighting against a baseline for one
+/// estimator, with the dissertation's claim about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// The setting.
+    pub setting: &'static str,
+    /// The estimator.
+    pub estimator: EstimatorKind,
+    /// The baseline weighting (usually OIS).
+    pub baseline: Weights,
+    /// The weighting compared with it.
+    pub candidate: Weights,
+    /// What the dissertation reports for it, with the figure.
+    pub claim: &'static str,
+}
+
+/// The raw estimates of one setting: its series, `[series][size][trial]`, and its truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SettingEstimates {
+    /// The series, in the order of `estimates`.
+    pub series: Vec<(EstimatorKind, Weights)>,
+    /// `[series][size][trial]`; `NaN` where an estimator was undefined.
+    pub estimates: Estimates,
+    /// v(π_e).
+    pub truth: f64,
+}
+
+/// Everything an experiment produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentResult {
+    /// Which experiment.
+    pub experiment: Experiment,
+    /// The scale it ran at.
+    pub scale: Scale,
+    /// One row per (setting, estimator, weights, m).
+    pub rows: Vec<Row>,
+    /// The figures.
+    pub figures: Vec<Figure>,
+    /// The comparisons of `summary.md`.
+    pub comparisons: Vec<Comparison>,
+    /// The raw estimates per setting.
+    pub settings: BTreeMap<&'static str, SettingEstimates>,
+    /// Notes for `summary.md`: the truth, the policies, the domain's constants.
+    pub notes: Vec<String>,
+    /// Further markdown sections of `summary.md`.
+    pub sections: Vec<String>,
+    /// Further files, (name, contents).
+    pub files: Vec<(String, String)>,
+}
+
+/// Runs `experiment` at `config`, calling `progress` once per setting and dataset size.
+///
+/// # Errors
+/// A usage error for an invalid configuration; any error of generation or estimation.
+pub fn run(
+    experiment: Experiment,
+    config: &ExperimentConfig,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ExperimentResult> {
+    let scale = config.validate()?;
+    match experiment {
+        Experiment::RisGridworld => gridworld::run(&scale, progress),
+        Experiment::RisSinglepath => singlepath::run(&scale, progress),
+        Experiment::RisLds => lds::run(&scale, config.truth_episodes, progress),
+        Experiment::RisNn => nn::run(&scale, config.truth_episodes, progress),
+    }
+}
+
+/// The legend label of a series, e.g. `IS (RIS(0))`.
+pub fn series_label(kind: EstimatorKind, weights: Weights) -> String {
+    if weights == Weights::Reg {
+        return weights.label();
+    }
+    format!("{} ({})", kind.name().to_ascii_uppercase(), weights.label())
+}
+
+/// The SVG of `figure` from `result`'s rows.
+pub fn figure_svg(result: &ExperimentResult, figure: &Figure) -> String {
+    let series = figure
+        .series
+        .iter()
+        .map(|&(kind, weights)| svg::Series {
+            label: series_label(kind, weights),
+            points: result
+                .rows
+                .iter()
+                .filter(|r| {
+                    r.setting == figure.setting
+                        && r.estimator == kind.name()
+                        && r.weights == weights.name()
+                })
+                .map(|r| {
+                    (
+                        r.m as f64,
+                        r.stats.mse,
+                        r.stats.mse - r.stats.ci95,
+                        r.stats.mse + r.stats.ci95,
+                    )
+                })
+                .collect(),
+            dashed: weights == Weights::Ois,
+        })
+        .collect();
+    svg::render(&svg::Plot {
+        title: figure.title.clone(),
+        x_label: "trajectories m".into(),
+        y_label: "mean squared error".into(),
+        series,
+    })
+}
+
+/// Writes `results.csv`, one SVG per figure and `summary.md` into `dir` (created if needed),
+/// each file atomically; returns the paths written.
+///
+/// # Errors
+/// An I/O error when the folder cannot be created or a file not written.
+pub fn write(result: &ExperimentResult, dir: &Path) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::Io {
+        path: dir.to_path_buf(),
+        source: e,
+    })?;
+    let mut written = Vec::new();
+    let mut put = |name: &str, text: &str| -> Result<()> {
+        let path = dir.join(name);
+        write_text_atomic(&path, text)?;
+        written.push(path);
+        Ok(())
+    };
+    put("results.csv", &table::to_csv(&result.rows))?;
+    for figure in &result.figures {
+        put(&figure.file, &figure_svg(result, figure))?;
+    }
+    for (name, text) in &result.files {
+        put(name, text)?;
+    }
+    put("summary.md", &summary::render(result))?;
+    Ok(written)
+}

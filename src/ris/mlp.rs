@@ -1,0 +1,554 @@
+//! π_D as a Gaussian with an MLP mean, A ~ N(net(S_t), diag σ²) with a state-independent σ
+//! (Sections 5.4 and 5.5.2.4–5.5.2.5), fitted by gradient descent (Adam) on the negative
+//! log-likelihood of the logged actions, with a held-out validation split of the episodes and
+//! early stopping on the validation loss.
+//!
+//! Unlike counts and least squares, gradient descent needs several passes over the data, so
+//! the (S_t, A_t) pairs are held in memory (`state_dim + action_dim` floats a step). Every
+//! gradient is a sum over fixed chunks of steps added in order, so a fit does not depend on
+//! the thread count.
+
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::domains::env::EnvRng;
+use crate::error::{Error, Result};
+use crate::io::{Episodes, ValuesRef};
+use crate::policies::Policy;
+use crate::policies::gaussian_mlp::GaussianMlpPolicy;
+use crate::policies::mlp::{Activation, Mlp};
+
+/// The network: `hidden_layers` tanh layers of `width` units (0 layers: a mean linear in S_t).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct MlpArchitecture {
+    /// Hidden layers, 0 to 3 in the dissertation.
+    pub hidden_layers: usize,
+    /// Units per hidden layer.
+    pub width: usize,
+}
+
+impl std::fmt::Display for MlpArchitecture {
+    /// `mlp:LAYERSxWIDTH`, as `--behavior-model` takes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.hidden_layers {
+            0 => f.write_str("mlp:0"),
+            layers => write!(f, "mlp:{layers}x{}", self.width),
+        }
+    }
+}
+
+/// How to train.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MlpTraining {
+    /// The most full-batch gradient steps.
+    pub max_steps: usize,
+    /// Adam's step size.
+    pub learning_rate: f64,
+    /// The share of episodes held out for validation (0 < share < 1).
+    pub validation: f64,
+    /// Stop after this many steps without a lower validation loss; the best step's network
+    /// is kept.
+    pub patience: usize,
+    /// Seeds the initial weights and the split.
+    pub seed: u64,
+    /// Record the losses every this many steps (and at the last).
+    pub record_every: usize,
+    /// Keep the network of the lowest validation loss and stop after `patience` steps
+    /// without a new one; `false`: take all `max_steps` and keep the last network (to follow
+    /// an estimate along the steps, Fig. 5.8).
+    pub early_stopping: bool,
+}
+
+impl Default for MlpTraining {
+    fn default() -> Self {
+        MlpTraining {
+            max_steps: 2000,
+            learning_rate: 0.01,
+            validation: 0.2,
+            patience: 100,
+            seed: 0,
+            record_every: 10,
+            early_stopping: true,
+        }
+    }
+}
+
+/// One point of the loss curves: mean negative log-likelihood per step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LossPoint {
+    /// Gradient steps taken.
+    pub step: usize,
+    /// On the training split.
+    pub train: f64,
+    /// On the validation split.
+    pub validation: f64,
+}
+
+/// A trained π_D.
+#[derive(Debug)]
+pub struct MlpFit {
+    /// The network of the lowest validation loss.
+    pub policy: GaussianMlpPolicy,
+    /// The architecture.
+    pub architecture: MlpArchitecture,
+    /// The step whose network is kept: the lowest validation loss with early stopping, else
+    /// the last.
+    pub best_step: usize,
+    /// Its loss (mean negative log-likelihood per validation step).
+    pub best_validation: f64,
+    /// Steps taken before stopping.
+    pub steps: usize,
+    /// The loss curves.
+    pub curve: Vec<LossPoint>,
+    /// Steps in the training and validation splits.
+    pub split: (usize, usize),
+    /// Σ ln π_D(A_t|S_t) over every step (both splits), with the kept network.
+    pub log_likelihood: f64,
+}
+
+/// The (S_t, A_t) pairs of a log, in row order, with each step's episode ordinal.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MlpData {
+    dims: Option<(usize, usize)>,
+    states: Vec<f64>,
+    actions: Vec<f64>,
+    /// The ordinal of each step's episode among the episodes added.
+    episode: Vec<u64>,
+    episodes: u64,
+}
+
+impl MlpData {
+    /// No data.
+    pub fn new() -> Self {
+        MlpData::default()
+    }
+
+    /// Steps held.
+    pub fn len(&self) -> usize {
+        self.episode.len()
+    }
+
+    /// Whether no step is held.
+    pub fn is_empty(&self) -> bool {
+        self.episode.is_empty()
+    }
+
+    /// Appends the steps of `episodes` (vector states and actions decoded).
+    ///
+    /// # Errors
+    /// A usage error for discrete states or actions, or lengths that change.
+    pub fn add_episodes(&mut self, episodes: &Episodes<'_>) -> Result<()> {
+        let (s, a) = super::linear::state_action(episodes)?;
+        let (ValuesRef::Vector { dim: ds, data: sd }, ValuesRef::Vector { dim: da, data: ad }) =
+            (s, a)
+        else {
+            return Err(Error::usage(
+                "an MLP π_D needs real (vector) states and actions; use counts for discrete ones",
+            ));
+        };
+        if *self.dims.get_or_insert((ds, da)) != (ds, da) {
+            return Err(Error::usage(
+                "state or action lengths change within the log",
+            ));
+        }
+        self.states.extend_from_slice(sd);
+        self.actions.extend_from_slice(ad);
+        for range in episodes.ranges() {
+            let ordinal = self.episodes;
+            self.episode
+                .extend(std::iter::repeat_n(ordinal, range.len()));
+            self.episodes += 1;
+        }
+        Ok(())
+    }
+
+    /// Appends `other`, whose rows come after these.
+    pub fn merge(&mut self, other: MlpData) {
+        if self.dims.is_none() {
+            self.dims = other.dims;
+        }
+        self.states.extend(other.states);
+        self.actions.extend(other.actions);
+        let offset = self.episodes;
+        self.episode
+            .extend(other.episode.iter().map(|e| e + offset));
+        self.episodes += other.episodes;
+    }
+}
+
+/// Whether episode `ordinal` is held out (a fixed, seeded share of the episodes).
+fn held_out(seed: u64, ordinal: u64, share: f64) -> bool {
+    let mut z =
+        (seed ^ 0x6d6c_705f_7370_6c74).wrapping_add(ordinal.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    ((z >> 11) as f64) / ((1u64 << 53) as f64) < share
+}
+
+/// Steps per chunk of a gradient sum (fixed, so sums do not depend on the thread count).
+const CHUNK: usize = 512;
+
+/// Mean −ln π(A|S) over `rows` of `data`, and its gradient with respect to the policy's
+/// parameters (the network's, then λ = ln σ) into `grad` when given: one forward and one
+/// backward pass a step, with ∂/∂μ = −(a − μ)/σ² and ∂/∂λ_j = 1 − z_j².
+fn loss(
+    policy: &GaussianMlpPolicy,
+    rows: &[usize],
+    data: &MlpData,
+    (ds, da): (usize, usize),
+    grad: Option<&mut [f64]>,
+) -> f64 {
+    let net = policy.net();
+    let log_std = policy.log_std();
+    let inv_var: Vec<f64> = log_std.iter().map(|l| (-2.0 * l).exp()).collect();
+    let constant =
+        log_std.iter().sum::<f64>() + 0.5 * da as f64 * (2.0 * std::f64::consts::PI).ln();
+    let (n_net, n) = (net.params().len(), policy.num_params());
+    let want_grad = grad.is_some();
+    let parts: Vec<(f64, Vec<f64>)> = rows
+        .par_chunks(CHUNK)
+        .map(|chunk| {
+            let mut acts = vec![0.0; net.activations_len()];
+            let mut deltas = vec![0.0; net.deltas_len()];
+            let mut g_out = vec![0.0; da];
+            let mut step = vec![0.0; if want_grad { n_net } else { 0 }];
+            let mut g = vec![0.0; if want_grad { n } else { 0 }];
+            let mut nll = 0.0;
+            for &i in chunk {
+                let s = &data.states[i * ds..(i + 1) * ds];
+                let a = &data.actions[i * da..(i + 1) * da];
+                let mu = net.forward_into(s, &mut acts);
+                let mut half_z2 = 0.0;
+                for j in 0..da {
+                    let r = a[j] - mu[j];
+                    half_z2 += 0.5 * r * r * inv_var[j];
+                    g_out[j] = -r * inv_var[j];
+                    if want_grad {
+                        g[n_net + j] += 1.0 - r * r * inv_var[j];
+                    }
+                }
+                nll += half_z2 + constant;
+                if want_grad {
+                    net.backward(&acts, &g_out, &mut step, &mut deltas);
+                    g[..n_net].iter_mut().zip(&step).for_each(|(g, s)| *g += s);
+                }
+            }
+            (nll, g)
+        })
+        .collect();
+    let scale = 1.0 / rows.len().max(1) as f64;
+    if let Some(grad) = grad {
+        grad.fill(0.0);
+        for (_, g) in &parts {
+            grad.iter_mut().zip(g).for_each(|(a, b)| *a += b * scale);
+        }
+    }
+    parts.iter().map(|(l, _)| l).sum::<f64>() * scale
+}
+
+/// Fits π_D of `architecture` on `data` (Section 5.5.2.4): Adam on the mean negative
+/// log-likelihood of the training split, stopping early on the validation split.
+///
+/// # Errors
+/// A usage error for no data, a split that leaves either side empty, or bad settings.
+pub fn fit_mlp(
+    data: &MlpData,
+    architecture: MlpArchitecture,
+    training: &MlpTraining,
+) -> Result<MlpFit> {
+    if !(training.validation > 0.0 && training.validation < 1.0) {
+        return Err(Error::usage(
+            "the validation share must lie strictly between 0 and 1",
+        ));
+    }
+    if training.max_steps == 0 || training.learning_rate.is_nan() || training.learning_rate <= 0.0 {
+        return Err(Error::usage(
+            "an MLP fit needs at least one step and a positive step size",
+        ));
+    }
+    if architecture.hidden_layers > 0 && architecture.width == 0 {
+        return Err(Error::usage("hidden layers need at least one unit"));
+    }
+    let (ds, da) = data
+        .dims
+        .ok_or_else(|| Error::usage("the log has no steps to fit π_D on"))?;
+    let (mut train, mut validation) = (Vec::new(), Vec::new());
+    for (i, &e) in data.episode.iter().enumerate() {
+        if held_out(training.seed, e, training.validation) {
+            validation.push(i);
+        } else {
+            train.push(i);
+        }
+    }
+    if train.is_empty() || validation.is_empty() {
+        return Err(Error::usage(format!(
+            "{} episodes are too few to hold out {:.0}% for validation",
+            data.episodes,
+            training.validation * 100.0
+        )));
+    }
+    let mut sizes = vec![ds];
+    sizes.extend(std::iter::repeat_n(
+        architecture.width,
+        architecture.hidden_layers,
+    ));
+    sizes.push(da);
+    let mut rng = EnvRng::seed_from_u64(training.seed);
+    let net = Mlp::glorot(&sizes, Activation::Tanh, &mut rng).map_err(Error::usage)?;
+    // σ starts at the spread of the logged actions.
+    let log_std: Vec<f64> = (0..da)
+        .map(|j| {
+            let col = data.actions.iter().skip(j).step_by(da);
+            let n = data.len() as f64;
+            let mean = col.clone().sum::<f64>() / n;
+            let var = col.map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+            0.5 * var.max(1e-12).ln()
+        })
+        .collect();
+    let mut policy = GaussianMlpPolicy::new(net, &log_std, true).map_err(Error::Internal)?;
+    let n = policy.num_params();
+    let (mut m1, mut m2, mut grad) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (beta1, beta2, eps): (f64, f64, f64) = (0.9, 0.999, 1e-8);
+    let mut params = policy.params();
+    let mut best = (f64::INFINITY, 0, params.clone());
+    let mut curve = Vec::new();
+    let mut steps = 0;
+    while steps < training.max_steps {
+        let train_loss = loss(&policy, &train, data, (ds, da), Some(&mut grad));
+        let val_loss = loss(&policy, &validation, data, (ds, da), None);
+        if steps % training.record_every.max(1) == 0 {
+            curve.push(LossPoint {
+                step: steps,
+                train: train_loss,
+                validation: val_loss,
+            });
+        }
+        if val_loss < best.0 {
+            best = (val_loss, steps, params.clone());
+        } else if training.early_stopping && steps - best.1 >= training.patience {
+            break;
+        }
+        // Adam (Kingma & Ba, 2015).
+        steps += 1;
+        let (c1, c2) = (
+            1.0 - beta1.powi(steps as i32),
+            1.0 - beta2.powi(steps as i32),
+        );
+        for (((p, g), m), v) in params.iter_mut().zip(&grad).zip(&mut m1).zip(&mut m2) {
+            *m = beta1 * *m + (1.0 - beta1) * g;
+            *v = beta2 * *v + (1.0 - beta2) * g * g;
+            *p -= training.learning_rate * (*m / c1) / ((*v / c2).sqrt() + eps);
+        }
+        if params.iter().any(|p| !p.is_finite()) {
+            params = policy.params();
+            break;
+        }
+        policy.set_params(&params);
+    }
+    let last = (
+        loss(&policy, &train, data, (ds, da), None),
+        loss(&policy, &validation, data, (ds, da), None),
+    );
+    if curve.last().is_none_or(|p| p.step != steps) && last.0.is_finite() {
+        curve.push(LossPoint {
+            step: steps,
+            train: last.0,
+            validation: last.1,
+        });
+        if last.1 < best.0 {
+            best = (last.1, steps, params.clone());
+        }
+    }
+    if training.early_stopping {
+        policy.set_params(&best.2);
+    } else {
+        best = (last.1, steps, params);
+    }
+    let all: Vec<usize> = (0..data.len()).collect();
+    let log_likelihood = -loss(&policy, &all, data, (ds, da), None) * data.len() as f64;
+    Ok(MlpFit {
+        policy,
+        architecture,
+        best_step: best.1,
+        best_validation: best.0,
+        steps,
+        curve,
+        split: (train.len(), validation.len()),
+        log_likelihood,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domains::env::Point;
+    use rand::RngExt;
+
+    /// n episodes of 10 steps of A = tanh(2 s₀) − s₁ + 0.3 Z, s ~ U[−1, 1]².
+    fn nonlinear_data(n: u64, seed: u64) -> MlpData {
+        let mut rng = EnvRng::seed_from_u64(seed);
+        let mut data = MlpData::new();
+        data.dims = Some((2, 1));
+        for e in 0..n {
+            for _ in 0..10 {
+                let s: [f64; 2] = [
+                    rng.random::<f64>() * 2.0 - 1.0,
+                    rng.random::<f64>() * 2.0 - 1.0,
+                ];
+                let z = crate::domains::noise::standard_normal(&mut rng);
+                data.states.extend(s);
+                data.actions.push((2.0 * s[0]).tanh() - s[1] + 0.3 * z);
+                data.episode.push(e);
+            }
+            data.episodes += 1;
+        }
+        data
+    }
+
+    #[test]
+    fn recovers_a_nonlinear_mean_and_its_noise() {
+        let data = nonlinear_data(300, 1);
+        let training = MlpTraining {
+            max_steps: 1500,
+            learning_rate: 0.02,
+            ..MlpTraining::default()
+        };
+        let fit = fit_mlp(
+            &data,
+            MlpArchitecture {
+                hidden_layers: 1,
+                width: 16,
+            },
+            &training,
+        )
+        .expect("a fit");
+        let sigma = fit.policy.log_std()[0].exp();
+        assert!((sigma - 0.3).abs() < 0.03, "σ̂ = {sigma}");
+        // The mean at a few points, against the truth.
+        for s in [[0.5, 0.0], [-0.5, 0.5], [0.0, -0.8]] {
+            let mut mu = [0.0];
+            fit.policy.mean(&Point::Vector(s.to_vec()), &mut mu);
+            let truth = (2.0 * s[0]).tanh() - s[1];
+            assert!(
+                (mu[0] - truth).abs() < 0.1,
+                "μ({s:?}) = {} vs {truth}",
+                mu[0]
+            );
+        }
+        // A linear mean (no hidden layer) cannot fit tanh: its validation loss is higher.
+        let linear = fit_mlp(
+            &data,
+            MlpArchitecture {
+                hidden_layers: 0,
+                width: 0,
+            },
+            &training,
+        )
+        .expect("a fit");
+        let val = |f: &MlpFit| {
+            f.curve
+                .iter()
+                .map(|p| p.validation)
+                .fold(f64::INFINITY, f64::min)
+        };
+        assert!(
+            val(&linear) > val(&fit) + 0.02,
+            "{} vs {}",
+            val(&linear),
+            val(&fit)
+        );
+        assert!(
+            fit.curve.first().expect("a curve").train > fit.curve.last().expect("a curve").train
+        );
+        assert_eq!(fit.split.0 + fit.split.1, data.len());
+    }
+
+    #[test]
+    fn early_stopping_keeps_the_best_validation_step() {
+        // Few episodes and a wide net: the validation loss turns up and training stops.
+        let data = nonlinear_data(12, 2);
+        let training = MlpTraining {
+            max_steps: 5000,
+            learning_rate: 0.03,
+            patience: 50,
+            record_every: 1,
+            validation: 0.4,
+            ..MlpTraining::default()
+        };
+        let fit = fit_mlp(
+            &data,
+            MlpArchitecture {
+                hidden_layers: 2,
+                width: 32,
+            },
+            &training,
+        )
+        .expect("a fit");
+        assert!(
+            fit.steps < training.max_steps,
+            "no early stop in {} steps",
+            fit.steps
+        );
+        let best = fit
+            .curve
+            .iter()
+            .min_by(|a, b| a.validation.total_cmp(&b.validation))
+            .expect("a curve");
+        assert_eq!(best.step, fit.best_step);
+        assert_eq!(fit.steps - fit.best_step, training.patience);
+    }
+
+    #[test]
+    fn same_fit_on_one_and_two_threads() {
+        let data = nonlinear_data(40, 3);
+        let training = MlpTraining {
+            max_steps: 50,
+            ..MlpTraining::default()
+        };
+        let arch = MlpArchitecture {
+            hidden_layers: 2,
+            width: 8,
+        };
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool")
+                .install(|| {
+                    fit_mlp(&data, arch, &training)
+                        .expect("a fit")
+                        .policy
+                        .params()
+                })
+        };
+        assert_eq!(run(1), run(2));
+    }
+
+    #[test]
+    fn bad_settings_are_usage_errors() {
+        let data = nonlinear_data(3, 4);
+        let arch = MlpArchitecture {
+            hidden_layers: 1,
+            width: 4,
+        };
+        for training in [
+            MlpTraining {
+                validation: 0.0,
+                ..MlpTraining::default()
+            },
+            MlpTraining {
+                max_steps: 0,
+                ..MlpTraining::default()
+            },
+            MlpTraining {
+                validation: 0.999_999,
+                ..MlpTraining::default()
+            },
+        ] {
+            assert!(fit_mlp(&data, arch, &training).is_err(), "{training:?}");
+        }
+        assert!(fit_mlp(&MlpData::new(), arch, &MlpTraining::default()).is_err());
+    }
+}

@@ -1,0 +1,148 @@
+//! `ripe experiment`: Chapter 5's experiments at small scale — their claims that hold at any
+//! scale, reproducibility across thread counts, and the files they write.
+
+mod common;
+
+use common::ripe;
+use ripe::experiments::{self, Experiment, ExperimentConfig, ExperimentResult};
+
+fn run(
+    experiment: Experiment,
+    trials: usize,
+    sizes: &[u64],
+    truth_episodes: u64,
+) -> ExperimentResult {
+    let config = ExperimentConfig {
+        sizes: sizes.to_vec(),
+        trials,
+        seed: 11,
+        truth_episodes,
+    };
+    experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
+}
+
+/// MSE of (estimator, weights) at size m.
+fn mse(result: &ExperimentResult, setting: &str, estimator: &str, weights: &str, m: u64) -> f64 {
+    result
+        .rows
+        .iter()
+        .find(|r| {
+            r.setting == setting && r.estimator == estimator && r.weights == weights && r.m == m
+        })
+        .unwrap_or_else(|| panic!("no row {setting} {estimator} {weights} {m}"))
+        .stats
+        .mse
+}
+
+#[test]
+fn singlepath_ris_full_history_and_reg_become_exact() {
+    // Appendix D.3: once D holds every trajectory, RIS(L − 1) and REG have no error left but
+    // rounding (Fig. 5.5's MSE ≈ 1e-31); OIS still has sampling error. At m = 10 both are
+    // far worse than OIS (few trajectories seen, Fig. 5.5's left end).
+    let result = run(Experiment::RisSinglepath, 8, &[10, 20_000], 0);
+    for weights in ["ris4", "reg"] {
+        let big = mse(&result, "off-policy", "is", weights, 20_000);
+        assert!(big < 1e-20, "{weights}: MSE {big:e} at m = 20000");
+        let small = mse(&result, "off-policy", "is", weights, 10);
+        assert!(
+            small > 10.0 * mse(&result, "off-policy", "is", "ois", 10),
+            "{weights}: {small}"
+        );
+    }
+    assert!(mse(&result, "off-policy", "is", "ois", 20_000) > 1e-8);
+}
+
+#[test]
+fn same_results_on_one_and_two_threads() {
+    let on = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a pool")
+            .install(|| run(Experiment::RisSinglepath, 6, &[20, 50], 0))
+    };
+    let (a, b) = (on(1), on(2));
+    assert_eq!(a.rows, b.rows);
+    assert_eq!(a.settings, b.settings);
+}
+
+#[test]
+fn gridworld_ris_lowers_the_mse_of_is_once_m_is_moderate() {
+    // Fig. 5.4a/c's claim at m = 500, over 40 paired trials. (At m ≤ 50 ripe's grid world
+    // shows the opposite; see the README's results.)
+    let result = run(Experiment::RisGridworld, 40, &[500], 0);
+    for setting in ["off-policy", "on-policy"] {
+        for estimator in ["is", "pdis"] {
+            let (ois, ris) = (
+                mse(&result, setting, estimator, "ois", 500),
+                mse(&result, setting, estimator, "ris0", 500),
+            );
+            assert!(ris < ois, "{setting} {estimator}: RIS {ris} vs OIS {ois}");
+        }
+    }
+    // Every series of both settings has its row.
+    assert_eq!(result.rows.len(), 2 * 12);
+}
+
+#[test]
+fn nn_fits_every_architecture_and_follows_the_training() {
+    let result = run(Experiment::RisNn, 2, &[30], 2000);
+    let weights: Vec<&str> = result.rows.iter().map(|r| r.weights.as_str()).collect();
+    for w in [
+        "ois",
+        "ris0-mlp:0",
+        "ris0-mlp:1x32",
+        "ris0-mlp:2x32",
+        "ris0-mlp:3x32",
+    ] {
+        assert!(weights.contains(&w), "{w} missing from {weights:?}");
+    }
+    let (_, training) = result
+        .files
+        .iter()
+        .find(|(name, _)| name == "training.csv")
+        .expect("training.csv");
+    let lines: Vec<&str> = training.lines().collect();
+    assert_eq!(lines.len(), 1 + ripe::experiments::nn::CHECKPOINTS.len());
+    // The training loss falls along the steps (column 5), from step 1 to step 100.
+    let train_at = |step: &str| -> f64 {
+        let line = lines
+            .iter()
+            .find(|l| l.starts_with(&format!("{step},")))
+            .expect("a step");
+        line.split(',')
+            .nth(4)
+            .expect("a column")
+            .parse()
+            .expect("a number")
+    };
+    assert!(train_at("100") < train_at("1") - 0.1, "{training}");
+}
+
+#[test]
+fn the_command_writes_csv_svg_and_summary() {
+    let dir = tempfile::tempdir().expect("a folder");
+    let out = dir.path().join("lds");
+    ripe()
+        .args(["experiment", "ris-lds", "--trials", "3", "--sizes", "10,20"])
+        .args(["--truth-episodes", "2000", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let csv = std::fs::read_to_string(out.join("results.csv")).expect("results.csv");
+    assert!(csv.starts_with("setting,estimator,weights,m,mse"), "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 2 * 8);
+    for svg in ["fig5_6a.svg", "fig5_6b.svg"] {
+        let text = std::fs::read_to_string(out.join(svg)).expect("a figure");
+        assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
+        assert!(text.contains("<polyline"), "{svg} draws no line");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).expect("summary.md");
+    assert!(summary.contains("## Headline comparisons"));
+    let failed = ripe()
+        .args(["experiment", "ris-nothing", "--out"])
+        .arg(&out)
+        .assert()
+        .failure();
+    assert_eq!(failed.get_output().status.code(), Some(2));
+}
