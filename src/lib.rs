@@ -15,6 +15,7 @@
 //!   state with `update` / `merge` / `finish`.
 //! - [`models`]: the tabular model of the environment and its value functions.
 //! - [`estimate`]: the `ripe estimate` pipeline as a library call.
+//! - [`bound`]: high-confidence bounds on v(π_e): bootstrap, BCa and concentration (Ch. 8).
 //! - [`weights_stage`]: the `ripe weights` pipeline stage.
 //! - [`inspect`]: the `ripe inspect` summary.
 //! - [`experiments`]: Chapter 5's RIS experiments (Figs. 5.4–5.8) as CSV, SVG and a summary.
@@ -33,6 +34,7 @@
 //! # Ok::<(), ripe::Error>(())
 //! ```
 
+pub mod bound;
 pub mod domains;
 pub mod error;
 pub mod estimate;

@@ -1,6 +1,7 @@
 //! The `ripe` command line: one file per subcommand, each parsing its arguments, calling the
 //! library and printing. No logic lives here.
 
+pub mod bound;
 pub mod estimate;
 pub mod experiment;
 pub mod fit_behavior;
@@ -37,6 +38,8 @@ pub struct Cli {
 pub enum Command {
     /// Estimate v(π_e) from logged trajectories with IS, WIS, PDIS, PDWIS, DR, WDR, MB, MC.
     Estimate(estimate::EstimateArgs),
+    /// A high-confidence lower bound on v(π_e): bootstrap, BCa, t, Hoeffding, Bernstein (Ch. 8).
+    Bound(bound::BoundArgs),
     /// Fit the empirical behavior policy π_D of a log (Chapter 5) and write it as a policy file.
     FitBehavior(fit_behavior::FitBehaviorArgs),
     /// Add importance weights (ratio, rho, log_rho) to a log, as Parquet or Arrow IPC.
@@ -193,6 +196,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
     match cli.command {
         Command::Estimate(args) => estimate::run(args),
+        Command::Bound(args) => bound::run(args),
         Command::FitBehavior(args) => fit_behavior::run(args),
         Command::Weights(args) => weights::run(args),
         Command::Inspect(args) => inspect::run(args),

@@ -1,0 +1,472 @@
+//! Per-episode statistics, computed once from the log, from which any resample's estimate
+//! follows without touching the log again (the bootstrap datasets of Algorithm 6, line 2).
+//!
+//! # Formula
+//! A resample is a list of n episode indices j_1..j_n (repeats allowed). With ρ_t^i the
+//! per-decision weights and g_i = Σ_t γ^t R_t^i (Section 2.2.3):
+//! - IS, PDIS, DR are means of per-episode terms X_i: ρ_{L−1}^i g_i, Σ_t ρ_t^i γ^t R_t^i and
+//!   v̂(S_0^i) + Σ_t ρ_t^i γ^t δ_t^i; a resample's estimate is (1/n) Σ_k X_{j_k}.
+//! - WIS is Σ_k w_{j_k} g_{j_k} / Σ_k w_{j_k}, w_i = ρ_{L−1}^i / max_j ρ_{L−1}^j (a common
+//!   scale, which leaves every ratio unchanged).
+//! - PDWIS and WDR keep every step's ρ_t and x_t (γ^t R_t, or γ^t δ_t plus v̂(S_0)), and
+//!   recompute the per-step normalisers Σ_k ρ_t^{j_k} on every resample, through the same
+//!   accumulator as the estimators ([`PerDecisionWeighted`]).
+
+use crate::estimate::BatchVisitor;
+use crate::estimators::accumulate::PerDecisionWeighted;
+use crate::estimators::{
+    Batch, EstimatorKind, discounted, discounted_sum, discounted_weighted_sum,
+};
+
+/// The per-episode statistics of one estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Statistic {
+    /// IS, PDIS, DR: the estimate is the mean of these terms.
+    Mean(Vec<f64>),
+    /// WIS: w_i and g_i per episode.
+    Ratio {
+        /// The full-trajectory weight: ln ρ_{L−1}^i while collecting, rescaled to
+        /// ρ_{L−1}^i / max_j ρ_{L−1}^j once the sample is complete.
+        w: Vec<f64>,
+        /// The discounted return.
+        g: Vec<f64>,
+    },
+    /// PDWIS and WDR: per-step weights and terms.
+    PerDecision(PerDecisionTerms),
+}
+
+/// The per-step data of PDWIS and WDR, episode i at steps `offsets[i]..offsets[i + 1]`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PerDecisionTerms {
+    /// Where each episode starts, and the end.
+    pub offsets: Vec<usize>,
+    /// ρ_t.
+    pub rho: Vec<f64>,
+    /// ln ρ_t, kept once any batch's weights left f64's safe range.
+    pub log_rho: Option<Vec<f64>>,
+    /// γ^t R_t (PDWIS) or γ^t δ_t (WDR).
+    pub x: Vec<f64>,
+    /// v̂(S_0^i) per episode (WDR).
+    pub base: Option<Vec<f64>>,
+}
+
+impl Statistic {
+    fn empty(kind: EstimatorKind) -> Self {
+        match kind {
+            EstimatorKind::Wis => Statistic::Ratio {
+                w: Vec::new(),
+                g: Vec::new(),
+            },
+            EstimatorKind::Pdwis | EstimatorKind::Wdr => Statistic::PerDecision(PerDecisionTerms {
+                offsets: vec![0],
+                base: (kind == EstimatorKind::Wdr).then(Vec::new),
+                ..PerDecisionTerms::default()
+            }),
+            _ => Statistic::Mean(Vec::new()),
+        }
+    }
+
+    /// Number of episodes.
+    pub fn len(&self) -> usize {
+        match self {
+            Statistic::Mean(x) => x.len(),
+            Statistic::Ratio { g, .. } => g.len(),
+            Statistic::PerDecision(p) => p.offsets.len() - 1,
+        }
+    }
+
+    /// True with no episodes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Appends `batch`'s episodes for estimator `kind`.
+    fn add(&mut self, kind: EstimatorKind, batch: &Batch<'_>) {
+        let rewards = batch.episodes.steps.reward;
+        let gamma = batch.gamma;
+        let w = batch.weights();
+        let ranges = batch.episodes.ranges();
+        match self {
+            Statistic::Mean(terms) => {
+                for (i, r) in ranges.enumerate() {
+                    terms.push(match kind {
+                        EstimatorKind::Is => w.rho[r.end - 1] * discounted_sum(&rewards[r], gamma),
+                        EstimatorKind::Pdis => {
+                            discounted_weighted_sum(&rewards[r.clone()], &w.rho[r], gamma)
+                        }
+                        _ => {
+                            let m = batch.model();
+                            m.v0[i] + discounted_weighted_sum(&m.delta[r.clone()], &w.rho[r], gamma)
+                        }
+                    });
+                }
+            }
+            Statistic::Ratio { w: log_w, g } => {
+                for r in ranges {
+                    log_w.push(w.log_rho_at(r.end - 1));
+                    g.push(discounted_sum(&rewards[r], gamma));
+                }
+            }
+            Statistic::PerDecision(p) => {
+                let start = p.rho.len();
+                let steps = batch.episodes.steps.len();
+                p.rho.extend_from_slice(&w.rho);
+                match (&mut p.log_rho, &w.log_rho) {
+                    (Some(l), Some(b)) => l.extend_from_slice(b),
+                    (Some(l), None) => l.extend(w.rho.iter().map(|r| r.ln())),
+                    (None, Some(b)) => {
+                        let mut l: Vec<f64> = p.rho[..start].iter().map(|r| r.ln()).collect();
+                        l.extend_from_slice(b);
+                        p.log_rho = Some(l);
+                    }
+                    (None, None) => {}
+                }
+                let source: &[f64] = match &p.base {
+                    Some(_) => &batch.model().delta,
+                    None => rewards,
+                };
+                for (i, r) in ranges.enumerate() {
+                    p.x.extend(discounted(&source[r.clone()], gamma));
+                    p.offsets.push(start + r.end);
+                    if let Some(base) = &mut p.base {
+                        base.push(batch.model().v0[i]);
+                    }
+                }
+                debug_assert_eq!(p.rho.len(), start + steps);
+            }
+        }
+    }
+
+    /// Appends `other`'s episodes, which come after these.
+    fn append(&mut self, other: Statistic) {
+        match (self, other) {
+            (Statistic::Mean(a), Statistic::Mean(b)) => a.extend(b),
+            (Statistic::Ratio { w, g }, Statistic::Ratio { w: w2, g: g2 }) => {
+                w.extend(w2);
+                g.extend(g2);
+            }
+            (Statistic::PerDecision(a), Statistic::PerDecision(b)) => {
+                let shift = a.rho.len();
+                match (&mut a.log_rho, b.log_rho) {
+                    (Some(l), Some(b2)) => l.extend(b2),
+                    (Some(l), None) => l.extend(b.rho.iter().map(|r| r.ln())),
+                    (None, Some(b2)) => {
+                        let mut l: Vec<f64> = a.rho.iter().map(|r| r.ln()).collect();
+                        l.extend(b2);
+                        a.log_rho = Some(l);
+                    }
+                    (None, None) => {}
+                }
+                a.rho.extend(b.rho);
+                a.x.extend(b.x);
+                a.offsets.extend(b.offsets[1..].iter().map(|o| o + shift));
+                if let (Some(x), Some(y)) = (&mut a.base, b.base) {
+                    x.extend(y);
+                }
+            }
+            // Both sides come from the same `Statistic::empty`.
+            _ => unreachable!("statistics of different estimators"),
+        }
+    }
+
+    /// The ready-to-resample form: WIS weights rescaled to max 1.
+    fn finish(self) -> Statistic {
+        match self {
+            Statistic::Ratio { w: log_w, g } => {
+                let shift = finite_max(&log_w);
+                Statistic::Ratio {
+                    w: log_w.iter().map(|l| (l - shift).exp()).collect(),
+                    g,
+                }
+            }
+            other => other,
+        }
+    }
+
+    /// The estimate on the resample `draws` (episode indices), or `None` when undefined
+    /// (every weight of the resample zero).
+    pub fn evaluate(&self, draws: &[u32]) -> Option<f64> {
+        let n = draws.len() as f64;
+        match self {
+            Statistic::Mean(x) => {
+                let mut acc = [0.0f64; 4];
+                let mut chunks = draws.chunks_exact(4);
+                for c in &mut chunks {
+                    for (a, &j) in acc.iter_mut().zip(c) {
+                        *a += x[j as usize];
+                    }
+                }
+                let tail: f64 = chunks.remainder().iter().map(|&j| x[j as usize]).sum();
+                Some((acc[0] + acc[1] + acc[2] + acc[3] + tail) / n)
+            }
+            Statistic::Ratio { w, g } => {
+                let (mut num, mut den) = (0.0, 0.0);
+                for &j in draws {
+                    num += w[j as usize] * g[j as usize];
+                    den += w[j as usize];
+                }
+                (den > 0.0).then(|| num / den)
+            }
+            Statistic::PerDecision(p) => {
+                let mut acc = PerDecisionWeighted::default();
+                for &j in draws {
+                    let r = p.offsets[j as usize]..p.offsets[j as usize + 1];
+                    let log_rho = p.log_rho.as_ref().map(|l| &l[r.clone()]);
+                    acc.add_episode(&p.rho[r.clone()], log_rho, p.x[r].iter().copied());
+                }
+                let base = match &p.base {
+                    Some(v0) => draws.iter().map(|&j| v0[j as usize]).sum::<f64>() / n,
+                    None => 0.0,
+                };
+                Some(acc.finish()? + base)
+            }
+        }
+    }
+
+    /// The jackknife: the estimate without episode i, for every i (`None` where undefined).
+    ///
+    /// # Formula
+    /// From the full-sample sums minus episode i's share: (S − X_i)/(m − 1) for the means,
+    /// (N − w_i g_i)/(D − w_i) for WIS, and per step (N_t − ρ_t^i x_t^i)/(D_t − ρ̃_t^i) for
+    /// PDWIS and WDR, ρ̃_t^i the weight episode i holds at t (frozen after it ends). The
+    /// per-step sums are linear in ρ_t / max ρ, so weights more than 10³⁰⁰ times smaller than
+    /// the largest count as zero here.
+    pub fn leave_one_out(&self) -> Vec<Option<f64>> {
+        let m = self.len() as f64;
+        match self {
+            Statistic::Mean(x) => {
+                let total: f64 = x.iter().sum();
+                x.iter()
+                    .map(|&v| (m > 1.0).then(|| (total - v) / (m - 1.0)))
+                    .collect()
+            }
+            Statistic::Ratio { w, g } => {
+                let num: f64 = w.iter().zip(g).map(|(a, b)| a * b).sum();
+                let den: f64 = w.iter().sum();
+                w.iter()
+                    .zip(g)
+                    .map(|(&wi, &gi)| {
+                        let d = den - wi;
+                        (d > 0.0).then(|| (num - wi * gi) / d)
+                    })
+                    .collect()
+            }
+            Statistic::PerDecision(p) => p.leave_one_out(),
+        }
+    }
+
+    /// The per-episode terms of a mean estimator (IS, PDIS, DR).
+    pub fn terms(&self) -> Option<&[f64]> {
+        match self {
+            Statistic::Mean(x) => Some(x),
+            _ => None,
+        }
+    }
+}
+
+impl PerDecisionTerms {
+    /// ρ_t / max ρ per step, linear.
+    fn scaled_rho(&self) -> Vec<f64> {
+        match &self.log_rho {
+            Some(l) => {
+                let shift = finite_max(l);
+                l.iter().map(|v| (v - shift).exp()).collect()
+            }
+            None => {
+                let top = self.rho.iter().copied().fold(0.0, f64::max);
+                let top = if top > 0.0 { top } else { 1.0 };
+                self.rho.iter().map(|r| r / top).collect()
+            }
+        }
+    }
+
+    /// See [`Statistic::leave_one_out`].
+    fn leave_one_out(&self) -> Vec<Option<f64>> {
+        let rho = self.scaled_rho();
+        let horizon = self
+            .offsets
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0);
+        let (mut num, mut den) = (vec![0.0; horizon], vec![0.0; horizon]);
+        for w in self.offsets.windows(2) {
+            let len = w[1] - w[0];
+            for t in 0..horizon {
+                let i = w[0] + t.min(len - 1);
+                den[t] += rho[i];
+                if t < len {
+                    num[t] += rho[i] * self.x[i];
+                }
+            }
+        }
+        let m = (self.offsets.len() - 1) as f64;
+        let base_total: f64 = self.base.as_ref().map_or(0.0, |b| b.iter().sum());
+        self.offsets
+            .windows(2)
+            .enumerate()
+            .map(|(e, w)| {
+                if m < 2.0 {
+                    return None;
+                }
+                let len = w[1] - w[0];
+                let mut total = 0.0;
+                for t in 0..horizon {
+                    let i = w[0] + t.min(len - 1);
+                    let d = den[t] - rho[i];
+                    let n = if t < len {
+                        num[t] - rho[i] * self.x[i]
+                    } else {
+                        num[t]
+                    };
+                    if t == 0 && d <= 0.0 {
+                        return None;
+                    }
+                    if d > 0.0 {
+                        total += n / d;
+                    }
+                }
+                let base = self
+                    .base
+                    .as_ref()
+                    .map_or(0.0, |b| (base_total - b[e]) / (m - 1.0));
+                Some(total + base)
+            })
+            .collect()
+    }
+}
+
+/// The largest finite value of `x`, or 0 when there is none.
+fn finite_max(x: &[f64]) -> f64 {
+    let top = x
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    if top.is_finite() { top } else { 0.0 }
+}
+
+/// The statistics of several estimators over the same episodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeSample {
+    /// The estimators, in order.
+    pub kinds: Vec<EstimatorKind>,
+    /// Their statistics, one per kind.
+    pub stats: Vec<Statistic>,
+}
+
+impl EpisodeSample {
+    /// Number of episodes m.
+    pub fn len(&self) -> usize {
+        self.stats.first().map_or(0, Statistic::len)
+    }
+
+    /// True with no episodes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The statistic of `kind`.
+    pub fn get(&self, kind: EstimatorKind) -> Option<&Statistic> {
+        self.kinds
+            .iter()
+            .position(|&k| k == kind)
+            .map(|i| &self.stats[i])
+    }
+
+    /// Ready to resample.
+    pub(crate) fn finish(self) -> Self {
+        EpisodeSample {
+            kinds: self.kinds,
+            stats: self.stats.into_iter().map(Statistic::finish).collect(),
+        }
+    }
+}
+
+/// Pass 2's visitor that collects an [`EpisodeSample`].
+pub(crate) struct Collect<'a> {
+    pub kinds: &'a [EstimatorKind],
+}
+
+impl BatchVisitor for Collect<'_> {
+    type State = EpisodeSample;
+
+    fn init(&self) -> EpisodeSample {
+        EpisodeSample {
+            kinds: self.kinds.to_vec(),
+            stats: self.kinds.iter().map(|&k| Statistic::empty(k)).collect(),
+        }
+    }
+
+    fn visit(&self, state: &mut EpisodeSample, batch: &Batch<'_>) {
+        for (&k, s) in self.kinds.iter().zip(&mut state.stats) {
+            s.add(k, batch);
+        }
+    }
+
+    fn merge(&self, into: &mut EpisodeSample, other: EpisodeSample) {
+        for (a, b) in into.stats.iter_mut().zip(other.stats) {
+            a.append(b);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Episodes of lengths 2, 1, 3 with ρ and x per step, and v̂(S_0) for WDR.
+    fn per_decision(base: bool) -> Statistic {
+        Statistic::PerDecision(PerDecisionTerms {
+            offsets: vec![0, 2, 3, 6],
+            rho: vec![2.0, 1.0, 0.5, 1.0, 3.0, 0.0],
+            log_rho: None,
+            x: vec![1.0, 2.0, 4.0, 0.0, 1.0, -2.0],
+            base: base.then(|| vec![1.0, 2.0, 3.0]),
+        })
+    }
+
+    #[test]
+    fn per_decision_by_hand() {
+        // All three: t = 0: (2 + 2 + 0)/3.5 = 8/7; t = 1: (2 + 3)/(1 + 3 + 0.5 frozen) = 10/9;
+        // t = 2: 0/(0 + 1 + 0.5 frozen) = 0. PDWIS = 8/7 + 10/9 = 142/63.
+        let v = per_decision(false).evaluate(&[0, 1, 2]).unwrap();
+        assert!((v - 142.0 / 63.0).abs() < 1e-12, "{v}");
+        // Episode 0 twice: t = 0: 4/4 = 1; t = 1: 4/2 = 2. Normalisers recomputed.
+        let v = per_decision(false).evaluate(&[0, 0]).unwrap();
+        assert!((v - 3.0).abs() < 1e-12, "{v}");
+        // WDR adds the mean v̂(S_0) of the resample: (1 + 1)/2.
+        let v = per_decision(true).evaluate(&[0, 0]).unwrap();
+        assert!((v - 4.0).abs() < 1e-12, "{v}");
+    }
+
+    #[test]
+    fn leave_one_out_equals_evaluating_without_the_episode() {
+        let ratio = Statistic::Ratio {
+            w: vec![1.0, 0.25, 0.5],
+            g: vec![3.0, -1.0, 2.0],
+        };
+        let mean = Statistic::Mean(vec![3.0, -1.0, 2.0]);
+        for s in [per_decision(false), per_decision(true), ratio, mean] {
+            let loo = s.leave_one_out();
+            for (i, got) in loo.iter().enumerate() {
+                let rest: Vec<u32> = (0..3).filter(|&j| j != i as u32).collect();
+                let want = s.evaluate(&rest);
+                match (got, want) {
+                    (Some(a), Some(b)) => assert!((a - b).abs() < 1e-12, "{s:?} {i}: {a} vs {b}"),
+                    _ => assert_eq!(got.is_some(), want.is_some(), "{s:?} {i}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn all_zero_weights_are_undefined() {
+        let s = Statistic::Ratio {
+            w: vec![0.0, 1.0],
+            g: vec![1.0, 2.0],
+        };
+        assert_eq!(s.evaluate(&[0, 0]), None);
+        assert_eq!(s.evaluate(&[1, 0]), Some(2.0));
+    }
+}

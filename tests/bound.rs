@@ -1,0 +1,300 @@
+//! `ripe bound`: the bootstrap engine against a direct resampling through `ripe estimate`,
+//! independence of the thread count, coverage on generated grid worlds with known truth, and
+//! the command line's output and usage errors.
+
+// Rows::from_episodes in tests/common/mod.rs takes `&[&[(i64, i64, f64, f64, f64)]]`, which
+// clippy::type_complexity rejects under -D warnings; the helper is not ours to change.
+#[allow(clippy::type_complexity)]
+mod common;
+
+use std::path::Path;
+
+use common::{Rows, Step, gridworld, ripe};
+use rayon::prelude::*;
+use ripe::bound::percentile::rank;
+use ripe::bound::resample::resample;
+use ripe::bound::{BoundOptions, BoundReport, Method, bound};
+use ripe::estimate::{EstimateOptions, estimate};
+use ripe::estimators::EstimatorKind;
+use ripe::io::{ColumnMap, LogSet, Needs};
+use ripe::policy::PolicySpec;
+use serde_json::Value;
+
+/// Five episodes of lengths 1–3 with (state, action, reward, π_b, π_e) steps.
+const EPISODES: [&[Step]; 5] = [
+    &[(0, 0, 1.0, 0.5, 0.9), (1, 1, 2.0, 0.5, 0.2)],
+    &[(0, 1, 4.0, 0.5, 0.1)],
+    &[
+        (0, 0, 0.0, 0.5, 0.9),
+        (1, 0, 1.0, 0.5, 0.8),
+        (2, 1, -2.0, 0.4, 0.3),
+    ],
+    &[(0, 1, 3.0, 0.5, 0.1), (2, 0, 1.0, 0.6, 0.7)],
+    &[
+        (0, 0, -1.0, 0.5, 0.9),
+        (1, 1, 5.0, 0.5, 0.2),
+        (2, 0, 1.0, 0.6, 0.7),
+    ],
+];
+
+fn open(path: &Path) -> LogSet {
+    LogSet::open(&[path], ColumnMap::new(), Needs::default()).unwrap()
+}
+
+fn methods(list: &str) -> Vec<Method> {
+    Method::parse_list(list).unwrap()
+}
+
+#[test]
+fn percentile_bootstrap_equals_direct_resampling() {
+    // For each resample k the test writes the resampled episodes as a new log and runs
+    // `ripe estimate` on it, so every estimator, PDWIS's per-step normalisers included, is
+    // recomputed from scratch; Algorithm 6's bound is then the l-th smallest, l = ⌊δ b⌋.
+    let (b, seed, delta) = (40usize, 11u64, 0.1);
+    let dir = tempfile::tempdir().unwrap();
+    let kinds = [
+        EstimatorKind::Is,
+        EstimatorKind::Wis,
+        EstimatorKind::Pdis,
+        EstimatorKind::Pdwis,
+    ];
+    let mut per_kind: Vec<Vec<f64>> = vec![Vec::new(); kinds.len()];
+    for k in 0..b as u64 {
+        let draws = resample(seed, k, EPISODES.len() as u32);
+        let episodes: Vec<&[Step]> = draws.iter().map(|&j| EPISODES[j as usize]).collect();
+        let path = dir.path().join(format!("r{k}.parquet"));
+        Rows::from_episodes(&episodes).write(&path, 4);
+        let options = EstimateOptions {
+            estimators: kinds.to_vec(),
+            ..EstimateOptions::default()
+        };
+        let report = estimate(&open(&path), &options).unwrap();
+        for (v, kind) in per_kind.iter_mut().zip(kinds) {
+            v.push(report.estimates[kind.name()]);
+        }
+    }
+    let path = dir.path().join("log.parquet");
+    Rows::from_episodes(&EPISODES).write(&path, 3);
+    let mut options = BoundOptions::new(methods(
+        "bootstrap:is,bootstrap:wis,bootstrap:pdis,bootstrap:pdwis",
+    ));
+    options.resamples = b;
+    options.seed = seed;
+    options.delta = delta;
+    let report = bound(&open(&path), &options).unwrap();
+    let full = estimate(
+        &open(&path),
+        &EstimateOptions {
+            estimators: kinds.to_vec(),
+            ..EstimateOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(rank(delta, b), 4);
+    for ((kind, mut direct), got) in kinds.iter().zip(per_kind).zip(&report.bounds) {
+        direct.sort_by(f64::total_cmp);
+        let want = direct[3];
+        assert!(
+            (got.bound - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "{kind}: engine {} vs direct {want}",
+            got.bound
+        );
+        let est = full.estimates[kind.name()];
+        assert!((got.estimate - est).abs() <= 1e-12 * est.abs().max(1.0));
+        let d = got.distribution.unwrap();
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs().max(1.0);
+        assert!(
+            close(d.min, direct[0]) && close(d.max, direct[b - 1]),
+            "{kind}: {d:?}"
+        );
+    }
+    // The resamples differ, so the distribution has spread (the test has power).
+    assert!(
+        report
+            .bounds
+            .iter()
+            .all(|r| r.distribution.unwrap().std > 0.0)
+    );
+}
+
+fn gridworld_report(threads: usize, path: &Path, eval: &Path) -> BoundReport {
+    let (_, policy) = PolicySpec::load(eval).unwrap();
+    let mut options = BoundOptions::new(methods(
+        "bootstrap:pdwis,bootstrap:wdr,bca:wis,bca:pdis,student-t:is",
+    ));
+    options.resamples = 300;
+    options.seed = 5;
+    options.two_sided = true;
+    options.estimate.eval_policy = Some(policy);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| bound(&open(path), &options).unwrap())
+}
+
+#[test]
+fn same_seed_same_bound_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (log, _, eval, _) = gridworld(dir.path(), "g", 300, 0.2, 9, 500);
+    let one = gridworld_report(1, &log, &eval);
+    let two = gridworld_report(2, &log, &eval);
+    assert_eq!(one, two);
+    for b in &one.bounds {
+        let (lower, upper) = (b.lower.unwrap(), b.upper.unwrap());
+        assert!(lower < b.estimate && b.estimate < upper, "{b:?}");
+    }
+}
+
+#[test]
+fn bootstrap_lower_bounds_cover_the_truth() {
+    // K = 200 independent grid-world logs (seeds 3000..3200) of m = 100 episodes, δ = 0.1.
+    // A method whose lower bound exceeds v(π_e) with probability δ exceeds it in
+    // Binomial(200, 0.1) trials: mean 20, sd 4.24. The bootstrap only approximates δ
+    // (Section 8.2), so the test allows 20 + 3 sd ≈ 32 errors, and at least 20 − 3 sd ≈ 8
+    // for the percentile bootstrap of PDIS, which should be close to δ rather than far
+    // below it. Hoeffding's bound, a true 1 − δ bound, may exceed the truth at most as
+    // often. Seeds are fixed, so the test is deterministic.
+    const K: u64 = 200;
+    let delta = 0.1;
+    let dir = tempfile::tempdir().unwrap();
+    let trials: Vec<(BoundReport, f64)> = (0..K)
+        .into_par_iter()
+        .map(|k| {
+            let (log, _, _, truth) =
+                gridworld(dir.path(), &format!("c{k}"), 100, 0.2, 3000 + k, 1 << 20);
+            let mut options = BoundOptions::new(methods(
+                "bootstrap:pdis,bootstrap:wis,bca:pdis,student-t:pdis",
+            ));
+            options.resamples = 400;
+            options.seed = k;
+            options.delta = delta;
+            (bound(&open(&log), &options).unwrap(), truth)
+        })
+        .collect();
+    let truth = trials[0].1;
+    assert!(trials.iter().all(|t| t.1 == truth));
+    let max_errors = (K as f64 * delta + 3.0 * (K as f64 * delta * (1.0 - delta)).sqrt()) as usize;
+    let min_errors = (K as f64 * delta - 3.0 * (K as f64 * delta * (1.0 - delta)).sqrt()) as usize;
+    for (i, name) in [
+        "bootstrap:pdis",
+        "bootstrap:wis",
+        "bca:pdis",
+        "student-t:pdis",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let errors = trials
+            .iter()
+            .filter(|t| t.0.bounds[i].bound > truth)
+            .count();
+        eprintln!("{name}: {errors} of {K} lower bounds above v(π_e) = {truth}");
+        assert_eq!(trials[0].0.bounds[i].method, *name);
+        assert!(
+            errors <= max_errors,
+            "{name}: {errors} errors of {K}, more than {max_errors}"
+        );
+        if i == 0 {
+            assert!(
+                errors >= min_errors,
+                "{name}: {errors} errors of {K}, fewer than {min_errors}"
+            );
+        }
+    }
+}
+
+fn bound_json(args: &[&str]) -> Value {
+    let out = ripe()
+        .arg("bound")
+        .args(args)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "ripe bound {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn cli_prints_one_object_or_a_list_and_is_thread_independent() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.parquet");
+    Rows::from_episodes(&EPISODES).write(&path, 2);
+    let log = path.to_str().unwrap();
+    let one = bound_json(&[
+        log,
+        "--method",
+        "bootstrap:pdwis",
+        "--resamples",
+        "100",
+        "--seed",
+        "3",
+    ]);
+    for key in ["method", "delta", "resamples", "estimate", "bound"] {
+        assert!(one.get(key).is_some(), "{key} missing: {one}");
+    }
+    assert_eq!(one["method"], "bootstrap:pdwis");
+    assert_eq!(one["resamples"], 100);
+    let two = bound_json(&[
+        log,
+        "--methods",
+        "bootstrap:is,hoeffding:is",
+        "--range",
+        "-10,20",
+        "--two-sided",
+        "--threads",
+        "2",
+    ]);
+    let bounds = two["bounds"].as_array().unwrap();
+    assert_eq!(bounds.len(), 2);
+    for b in bounds {
+        assert!(
+            b["lower"].as_f64().unwrap() <= b["upper"].as_f64().unwrap(),
+            "{b}"
+        );
+        assert_eq!(b["lower"], b["bound"]);
+    }
+    let single = bound_json(&[
+        log,
+        "--methods",
+        "bootstrap:is,hoeffding:is",
+        "--range",
+        "-10,20",
+        "--two-sided",
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(single, two);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.parquet");
+    Rows::from_episodes(&EPISODES).write(&path, 2);
+    let log = path.to_str().unwrap();
+    for (args, says) in [
+        (vec!["--method", "hoeffding:is"], "--range"),
+        (
+            vec!["--method", "bernstein:pdis", "--range", "0,1"],
+            "outside --range",
+        ),
+        (vec!["--method", "bootstrap:nope"], "unknown estimator"),
+        (vec!["--method", "bca"], "name the estimator"),
+        (vec!["--method", "bootstrap:dr"], "eval-policy"),
+        (
+            vec!["--method", "bootstrap:is", "--delta", "1.5"],
+            "--delta",
+        ),
+        (vec![], "--method"),
+    ] {
+        let out = ripe().arg("bound").arg(log).args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
