@@ -21,11 +21,20 @@ pub fn resample_rng(seed: u64, k: u64) -> ChaCha8Rng {
 /// Fills `out` with `m` indices uniform on 0..m.
 ///
 /// # Formula
-/// j = ⌊u·m / 2⁶⁴⌋ for a uniform 64-bit u (Lemire's multiply-shift; the bias is at most
-/// m / 2⁶⁴, below 10⁻¹⁰ for any log that fits in memory).
+/// Lemire's (2019) multiply-shift with rejection on 32-bit words: for a uniform u, p = u·m,
+/// j = ⌊p / 2³²⌋, redrawing while p mod 2³² < (2³² − m) mod m — exactly uniform, one 32-bit
+/// word per index almost always.
 pub fn draw(rng: &mut ChaCha8Rng, m: u32, out: &mut Vec<u32>) {
     out.clear();
-    out.extend((0..m).map(|_| ((u128::from(rng.next_u64()) * u128::from(m)) >> 64) as u32));
+    let threshold = m.wrapping_neg() % m.max(1);
+    out.extend((0..m).map(|_| {
+        loop {
+            let p = u64::from(rng.next_u32()) * u64::from(m);
+            if p as u32 >= threshold {
+                break (p >> 32) as u32;
+            }
+        }
+    }));
 }
 
 /// The indices of resample `k` of `m` episodes.

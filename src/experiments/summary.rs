@@ -76,6 +76,15 @@ pub fn verdict(result: &ExperimentResult, c: &Comparison) -> Option<Verdict> {
     (v.sizes > 0).then_some(v)
 }
 
+/// A ratio of MSEs, in scientific notation when far from 1.
+fn ratio(x: f64) -> String {
+    if x != 0.0 && !(1e-3..1e4).contains(&x.abs()) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
 /// The markdown summary of `result`.
 pub fn render(result: &ExperimentResult) -> String {
     let scale = &result.scale;
@@ -107,7 +116,7 @@ pub fn render(result: &ExperimentResult) -> String {
         };
         let _ = writeln!(
             s,
-            "| {} | {} vs {} | {} of {} sizes | {} / {} | {:.3} | {:.3} | {} |",
+            "| {} | {} vs {} | {} of {} sizes | {} / {} | {} | {} | {} |",
             c.setting,
             series_label(c.estimator, c.candidate),
             series_label(c.estimator, c.baseline),
@@ -115,8 +124,8 @@ pub fn render(result: &ExperimentResult) -> String {
             v.sizes,
             v.significantly_below,
             v.significantly_above,
-            v.ratio_at_smallest,
-            v.ratio_at_largest,
+            ratio(v.ratio_at_smallest),
+            ratio(v.ratio_at_largest),
             c.claim
         );
     }
