@@ -205,18 +205,7 @@ fn bootstrap_lower_bounds_cover_the_truth() {
 }
 
 fn bound_json(args: &[&str]) -> Value {
-    let out = ripe()
-        .arg("bound")
-        .args(args)
-        .args(["--format", "json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "ripe bound {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    common::json_of("bound", args)
 }
 
 #[test]

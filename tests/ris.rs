@@ -19,20 +19,8 @@ fn p(path: &Path) -> String {
     path.display().to_string()
 }
 
-/// `ripe ARGS --format json` → the parsed report; panics on failure.
 fn estimate_json(args: &[String]) -> Value {
-    let out = ripe()
-        .arg("estimate")
-        .args(args)
-        .args(["--format", "json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "ripe estimate {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    common::json_of("estimate", args)
 }
 
 fn args(list: &[&str]) -> Vec<String> {

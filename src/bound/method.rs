@@ -79,16 +79,7 @@ impl Method {
     /// # Errors
     /// A usage error for an unknown name or an empty list.
     pub fn parse_list(list: &str) -> Result<Vec<Method>> {
-        let out: Vec<Method> = list
-            .split(',')
-            .map(str::trim)
-            .filter(|s| !s.is_empty())
-            .map(str::parse)
-            .collect::<Result<_>>()?;
-        if out.is_empty() {
-            return Err(Error::usage("--methods is empty"));
-        }
-        Ok(out)
+        crate::estimators::parse_comma_list(list, "--methods")
     }
 }
 

@@ -99,15 +99,7 @@ impl EstimatorKind {
         if list.trim() == "all" {
             return Ok(EstimatorKind::ALL.to_vec());
         }
-        let mut out: Vec<EstimatorKind> = list
-            .split(',')
-            .map(str::trim)
-            .filter(|s| !s.is_empty())
-            .map(str::parse)
-            .collect::<Result<_>>()?;
-        if out.is_empty() {
-            return Err(Error::usage("--estimators is empty"));
-        }
+        let mut out: Vec<EstimatorKind> = parse_comma_list(list, "--estimators")?;
         out.sort();
         out.dedup();
         Ok(out)
@@ -141,6 +133,26 @@ impl FromStr for EstimatorKind {
                 ))
             })
     }
+}
+
+/// The items of a comma-separated `list` given to `flag`, each parsed; blanks are skipped.
+///
+/// # Errors
+/// The first item's parse error, or a usage error for an empty list.
+pub fn parse_comma_list<T: std::str::FromStr<Err = Error>>(
+    list: &str,
+    flag: &str,
+) -> Result<Vec<T>> {
+    let out: Vec<T> = list
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(str::parse)
+        .collect::<Result<_>>()?;
+    if out.is_empty() {
+        return Err(Error::usage(format!("{flag} is empty")));
+    }
+    Ok(out)
 }
 
 /// A point estimate with, for the estimators that are means of independent per-episode

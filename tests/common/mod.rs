@@ -18,6 +18,25 @@ pub fn ripe() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("ripe").expect("the ripe binary is built")
 }
 
+/// `ripe COMMAND ARGS --format json` → the parsed output; panics, with stderr, on failure.
+pub fn json_of<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(
+    command: &str,
+    args: &[S],
+) -> serde_json::Value {
+    let out = ripe()
+        .arg(command)
+        .args(args)
+        .args(["--format", "json"])
+        .output()
+        .expect("ripe runs");
+    assert!(
+        out.status.success(),
+        "ripe {command} {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON output")
+}
+
 /// Writes `batches` to `path` as Parquet with row groups of `row_group_size` rows and the
 /// given key-value metadata.
 pub fn write_batches(
