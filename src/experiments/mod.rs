@@ -9,13 +9,15 @@
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //!
-//! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop), [`table`] (MSE, its 95% half-width,
+//! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop),
+//! [`progress`] (the progress bar), [`table`] (MSE, its 95% half-width,
 //! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
 
 pub mod gridworld;
 pub mod lds;
 pub mod nn;
 pub mod plan;
+pub mod progress;
 pub mod singlepath;
 pub mod summary;
 pub mod svg;

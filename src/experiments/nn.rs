@@ -22,6 +22,7 @@ use crate::ris::fit::BehaviorSummary;
 use crate::ris::mlp::{MlpArchitecture, MlpTraining};
 use crate::ris::{BehaviorClass, Window};
 
+use super::progress::Progress;
 use super::svg::{Bar, Plot, Series, bars, render};
 use super::table::{Row, error_stats, mean_and_ci};
 use super::trials::{Scale, Weights, draw, to_log, trial_seed};
@@ -203,15 +204,20 @@ impl DomainTask for Task<'_> {
         ];
         let mut per_size = Vec::new();
         for &m in &self.scale.sizes {
-            let start = std::time::Instant::now();
+            let bar = Progress::new(format!("m = {m}"), self.scale.trials);
             let outputs: Vec<TrialOutput> = (0..self.scale.trials as u64)
                 .into_par_iter()
-                .map(|k| trial(env, &pair, m, trial_seed(self.scale.seed, 0, m, k, 0)))
+                .map(|k| {
+                    let out = trial(env, &pair, m, trial_seed(self.scale.seed, 0, m, k, 0));
+                    bar.tick();
+                    out
+                })
                 .collect::<Result<_>>()?;
+            bar.finish();
             (self.progress)(&format!(
                 "m = {m}: {} trials in {:.1} s",
                 self.scale.trials,
-                start.elapsed().as_secs_f64()
+                bar.elapsed()
             ));
             per_size.push(outputs);
         }

@@ -21,6 +21,7 @@ use crate::ris::mlp::MlpArchitecture;
 use crate::ris::reg::RegSums;
 use crate::ris::{BehaviorClass, Window};
 
+use super::progress::Progress;
 use super::table::{Row, error_stats};
 
 /// Where the importance weights' π_b comes from.
@@ -317,7 +318,7 @@ pub fn run_setting<E: Environment>(
     let mut estimates: Estimates = vec![Vec::new(); series.len()];
     let mut rows = Vec::new();
     for &m in &scale.sizes {
-        let start = std::time::Instant::now();
+        let bar = Progress::new(format!("{}: m = {m}", setting.name), scale.trials);
         let trials: Vec<Vec<f64>> = (0..scale.trials as u64)
             .into_par_iter()
             .map(|k| {
@@ -325,9 +326,12 @@ pub fn run_setting<E: Environment>(
                     trial_seed(scale.seed, salt, m, k, 0),
                     trial_seed(scale.seed, salt, m, k, 1),
                 );
-                trial(env, setting, m, seeds)
+                let out = trial(env, setting, m, seeds);
+                bar.tick();
+                out
             })
             .collect::<Result<_>>()?;
+        bar.finish();
         for (i, &(kind, weights)) in series.iter().enumerate() {
             let values: Vec<f64> = trials.iter().map(|t| t[i]).collect();
             if let Some(stats) = error_stats(&values, setting.truth) {
@@ -346,7 +350,7 @@ pub fn run_setting<E: Environment>(
             "{}: m = {m}, {} trials in {:.1} s",
             setting.name,
             scale.trials,
-            start.elapsed().as_secs_f64()
+            bar.elapsed()
         ));
     }
     Ok((rows, estimates))
