@@ -529,13 +529,12 @@ impl Visitor for ModelPass<'_> {
         check_pairs(episodes, self.log, self.policy, states, actions)?;
         let rewards = episodes.steps.reward;
         for (i, r) in episodes.ranges().enumerate() {
-            let last = match (self.has_terminal, self.horizon) {
-                (true, _) if episodes.ends_terminal(i) => LastStep::Terminal,
-                (true, _) => LastStep::Unknown,
-                (false, Some(l)) if r.len() < l => LastStep::Terminal,
-                (false, Some(_)) => LastStep::Unknown,
-                (false, None) => LastStep::ByHorizon,
-            };
+            let last = LastStep::of(
+                self.has_terminal,
+                episodes.ends_terminal(i),
+                r.len(),
+                self.horizon,
+            );
             counts.add_episode(&states[r.clone()], &actions[r.clone()], &rewards[r], last);
         }
         Ok(())

@@ -287,3 +287,72 @@ fn usage_errors_exit_2() {
         assert!(stderr.contains(says), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn mb_bootstrap_rebuilds_the_model_on_every_resample() {
+    // Algorithm 7: every resample's estimate is `ripe estimate`'s mb on the resampled log,
+    // its model built from those episodes alone; the bound is the l-th smallest, l = ⌊δ b⌋.
+    let (b, seed, delta) = (40usize, 5u64, 0.1);
+    let dir = tempfile::tempdir().unwrap();
+    let pi =
+        ripe::policy::TabularPolicy::from_rows(&[vec![0.9, 0.1], vec![0.8, 0.2], vec![0.3, 0.7]])
+            .unwrap();
+    let options = EstimateOptions {
+        estimators: vec![EstimatorKind::Mb],
+        eval_policy: Some(pi),
+        horizon: Some(3),
+        ..EstimateOptions::default()
+    };
+    let mut direct: Vec<f64> = (0..b as u64)
+        .map(|k| {
+            let draws = resample(seed, k, EPISODES.len() as u32);
+            let episodes: Vec<&[Step]> = draws.iter().map(|&j| EPISODES[j as usize]).collect();
+            let path = dir.path().join(format!("m{k}.parquet"));
+            Rows::from_episodes(&episodes).write(&path, 2);
+            estimate(&open(&path), &options).unwrap().estimates["mb"]
+        })
+        .collect();
+    direct.sort_by(f64::total_cmp);
+    let path = dir.path().join("log.parquet");
+    Rows::from_episodes(&EPISODES).write(&path, 3);
+    let mut bound_options = BoundOptions::new(methods("mb-bootstrap"));
+    bound_options.estimate = options.clone();
+    bound_options.resamples = b;
+    bound_options.seed = seed;
+    bound_options.delta = delta;
+    let report = bound(&open(&path), &bound_options).unwrap();
+    let got = &report.bounds[0];
+    assert_eq!(got.method, "bootstrap:mb");
+    assert!(
+        (got.bound - direct[rank(delta, b) - 1]).abs() < 1e-12,
+        "{got:?} vs {direct:?}"
+    );
+    let full = estimate(&open(&path), &options).unwrap().estimates["mb"];
+    assert!((got.estimate - full).abs() < 1e-12);
+    assert!(got.distribution.unwrap().std > 0.0);
+}
+
+#[test]
+fn mb_bootstrap_covers_the_truth_on_the_tabular_grid_world() {
+    // As the coverage test above, for MB-BOOTSTRAP: 200 slippery grid-world logs of m = 100,
+    // δ = 0.1, at most 20 + 3 sd ≈ 32 lower bounds above v(π_e).
+    const K: u64 = 200;
+    let delta = 0.1;
+    let dir = tempfile::tempdir().unwrap();
+    let errors = (0..K)
+        .into_par_iter()
+        .filter(|&k| {
+            let (log, _, eval, truth) =
+                gridworld(dir.path(), &format!("mb{k}"), 100, 0.2, 5000 + k, 1 << 20);
+            let (_, pi) = PolicySpec::load(&eval).unwrap();
+            let mut options = BoundOptions::new(methods("mb-bootstrap"));
+            options.estimate.eval_policy = Some(pi);
+            options.resamples = 400;
+            options.seed = k;
+            options.delta = delta;
+            bound(&open(&log), &options).unwrap().bounds[0].bound > truth
+        })
+        .count();
+    eprintln!("mb-bootstrap: {errors} of {K} lower bounds above v(π_e)");
+    assert!(errors <= 32, "{errors} errors of {K}");
+}

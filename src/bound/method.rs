@@ -57,7 +57,7 @@ impl Family {
     fn estimators(self) -> &'static [EstimatorKind] {
         use EstimatorKind::*;
         if self.resamples() {
-            &[Is, Wis, Pdis, Pdwis, Dr, Wdr]
+            &[Is, Wis, Pdis, Pdwis, Dr, Wdr, Mb]
         } else {
             &[Is, Pdis, Dr]
         }
@@ -94,6 +94,12 @@ impl FromStr for Method {
 
     fn from_str(s: &str) -> Result<Self> {
         let lower = s.trim().to_ascii_lowercase().replace('_', "-");
+        // The names of Algorithms 7 and 8.
+        let lower = match lower.as_str() {
+            "mb-bootstrap" => "bootstrap:mb".to_string(),
+            "wdr-bootstrap" => "bootstrap:wdr".to_string(),
+            _ => lower,
+        };
         let (family, est) = match lower.split_once(':') {
             Some((f, e)) => (f.to_string(), Some(e.to_string())),
             None => (lower.clone(), None),
@@ -156,7 +162,7 @@ mod tests {
     fn bad_names_are_usage_errors() {
         for bad in [
             "bootstrap",
-            "bootstrap:mb",
+            "student-t:mb",
             "hoeffding:wis",
             "jackknife:is",
             "bca:nope",
@@ -164,5 +170,10 @@ mod tests {
             assert!(bad.parse::<Method>().unwrap_err().is_usage(), "{bad}");
         }
         assert!(Method::parse_list(" , ").unwrap_err().is_usage());
+        // Algorithms 7 and 8 by their names.
+        let mb: Method = "mb-bootstrap".parse().unwrap();
+        assert_eq!(mb.to_string(), "bootstrap:mb");
+        let wdr: Method = "WDR_bootstrap".parse().unwrap();
+        assert_eq!(wdr.to_string(), "bootstrap:wdr");
     }
 }

@@ -3,8 +3,10 @@
 //! concentration inequalities on per-episode terms.
 //!
 //! - `bootstrap:EST`: the percentile bootstrap of Algorithm 6 with estimator EST (is, wis,
-//!   pdis, pdwis, dr, wdr); with `dr`/`wdr` it is Algorithm 8's WDR-BOOTSTRAP (one model from
-//!   all the data, the estimator on every resample).
+//!   pdis, pdwis, dr, wdr, mb); with `dr`/`wdr` it is Algorithm 8's WDR-BOOTSTRAP (one model
+//!   from all the data, the estimator on every resample; also `wdr-bootstrap`), with `mb`
+//!   Algorithm 7's MB-BOOTSTRAP (a model rebuilt from every resample and solved by dynamic
+//!   programming; also `mb-bootstrap`).
 //! - `bca:EST`: the bias-corrected and accelerated bootstrap (footnote 30).
 //! - `student-t:EST`, `hoeffding:EST`, `bernstein:EST` for the mean estimators (is, pdis, dr):
 //!   bounds on the mean of their per-episode terms ([`concentration`]).
@@ -42,8 +44,9 @@ pub use method::{Family, Method};
 use crate::error::{Error, Result};
 use crate::estimate::{EstimateOptions, scan_weighted};
 use crate::estimators::EstimatorKind;
+use crate::io::Column;
 use crate::io::LogSet;
-use sample::{Collect, EpisodeSample, Statistic};
+use sample::{Collect, EpisodeSample, ModelSetup, Statistic};
 
 /// What to bound and how.
 #[derive(Debug, Clone)]
@@ -187,7 +190,23 @@ pub struct BoundReport {
 pub fn bound(log: &LogSet, options: &BoundOptions) -> Result<BoundReport> {
     options.check()?;
     let kinds = estimators(&options.methods);
-    let scan = scan_weighted(log, &options.estimate_options(), &Collect { kinds: &kinds })?;
+    let estimate = options.estimate_options();
+    let model = match (&estimate.eval_policy, kinds.contains(&EstimatorKind::Mb)) {
+        (Some(policy), true) => Some(ModelSetup {
+            policy: policy.clone(),
+            horizon: estimate.horizon.or(log.metadata.horizon),
+            has_terminal: log.all_have(Column::Terminal),
+        }),
+        _ => None,
+    };
+    let scan = scan_weighted(
+        log,
+        &estimate,
+        &Collect {
+            kinds: &kinds,
+            model,
+        },
+    )?;
     let sample = scan.state.finish();
     let bounds = bounds_of(&sample, options)?;
     Ok(BoundReport {

@@ -11,12 +11,17 @@
 //! - PDWIS and WDR keep every step's ρ_t and x_t (γ^t R_t, or γ^t δ_t plus v̂(S_0)), and
 //!   recompute the per-step normalisers Σ_k ρ_t^{j_k} on every resample, through the same
 //!   accumulator as the estimators ([`PerDecisionWeighted`]).
+//! - MB keeps every episode's states, actions and rewards: a resample rebuilds the tabular
+//!   model from its episodes (each counted as often as it was drawn) and solves it for
+//!   v̂(π_e, M̂) by dynamic programming — MB-BOOTSTRAP, Algorithm 7.
 
 use crate::estimate::BatchVisitor;
 use crate::estimators::accumulate::PerDecisionWeighted;
 use crate::estimators::{
     Batch, EstimatorKind, discounted, discounted_sum, discounted_weighted_sum,
 };
+use crate::models::{LastStep, TabularCounts};
+use crate::policy::TabularPolicy;
 
 /// The per-episode statistics of one estimator.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,6 +38,66 @@ pub enum Statistic {
     },
     /// PDWIS and WDR: per-step weights and terms.
     PerDecision(PerDecisionTerms),
+    /// MB: the episodes themselves, for a model per resample (Algorithm 7).
+    Model(ModelEpisodes),
+}
+
+/// What MB-BOOTSTRAP needs beside the episodes: π_e as a table, L if known, and whether the
+/// log flags terminal steps (how a last step ends, as the model pass of `ripe estimate`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSetup {
+    /// π_e.
+    pub policy: TabularPolicy,
+    /// L, from the options or the log's metadata; else the longest episode.
+    pub horizon: Option<usize>,
+    /// Whether every file has a `terminal` column.
+    pub has_terminal: bool,
+}
+
+/// The episodes of MB-BOOTSTRAP, episode i at `offsets[i]..offsets[i + 1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelEpisodes {
+    setup: ModelSetup,
+    offsets: Vec<usize>,
+    states: Vec<i64>,
+    actions: Vec<i64>,
+    rewards: Vec<f64>,
+    last: Vec<LastStep>,
+    gamma: f64,
+    longest: usize,
+}
+
+impl ModelEpisodes {
+    fn new(setup: ModelSetup) -> Self {
+        ModelEpisodes {
+            setup,
+            offsets: vec![0],
+            states: Vec::new(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            last: Vec::new(),
+            gamma: 1.0,
+            longest: 0,
+        }
+    }
+
+    /// v̂(π_e, M̂) of the model built from episode i counted `times[i]` times.
+    fn value(&self, times: impl Iterator<Item = (usize, u64)>) -> Option<f64> {
+        let policy = &self.setup.policy;
+        let mut counts = TabularCounts::new(policy.num_states(), policy.num_actions());
+        for (i, k) in times.filter(|&(_, k)| k > 0) {
+            let r = self.offsets[i]..self.offsets[i + 1];
+            counts.add_episode_times(
+                &self.states[r.clone()],
+                &self.actions[r.clone()],
+                &self.rewards[r],
+                self.last[i],
+                k,
+            );
+        }
+        let horizon = self.setup.horizon.unwrap_or(self.longest);
+        counts.solve(policy, self.gamma, horizon).initial_value()
+    }
 }
 
 /// The per-step data of PDWIS and WDR, episode i at steps `offsets[i]..offsets[i + 1]`.
@@ -51,8 +116,13 @@ pub struct PerDecisionTerms {
 }
 
 impl Statistic {
-    fn empty(kind: EstimatorKind) -> Self {
+    fn empty(kind: EstimatorKind, model: Option<&ModelSetup>) -> Self {
         match kind {
+            EstimatorKind::Mb => Statistic::Model(ModelEpisodes::new(
+                model
+                    .cloned()
+                    .expect("MB-BOOTSTRAP runs only with π_e as a table"),
+            )),
             EstimatorKind::Wis => Statistic::Ratio {
                 w: Vec::new(),
                 g: Vec::new(),
@@ -72,6 +142,7 @@ impl Statistic {
             Statistic::Mean(x) => x.len(),
             Statistic::Ratio { g, .. } => g.len(),
             Statistic::PerDecision(p) => p.offsets.len() - 1,
+            Statistic::Model(e) => e.offsets.len() - 1,
         }
     }
 
@@ -84,10 +155,10 @@ impl Statistic {
     fn add(&mut self, kind: EstimatorKind, batch: &Batch<'_>) {
         let rewards = batch.episodes.steps.reward;
         let gamma = batch.gamma;
-        let w = batch.weights();
         let ranges = batch.episodes.ranges();
         match self {
             Statistic::Mean(terms) => {
+                let w = batch.weights();
                 for (i, r) in ranges.enumerate() {
                     terms.push(match kind {
                         EstimatorKind::Is => w.rho[r.end - 1] * discounted_sum(&rewards[r], gamma),
@@ -102,12 +173,37 @@ impl Statistic {
                 }
             }
             Statistic::Ratio { w: log_w, g } => {
+                let w = batch.weights();
                 for r in ranges {
                     log_w.push(w.log_rho_at(r.end - 1));
                     g.push(discounted_sum(&rewards[r], gamma));
                 }
             }
+            Statistic::Model(e) => {
+                let steps = batch.episodes.steps;
+                let (Some(states), Some(actions)) = (
+                    steps.state.and_then(|v| v.as_discrete()),
+                    steps.action.and_then(|v| v.as_discrete()),
+                ) else {
+                    unreachable!("the model pass decoded integer states and actions");
+                };
+                e.gamma = gamma;
+                for (i, r) in ranges.enumerate() {
+                    e.longest = e.longest.max(r.len());
+                    e.last.push(LastStep::of(
+                        e.setup.has_terminal,
+                        batch.episodes.ends_terminal(i),
+                        r.len(),
+                        e.setup.horizon,
+                    ));
+                    e.states.extend_from_slice(&states[r.clone()]);
+                    e.actions.extend_from_slice(&actions[r.clone()]);
+                    e.rewards.extend_from_slice(&rewards[r]);
+                    e.offsets.push(e.states.len());
+                }
+            }
             Statistic::PerDecision(p) => {
+                let w = batch.weights();
                 let start = p.rho.len();
                 let steps = batch.episodes.steps.len();
                 p.rho.extend_from_slice(&w.rho);
@@ -164,6 +260,16 @@ impl Statistic {
                     x.extend(y);
                 }
             }
+            (Statistic::Model(a), Statistic::Model(b)) => {
+                let shift = a.states.len();
+                a.offsets.extend(b.offsets[1..].iter().map(|o| o + shift));
+                a.states.extend(b.states);
+                a.actions.extend(b.actions);
+                a.rewards.extend(b.rewards);
+                a.last.extend(b.last);
+                a.longest = a.longest.max(b.longest);
+                a.gamma = b.gamma;
+            }
             // Both sides come from the same `Statistic::empty`.
             _ => unreachable!("statistics of different estimators"),
         }
@@ -206,6 +312,13 @@ impl Statistic {
                     den += w[j as usize];
                 }
                 (den > 0.0).then(|| num / den)
+            }
+            Statistic::Model(e) => {
+                let mut times = vec![0u64; e.offsets.len() - 1];
+                for &j in draws {
+                    times[j as usize] += 1;
+                }
+                e.value(times.into_iter().enumerate())
             }
             Statistic::PerDecision(p) => {
                 let mut acc = PerDecisionWeighted::default();
@@ -252,6 +365,10 @@ impl Statistic {
                     .collect()
             }
             Statistic::PerDecision(p) => p.leave_one_out(),
+            // One model per left-out episode: m solves.
+            Statistic::Model(e) => (0..e.offsets.len() - 1)
+                .map(|i| e.value((0..e.offsets.len() - 1).map(|j| (j, u64::from(j != i)))))
+                .collect(),
         }
     }
 
@@ -386,6 +503,8 @@ impl EpisodeSample {
 /// Pass 2's visitor that collects an [`EpisodeSample`].
 pub(crate) struct Collect<'a> {
     pub kinds: &'a [EstimatorKind],
+    /// π_e and the horizon, for MB-BOOTSTRAP.
+    pub model: Option<ModelSetup>,
 }
 
 impl BatchVisitor for Collect<'_> {
@@ -394,7 +513,11 @@ impl BatchVisitor for Collect<'_> {
     fn init(&self) -> EpisodeSample {
         EpisodeSample {
             kinds: self.kinds.to_vec(),
-            stats: self.kinds.iter().map(|&k| Statistic::empty(k)).collect(),
+            stats: self
+                .kinds
+                .iter()
+                .map(|&k| Statistic::empty(k, self.model.as_ref()))
+                .collect(),
         }
     }
 

@@ -14,8 +14,9 @@ use super::{BehaviorArgs, Format, LogArgs, load_policy, num};
 #[derive(Debug, Args)]
 #[command(
     after_help = "Methods: bootstrap:EST (the percentile bootstrap, Algorithm 6 of Hanna \
-(2019); EST one of is, wis, pdis, pdwis, dr, wdr; dr and wdr need --eval-policy and discrete states \
-and actions), bca:EST (bias-corrected and accelerated), student-t:EST, hoeffding:EST and \
+(2019); EST one of is, wis, pdis, pdwis, dr, wdr, mb; dr, wdr and mb need --eval-policy and discrete \
+states and actions; bootstrap:wdr is WDR-BOOTSTRAP, Algorithm 8, also wdr-bootstrap; bootstrap:mb is \
+MB-BOOTSTRAP, Algorithm 7, a model rebuilt on every resample, also mb-bootstrap), bca:EST (bias-corrected and accelerated), student-t:EST, hoeffding:EST and \
 bernstein:EST (EST one of is, pdis, dr: bounds on the mean of the per-episode terms; hoeffding and \
 bernstein need --range). All bootstrap methods of one call share the same resamples."
 )]

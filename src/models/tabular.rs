@@ -43,6 +43,20 @@ pub enum LastStep {
     ByHorizon,
 }
 
+impl LastStep {
+    /// How an episode of `len` steps ends: by its terminal flag where the log has the column,
+    /// else terminal when shorter than the horizon, decided later when L is not yet known.
+    pub fn of(has_terminal: bool, ends_terminal: bool, len: usize, horizon: Option<usize>) -> Self {
+        match (has_terminal, horizon) {
+            (true, _) if ends_terminal => LastStep::Terminal,
+            (true, _) => LastStep::Unknown,
+            (false, Some(l)) if len < l => LastStep::Terminal,
+            (false, Some(_)) => LastStep::Unknown,
+            (false, None) => LastStep::ByHorizon,
+        }
+    }
+}
+
 impl TabularCounts {
     /// Empty counts for |S| = `num_states`, |A| = `num_actions`.
     pub fn new(num_states: usize, num_actions: usize) -> Self {
@@ -65,24 +79,36 @@ impl TabularCounts {
         rewards: &[f64],
         last: LastStep,
     ) {
+        self.add_episode_times(states, actions, rewards, last, 1);
+    }
+
+    /// Adds one episode `times` times (a bootstrap resample's multiplicity, Algorithm 7).
+    pub fn add_episode_times(
+        &mut self,
+        states: &[i64],
+        actions: &[i64],
+        rewards: &[f64],
+        last: LastStep,
+        times: u64,
+    ) {
         let n = states.len();
         if n == 0 {
             return;
         }
-        self.initial[states[0] as usize] += 1;
+        self.initial[states[0] as usize] += times;
         let absorbing = self.num_states as u32;
         for t in 0..n {
             let pair = states[t] as usize * self.num_actions + actions[t] as usize;
-            self.visits[pair] += 1;
-            self.reward_sum[pair] += rewards[t];
+            self.visits[pair] += times;
+            self.reward_sum[pair] += times as f64 * rewards[t];
             let key = pair as u32;
             if t + 1 < n {
-                self.transitions.add(key, states[t + 1] as u32, 1);
+                self.transitions.add(key, states[t + 1] as u32, times);
             } else {
                 match last {
-                    LastStep::Terminal => self.transitions.add(key, absorbing, 1),
+                    LastStep::Terminal => self.transitions.add(key, absorbing, times),
                     LastStep::Unknown => {}
-                    LastStep::ByHorizon => self.undecided_last.add(key, n as u32, 1),
+                    LastStep::ByHorizon => self.undecided_last.add(key, n as u32, times),
                 }
             }
         }
