@@ -146,3 +146,31 @@ fn the_command_writes_csv_svg_and_summary() {
         .failure();
     assert_eq!(failed.get_output().status.code(), Some(2));
 }
+
+#[test]
+fn bounds_mountain_car_writes_bounds_and_error_rates() {
+    let result = run(Experiment::BoundsMountainCar, 4, &[20], 20_000);
+    let (_, csv) = result
+        .files
+        .iter()
+        .find(|(name, _)| name == "bounds.csv")
+        .expect("bounds.csv");
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 10, "{csv}");
+    // MB-BOOTSTRAP's bound lies below v(π_e) in every trial here (its model is pessimistic
+    // about unseen pairs at m = 20): a valid bound, error rate 0.
+    let mb = lines
+        .iter()
+        .find(|l| l.starts_with("mb-bootstrap,"))
+        .expect("an MB row");
+    let cols: Vec<&str> = mb.split(',').collect();
+    assert_eq!(cols[3], "4", "{mb}");
+    assert_eq!(cols[6], "0", "{mb}");
+    let svg = &result
+        .files
+        .iter()
+        .find(|(n, _)| n == "fig8_2a.svg")
+        .expect("fig")
+        .1;
+    assert!(svg.contains("<polyline"));
+}

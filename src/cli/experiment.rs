@@ -11,7 +11,7 @@ use ripe::experiments::{self, Experiment};
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
-    /// (Fig. 5.6) or ris-nn (Figs. 5.7–5.8).
+    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8) or bounds-mountain-car (Figs. 8.2a, 8.3a).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -19,7 +19,8 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 
-    /// Trials K per dataset size (default: 100 for ris-gridworld, 20 for ris-nn, 200 otherwise).
+    /// Trials K per dataset size (default: 100 for ris-gridworld and bounds-mountain-car, 20 for
+    /// ris-nn, 200 otherwise).
     #[arg(long, value_name = "K")]
     pub trials: Option<usize>,
 

@@ -6,6 +6,8 @@
 //! - [`singlepath`]: `ris-singlepath`, Fig. 5.5 (IS with OIS, RIS(0), RIS(3), RIS(4)).
 //! - [`lds`]: `ris-lds`, Fig. 5.6 (IS, WIS, PDIS with OIS and linear-Gaussian RIS(0) weights;
 //!   the independent and extra-data π_D).
+//! - [`bounds`]: `bounds-mountain-car`, Figs. 8.2a and 8.3a (Chapter 8's bootstrap lower
+//!   bounds, their mean valid value and error rate).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //!
@@ -13,6 +15,7 @@
 //! [`progress`] (the progress bar), [`table`] (MSE, its 95% half-width,
 //! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
 
+pub mod bounds;
 pub mod gridworld;
 pub mod lds;
 pub mod nn;
@@ -46,15 +49,18 @@ pub enum Experiment {
     RisLds,
     /// Figs. 5.7–5.8: MLP π_D on a continuous-control domain.
     RisNn,
+    /// Figs. 8.2a, 8.3a: bootstrap lower bounds in Mountain Car.
+    BoundsMountainCar,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 4] = [
+    pub const ALL: [Experiment; 5] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
         Experiment::RisNn,
+        Experiment::BoundsMountainCar,
     ];
 
     /// The name on the command line.
@@ -64,25 +70,30 @@ impl Experiment {
             Experiment::RisSinglepath => "ris-singlepath",
             Experiment::RisLds => "ris-lds",
             Experiment::RisNn => "ris-nn",
+            Experiment::BoundsMountainCar => "bounds-mountain-car",
         }
     }
 
     /// The default configuration: the dissertation's trial counts (100 for the grid world,
     /// 200 otherwise) over log-spaced dataset sizes; `ris-nn` one batch size, m = 100, over
-    /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks).
+    /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
+    /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500.
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
             // RIS(4) and REG become exact only once D holds (nearly) every trajectory.
             sizes.extend([5000, 10_000, 20_000]);
         }
-        if self == Experiment::RisNn {
-            sizes = vec![100];
+        match self {
+            Experiment::RisNn => sizes = vec![100],
+            Experiment::BoundsMountainCar => sizes = vec![10, 20, 50, 100, 200, 500],
+            _ => {}
         }
         let trials = match self {
             Experiment::RisGridworld => 100,
             Experiment::RisSinglepath | Experiment::RisLds => 200,
             Experiment::RisNn => 20,
+            Experiment::BoundsMountainCar => 100,
         };
         ExperimentConfig {
             sizes,
@@ -232,6 +243,7 @@ pub fn run(
         Experiment::RisSinglepath => singlepath::run(&scale, progress),
         Experiment::RisLds => lds::run(&scale, config.truth_episodes, progress),
         Experiment::RisNn => nn::run(&scale, config.truth_episodes, progress),
+        Experiment::BoundsMountainCar => bounds::run(&scale, config.truth_episodes, progress),
     }
 }
 
@@ -275,6 +287,7 @@ pub fn figure_svg(result: &ExperimentResult, figure: &Figure) -> String {
         x_label: "trajectories m".into(),
         y_label: "mean squared error".into(),
         series,
+        linear_y: false,
     })
 }
 

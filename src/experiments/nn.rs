@@ -420,6 +420,7 @@ fn training_outputs(scale: &Scale, out: &TaskOutput) -> (Vec<String>, Vec<(Strin
         x_label: "gradient steps".into(),
         y_label: "mean squared error".into(),
         series,
+        linear_y: false,
     });
     (
         vec![table, md],

@@ -91,62 +91,70 @@ pub fn render(result: &ExperimentResult) -> String {
     let sizes: Vec<String> = scale.sizes.iter().map(|m| m.to_string()).collect();
     let mut s = String::new();
     let _ = writeln!(s, "# `ripe experiment {}`\n", result.experiment.name());
-    let _ = writeln!(
+    let _ = write!(
         s,
-        "K = {} trials per size, m ∈ {{{}}}, seed {}. MSE against the truth; 95% half-widths \
-         are 1.96 · sd(squared errors) / √K. \"Significantly\" means the paired 95% interval \
-         of the per-trial difference in squared errors (both weightings on the same datasets) \
-         excludes 0.\n",
+        "K = {} trials per size, m ∈ {{{}}}, seed {}.",
         scale.trials,
         sizes.join(", "),
         scale.seed
     );
+    if !result.rows.is_empty() {
+        let _ = write!(
+            s,
+            " MSE against the truth; 95% half-widths are 1.96 · sd(squared errors) / √K. \
+             \"Significantly\" means the paired 95% interval of the per-trial difference in \
+             squared errors (both weightings on the same datasets) excludes 0."
+        );
+    }
+    let _ = writeln!(s, "\n");
     for note in &result.notes {
         let _ = writeln!(s, "- {note}");
     }
-    let _ = writeln!(s, "\n## Headline comparisons\n");
-    let _ = writeln!(
-        s,
-        "| setting | series vs baseline | lower MSE at | significantly lower / higher | MSE ratio at smallest m | at largest m | dissertation |"
-    );
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- |");
-    for c in &result.comparisons {
-        let Some(v) = verdict(result, c) else {
-            continue;
-        };
+    if !result.rows.is_empty() {
+        let _ = writeln!(s, "\n## Headline comparisons\n");
         let _ = writeln!(
             s,
-            "| {} | {} vs {} | {} of {} sizes | {} / {} | {} | {} | {} |",
-            c.setting,
-            series_label(c.estimator, c.candidate),
-            series_label(c.estimator, c.baseline),
-            v.below,
-            v.sizes,
-            v.significantly_below,
-            v.significantly_above,
-            ratio(v.ratio_at_smallest),
-            ratio(v.ratio_at_largest),
-            c.claim
+            "| setting | series vs baseline | lower MSE at | significantly lower / higher | MSE ratio at smallest m | at largest m | dissertation |"
         );
-    }
-    let _ = writeln!(s, "\n## Every series\n");
-    let _ = writeln!(s, "MSE per size (m = {}):\n", sizes.join(", "));
-    // One line per series, its MSEs in the order of the sizes (rows come size by size).
-    let mut lines: Vec<((&str, &str, &str), String)> = Vec::new();
-    for r in &result.rows {
-        let key = (r.setting.as_str(), r.estimator.as_str(), r.weights.as_str());
-        let at = match lines.iter().position(|(k, _)| *k == key) {
-            Some(i) => i,
-            None => {
-                let label = format!("- {} {} ({}):", key.0, key.1.to_ascii_uppercase(), key.2);
-                lines.push((key, label));
-                lines.len() - 1
-            }
-        };
-        let _ = write!(lines[at].1, " {:.4e}", r.stats.mse);
-    }
-    for (_, line) in &lines {
-        let _ = writeln!(s, "{line}");
+        let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- |");
+        for c in &result.comparisons {
+            let Some(v) = verdict(result, c) else {
+                continue;
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} vs {} | {} of {} sizes | {} / {} | {} | {} | {} |",
+                c.setting,
+                series_label(c.estimator, c.candidate),
+                series_label(c.estimator, c.baseline),
+                v.below,
+                v.sizes,
+                v.significantly_below,
+                v.significantly_above,
+                ratio(v.ratio_at_smallest),
+                ratio(v.ratio_at_largest),
+                c.claim
+            );
+        }
+        let _ = writeln!(s, "\n## Every series\n");
+        let _ = writeln!(s, "MSE per size (m = {}):\n", sizes.join(", "));
+        // One line per series, its MSEs in the order of the sizes (rows come size by size).
+        let mut lines: Vec<((&str, &str, &str), String)> = Vec::new();
+        for r in &result.rows {
+            let key = (r.setting.as_str(), r.estimator.as_str(), r.weights.as_str());
+            let at = match lines.iter().position(|(k, _)| *k == key) {
+                Some(i) => i,
+                None => {
+                    let label = format!("- {} {} ({}):", key.0, key.1.to_ascii_uppercase(), key.2);
+                    lines.push((key, label));
+                    lines.len() - 1
+                }
+            };
+            let _ = write!(lines[at].1, " {:.4e}", r.stats.mse);
+        }
+        for (_, line) in &lines {
+            let _ = writeln!(s, "{line}");
+        }
     }
     for section in &result.sections {
         let _ = writeln!(s, "\n{section}");

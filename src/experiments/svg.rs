@@ -30,6 +30,8 @@ pub struct Plot {
     pub y_label: String,
     /// The series, drawn in order.
     pub series: Vec<Series>,
+    /// A linear y axis (values of any sign, e.g. returns), instead of a log one.
+    pub linear_y: bool,
 }
 
 /// Colors of the series, in order (Tableau 10).
@@ -75,6 +77,40 @@ pub fn log_ticks(lo: i32, hi: i32) -> Vec<i32> {
     (lo..=hi).step_by(step as usize).collect()
 }
 
+/// Labelled ticks of an axis: (value, label).
+pub type Ticks = Vec<(f64, String)>;
+
+/// A linear axis holding [min, max]: its ends, padded to whole steps, and labelled ticks
+/// every 1, 2 or 5 × 10^k, about five of them.
+///
+/// # Example
+/// ```
+/// use ripe::experiments::svg::linear_ticks;
+/// let (lo, hi, ticks) = linear_ticks(-93.0, -41.0);
+/// assert_eq!((lo, hi), (-100.0, -40.0));
+/// assert_eq!(ticks.len(), 4);
+/// ```
+pub fn linear_ticks(min: f64, max: f64) -> (f64, f64, Ticks) {
+    let span = (max - min).abs().max(f64::EPSILON * max.abs().max(1.0));
+    let raw = span / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|k| k * mag)
+        .find(|&st| st >= raw)
+        .unwrap_or(10.0 * mag);
+    let (lo, hi) = ((min / step).floor() * step, (max / step).ceil() * step);
+    let hi = if hi > lo { hi } else { lo + step };
+    let n = ((hi - lo) / step).round() as usize;
+    let ticks = (0..=n)
+        .map(|i| {
+            let v = lo + i as f64 * step;
+            (v, format!("{}", (v / step).round() * step))
+        })
+        .collect();
+    (lo, hi, ticks)
+}
+
 /// Position of `v` on a log axis over decades [lo, hi] mapped to pixels [a, b].
 fn log_pos(v: f64, lo: i32, hi: i32, a: f64, b: f64) -> f64 {
     let t = (v.log10() - lo as f64) / (hi - lo) as f64;
@@ -101,23 +137,40 @@ fn escape(s: &str) -> String {
 /// The figure as an SVG document: one `<polygon>` (band) and one `<polyline>` (line) per
 /// series with a drawable point, legend swatches as `<line>`s.
 pub fn render(plot: &Plot) -> String {
-    let drawable = |p: &&(f64, f64, f64, f64)| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite();
+    let linear = plot.linear_y;
+    let drawable =
+        |p: &&(f64, f64, f64, f64)| p.0 > 0.0 && (linear || p.1 > 0.0) && p.1.is_finite();
     let pts: Vec<&(f64, f64, f64, f64)> = plot
         .series
         .iter()
         .flat_map(|s| s.points.iter())
         .filter(drawable)
         .collect();
-    let (x_min, x_max) = min_max(pts.iter().map(|p| p.0)).unwrap_or((1.0, 10.0));
-    let (y_min, _) = min_max(pts.iter().map(|p| p.1)).unwrap_or((1.0, 10.0));
-    let (_, y_max) = min_max(pts.iter().map(|p| p.3.max(p.1))).unwrap_or((1.0, 10.0));
+    let (x_min, x_max) = min_max_positive(pts.iter().map(|p| p.0)).unwrap_or((1.0, 10.0));
+    let lowest = |p: &&&(f64, f64, f64, f64)| if linear { p.2.min(p.1) } else { p.1 };
+    let (y_min, _) = extremes(pts.iter().map(|p| lowest(&p)), linear).unwrap_or((1.0, 10.0));
+    let (_, y_max) = extremes(pts.iter().map(|p| p.3.max(p.1)), linear).unwrap_or((1.0, 10.0));
     let (xl, xh) = log_range(x_min, x_max);
-    let (yl, yh) = log_range(y_min, y_max);
     let (px0, px1) = (LEFT, WIDTH - RIGHT);
     let (py0, py1) = (HEIGHT - BOTTOM, TOP);
     let xp = |x: f64| log_pos(x, xl, xh, px0, px1);
-    let y_floor = 10f64.powi(yl);
-    let yp = |y: f64| log_pos(y.max(y_floor), yl, yh, py0, py1);
+    let (yp, y_ticks): (Box<dyn Fn(f64) -> f64>, Ticks) = if linear {
+        let (lo, hi, ticks) = linear_ticks(y_min, y_max);
+        (
+            Box::new(move |y: f64| py0 + (y.clamp(lo, hi) - lo) / (hi - lo) * (py1 - py0)),
+            ticks,
+        )
+    } else {
+        let (yl, yh) = log_range(y_min, y_max);
+        let y_floor = 10f64.powi(yl);
+        (
+            Box::new(move |y: f64| log_pos(y.max(y_floor), yl, yh, py0, py1)),
+            log_ticks(yl, yh)
+                .into_iter()
+                .map(|e| (10f64.powi(e), power_label(e)))
+                .collect(),
+        )
+    };
 
     let mut s = open(&plot.title);
     // Grid and ticks.
@@ -134,7 +187,7 @@ pub fn render(plot: &Plot) -> String {
             power_label(e)
         );
     }
-    y_axis_and_frame(&mut s, (yl, yh), &yp, (&plot.x_label, &plot.y_label));
+    y_axis_and_frame(&mut s, &y_ticks, &yp, (&plot.x_label, &plot.y_label));
     // Series: band, then line.
     for (i, series) in plot.series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
@@ -219,17 +272,17 @@ fn open(title: &str) -> String {
     s
 }
 
-/// The log y axis over decades (lo, hi) with its grid, the plot's frame and the axis labels.
+/// The y axis' labelled ticks with their grid lines, the plot's frame and the axis labels.
 fn y_axis_and_frame(
     s: &mut String,
-    (yl, yh): (i32, i32),
+    ticks: &[(f64, String)],
     yp: &dyn Fn(f64) -> f64,
     (x_label, y_label): (&str, &str),
 ) {
     let (px0, px1) = (LEFT, WIDTH - RIGHT);
     let (py0, py1) = (HEIGHT - BOTTOM, TOP);
-    for e in log_ticks(yl, yh) {
-        let y = yp(10f64.powi(e));
+    for (value, label) in ticks {
+        let y = yp(*value);
         let _ = writeln!(
             s,
             r##"<line x1="{px0:.1}" y1="{y:.1}" x2="{px1:.1}" y2="{y:.1}" stroke="#dddddd"/>"##
@@ -239,7 +292,7 @@ fn y_axis_and_frame(
             r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
             px0 - 6.0,
             y + 4.0,
-            power_label(e)
+            escape(label)
         );
     }
     let _ = writeln!(
@@ -283,14 +336,19 @@ pub fn bars(title: &str, y_label: &str, bars: &[Bar]) -> String {
         .iter()
         .filter(|b| b.value > 0.0 && b.value.is_finite())
         .collect();
-    let (y_min, _) = min_max(drawable.iter().map(|b| b.value)).unwrap_or((1.0, 10.0));
-    let (_, y_max) = min_max(drawable.iter().map(|b| b.value + b.ci95)).unwrap_or((1.0, 10.0));
+    let (y_min, _) = min_max_positive(drawable.iter().map(|b| b.value)).unwrap_or((1.0, 10.0));
+    let (_, y_max) =
+        min_max_positive(drawable.iter().map(|b| b.value + b.ci95)).unwrap_or((1.0, 10.0));
     let (yl, yh) = log_range(y_min, y_max);
     let (px0, px1) = (LEFT, WIDTH - RIGHT);
     let py0 = HEIGHT - BOTTOM;
     let yp = |y: f64| log_pos(y.max(10f64.powi(yl)), yl, yh, py0, TOP);
     let mut s = open(title);
-    y_axis_and_frame(&mut s, (yl, yh), &yp, ("", y_label));
+    let ticks: Vec<(f64, String)> = log_ticks(yl, yh)
+        .into_iter()
+        .map(|e| (10f64.powi(e), power_label(e)))
+        .collect();
+    y_axis_and_frame(&mut s, &ticks, &yp, ("", y_label));
     let slot = (px1 - px0) / bars.len().max(1) as f64;
     for (i, bar) in bars.iter().enumerate() {
         let x = px0 + slot * (i as f64 + 0.5);
@@ -321,9 +379,15 @@ pub fn bars(title: &str, y_label: &str, bars: &[Bar]) -> String {
     s
 }
 
-fn min_max(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+/// The extremes of the positive finite values (what a log axis can show).
+fn min_max_positive(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    extremes(values, false)
+}
+
+/// The extremes of the finite values (only the positive ones unless `any_sign`).
+fn extremes(values: impl Iterator<Item = f64>, any_sign: bool) -> Option<(f64, f64)> {
     values
-        .filter(|v| v.is_finite() && *v > 0.0)
+        .filter(|v| v.is_finite() && (any_sign || *v > 0.0))
         .fold(None, |acc, v| match acc {
             None => Some((v, v)),
             Some((a, b)) => Some((a.min(v), b.max(v))),
@@ -362,6 +426,7 @@ mod tests {
             x_label: "m".into(),
             y_label: "MSE".into(),
             series: vec![series("IS (OIS)", 1.0), series("IS (RIS(0))", 0.5)],
+            linear_y: false,
         };
         let svg = render(&plot);
         assert!(svg.starts_with("<svg"));
@@ -370,5 +435,14 @@ mod tests {
         assert_eq!(svg.matches("<polygon").count(), 2);
         assert!(svg.contains("a &lt;b&gt; &amp; c"));
         assert!(svg.contains("IS (RIS(0))"));
+        // On a linear axis negative values are drawn too, with plain tick labels.
+        let negative = Plot {
+            series: vec![series("bound", -40.0)],
+            linear_y: true,
+            ..plot
+        };
+        let svg = render(&negative);
+        assert_eq!(svg.matches("<polyline").count(), 1);
+        assert!(svg.contains(">-40<") || svg.contains(">-50<"), "{svg}");
     }
 }
