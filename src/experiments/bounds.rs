@@ -9,8 +9,6 @@
 
 use std::fmt::Write as _;
 
-use rayon::prelude::*;
-
 use crate::bound::{BoundOptions, Method, bound};
 use crate::domains::catalog::{Domain, DomainOptions, DomainTask, PolicyPair, truth, with_domain};
 use crate::domains::env::{Environment, TabularMdp};
@@ -18,10 +16,9 @@ use crate::error::{Error, Result};
 use crate::estimate::Behavior;
 use crate::ris::{BehaviorClass, Window};
 
-use super::progress::Progress;
 use super::svg::{Plot, Series, render};
 use super::table::mean_and_ci;
-use super::trials::{Scale, draw, to_log, trial_seed};
+use super::trials::{Scale, domain_notes, draw, parallel_trials, to_log, trial_seed};
 use super::{Experiment, ExperimentResult};
 
 /// δ of Chapter 8's experiments.
@@ -108,45 +105,19 @@ impl DomainTask for Task<'_> {
         let pair = defaults()?;
         let eval = pair.eval.to_spec().to_table().map_err(Error::Internal)?;
         let t = truth(env, mdp, pair.eval.as_ref(), self.truth_episodes, 0x5EED)?;
-        let notes = vec![
-            format!(
-                "domain `{}` ({})",
-                Domain::MountainCar.name(),
-                Domain::MountainCar.source()
-            ),
-            format!("policies: {}", pair.recipe),
-            format!(
-                "v(π_e) = {:?} ({}{})",
-                t.value,
-                t.method,
-                t.std_error
-                    .map_or(String::new(), |se| format!(", standard error {se:.3e}"))
-            ),
-            format!("δ = {DELTA}, b = {RESAMPLES} resamples per bound"),
-        ];
+        let mut notes = domain_notes(Domain::MountainCar, &pair, &t, "");
+        notes.push(format!("δ = {DELTA}, b = {RESAMPLES} resamples per bound"));
         let mut per_size = Vec::new();
         for &m in &self.scale.sizes {
-            let bar = Progress::new(format!("m = {m}"), self.scale.trials);
-            let trials: Vec<Vec<f64>> = (0..self.scale.trials as u64)
-                .into_par_iter()
-                .map(|k| {
-                    let out = trial(
-                        env,
-                        &pair,
-                        &eval,
-                        m,
-                        trial_seed(self.scale.seed, 8, m, k, 0),
-                    );
-                    bar.tick();
-                    out
-                })
-                .collect::<Result<_>>()?;
-            bar.finish();
-            (self.progress)(&format!(
-                "m = {m}: {} trials in {:.1} s",
-                self.scale.trials,
-                bar.elapsed()
-            ));
+            let trials = parallel_trials(self.scale, &format!("m = {m}"), self.progress, |k| {
+                trial(
+                    env,
+                    &pair,
+                    &eval,
+                    m,
+                    trial_seed(self.scale.seed, 8, m, k, 0),
+                )
+            })?;
             per_size.push(trials);
         }
         Ok((per_size, t.value, notes))

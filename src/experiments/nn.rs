@@ -10,8 +10,6 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use rayon::prelude::*;
-
 use crate::domains::catalog::{Domain, DomainOptions, DomainTask, PolicyPair, truth, with_domain};
 use crate::domains::env::{Environment, TabularMdp};
 use crate::error::Result;
@@ -22,10 +20,9 @@ use crate::ris::fit::BehaviorSummary;
 use crate::ris::mlp::{MlpArchitecture, MlpTraining};
 use crate::ris::{BehaviorClass, Window};
 
-use super::progress::Progress;
 use super::svg::{Bar, Plot, Series, bars, render};
 use super::table::{Row, error_stats, mean_and_ci};
-use super::trials::{Scale, Weights, draw, to_log, trial_seed};
+use super::trials::{Scale, Weights, domain_notes, draw, parallel_trials, to_log, trial_seed};
 use super::{Comparison, Experiment, ExperimentResult, SettingEstimates};
 
 /// The architectures of Fig. 5.7: 0 to 3 hidden layers of 32 tanh units.
@@ -180,20 +177,13 @@ impl DomainTask for Task<'_> {
     ) -> Result<TaskOutput> {
         let pair = defaults()?;
         let t = truth(env, mdp, pair.eval.as_ref(), self.truth_episodes, 0x5EED)?;
-        let mut notes = vec![
-            format!(
-                "domain `{}` ({}); the dissertation's Hopper and HalfCheetah are not bundled",
-                Domain::CartpoleSwingup.name(),
-                Domain::CartpoleSwingup.source()
-            ),
-            format!("policies: {}", pair.recipe),
-            format!(
-                "v(π_e) = {:?} ({}{})",
-                t.value,
-                t.method,
-                t.std_error
-                    .map_or(String::new(), |se| format!(", standard error {se:.3e}"))
-            ),
+        let mut notes = domain_notes(
+            Domain::CartpoleSwingup,
+            &pair,
+            &t,
+            "; the dissertation's Hopper and HalfCheetah are not bundled",
+        );
+        notes.push(
             format!(
                 "π_D: Gaussian with a tanh MLP mean and a state-independent σ, full-batch Adam (step {}, at most {} steps), {:.0}% of the episodes held out, early stopping after {} steps without a lower validation loss",
                 MlpTraining::default().learning_rate,
@@ -201,24 +191,12 @@ impl DomainTask for Task<'_> {
                 MlpTraining::default().validation * 100.0,
                 MlpTraining::default().patience
             ),
-        ];
+        );
         let mut per_size = Vec::new();
         for &m in &self.scale.sizes {
-            let bar = Progress::new(format!("m = {m}"), self.scale.trials);
-            let outputs: Vec<TrialOutput> = (0..self.scale.trials as u64)
-                .into_par_iter()
-                .map(|k| {
-                    let out = trial(env, &pair, m, trial_seed(self.scale.seed, 0, m, k, 0));
-                    bar.tick();
-                    out
-                })
-                .collect::<Result<_>>()?;
-            bar.finish();
-            (self.progress)(&format!(
-                "m = {m}: {} trials in {:.1} s",
-                self.scale.trials,
-                bar.elapsed()
-            ));
+            let outputs = parallel_trials(self.scale, &format!("m = {m}"), self.progress, |k| {
+                trial(env, &pair, m, trial_seed(self.scale.seed, 0, m, k, 0))
+            })?;
             per_size.push(outputs);
         }
         if t.std_error.is_some() {

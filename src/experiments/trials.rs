@@ -7,7 +7,9 @@
 
 use rayon::prelude::*;
 
+use crate::domains::catalog::{Domain, PolicyPair};
 use crate::domains::env::{Environment, Space, TabularMdp};
+use crate::domains::generate::Truth;
 use crate::domains::sample::{SampleOptions, sample};
 use crate::error::Result;
 use crate::estimate::{Behavior, EstimateOptions, estimate};
@@ -300,6 +302,53 @@ fn reg<E: Environment>(env: &E, setting: &Setting<'_>, parts: &[Steps]) -> Resul
     Ok(sums.finish(mdp, eval)?.unwrap_or(f64::NAN))
 }
 
+/// Trials 0..K of size m, run in parallel under a progress bar labelled `label` and
+/// collected in trial order (so the thread count does not matter); `progress` then gets a
+/// line with their time.
+///
+/// # Errors
+/// The first error in trial order.
+pub fn parallel_trials<T: Send>(
+    scale: &Scale,
+    label: &str,
+    progress: &mut dyn FnMut(&str),
+    trial: impl Fn(u64) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    let bar = Progress::new(label, scale.trials);
+    let out = (0..scale.trials as u64)
+        .into_par_iter()
+        .map(|k| {
+            let out = trial(k);
+            bar.tick();
+            out
+        })
+        .collect::<Result<_>>()?;
+    bar.finish();
+    progress(&format!(
+        "{label}: {} trials in {:.1} s",
+        scale.trials,
+        bar.elapsed()
+    ));
+    Ok(out)
+}
+
+/// The notes every experiment opens with: its domain, the policies, and v(π_e) with how it
+/// was found.
+pub fn domain_notes(domain: Domain, pair: &PolicyPair, truth: &Truth, remark: &str) -> Vec<String> {
+    vec![
+        format!("domain `{}` ({}){remark}", domain.name(), domain.source()),
+        format!("policies: {}", pair.recipe),
+        format!(
+            "v(π_e) = {:?} ({}{})",
+            truth.value,
+            truth.method,
+            truth
+                .std_error
+                .map_or(String::new(), |se| format!(", standard error {se:.3e}"))
+        ),
+    ]
+}
+
 /// The estimates of every series, `[series][size][trial]`.
 pub type Estimates = Vec<Vec<Vec<f64>>>;
 
@@ -318,20 +367,14 @@ pub fn run_setting<E: Environment>(
     let mut estimates: Estimates = vec![Vec::new(); series.len()];
     let mut rows = Vec::new();
     for &m in &scale.sizes {
-        let bar = Progress::new(format!("{}: m = {m}", setting.name), scale.trials);
-        let trials: Vec<Vec<f64>> = (0..scale.trials as u64)
-            .into_par_iter()
-            .map(|k| {
-                let seeds = (
-                    trial_seed(scale.seed, salt, m, k, 0),
-                    trial_seed(scale.seed, salt, m, k, 1),
-                );
-                let out = trial(env, setting, m, seeds);
-                bar.tick();
-                out
-            })
-            .collect::<Result<_>>()?;
-        bar.finish();
+        let label = format!("{}: m = {m}", setting.name);
+        let trials: Vec<Vec<f64>> = parallel_trials(scale, &label, progress, |k| {
+            let seeds = (
+                trial_seed(scale.seed, salt, m, k, 0),
+                trial_seed(scale.seed, salt, m, k, 1),
+            );
+            trial(env, setting, m, seeds)
+        })?;
         for (i, &(kind, weights)) in series.iter().enumerate() {
             let values: Vec<f64> = trials.iter().map(|t| t[i]).collect();
             if let Some(stats) = error_stats(&values, setting.truth) {
@@ -346,12 +389,6 @@ pub fn run_setting<E: Environment>(
             }
             estimates[i].push(values);
         }
-        progress(&format!(
-            "{}: m = {m}, {} trials in {:.1} s",
-            setting.name,
-            scale.trials,
-            bar.elapsed()
-        ));
     }
     Ok((rows, estimates))
 }
