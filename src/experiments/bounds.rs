@@ -18,7 +18,7 @@ use crate::ris::{BehaviorClass, Window};
 
 use super::svg::{Plot, Series, render};
 use super::table::mean_and_ci;
-use super::trials::{Scale, domain_notes, draw, parallel_trials, to_log, trial_seed};
+use super::trials::{Scale, domain_notes, draw_log, parallel_trials, trial_seed};
 use super::{Experiment, ExperimentResult};
 
 /// δ of Chapter 8's experiments.
@@ -51,14 +51,7 @@ fn trial<E: Environment>(
     m: u64,
     seed: u64,
 ) -> Result<Vec<f64>> {
-    let parts = draw(
-        env,
-        (pair.behavior.as_ref(), pair.eval.as_ref()),
-        m,
-        seed,
-        0,
-    )?;
-    let log = to_log(env, "D", &parts)?;
+    let log = draw_log(env, pair, m, seed)?;
     let mut out = Vec::new();
     for (list, behavior) in [
         (OIS_METHODS, Behavior::Logged),

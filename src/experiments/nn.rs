@@ -22,7 +22,7 @@ use crate::ris::{BehaviorClass, Window};
 
 use super::svg::{Bar, Plot, Series, bars, render};
 use super::table::{Row, error_stats, mean_and_ci};
-use super::trials::{Scale, Weights, domain_notes, draw, parallel_trials, to_log, trial_seed};
+use super::trials::{Scale, Weights, domain_notes, draw_log, parallel_trials, trial_seed};
 use super::{Comparison, Experiment, ExperimentResult, SettingEstimates};
 
 /// The architectures of Fig. 5.7: 0 to 3 hidden layers of 32 tanh units.
@@ -113,14 +113,7 @@ fn ris(arch: MlpArchitecture) -> Behavior {
 }
 
 fn trial<E: Environment>(env: &E, pair: &PolicyPair, m: u64, seed: u64) -> Result<TrialOutput> {
-    let parts = draw(
-        env,
-        (pair.behavior.as_ref(), pair.eval.as_ref()),
-        m,
-        seed,
-        0,
-    )?;
-    let log = to_log(env, "D", &parts)?;
+    let log = draw_log(env, pair, m, seed)?;
     let training = MlpTraining {
         seed,
         ..MlpTraining::default()

@@ -133,7 +133,7 @@ pub fn trial_seed(seed: u64, salt: u64, m: u64, k: u64, which: u64) -> u64 {
 
 /// m episodes of `behavior` in `env` as step chunks, with π_e's probabilities, episode ids
 /// starting at `first_episode`.
-pub(super) fn draw<E: Environment>(
+fn draw<E: Environment>(
     env: &E,
     (behavior, eval): (&dyn Policy, &dyn Policy),
     m: u64,
@@ -155,7 +155,7 @@ pub(super) fn draw<E: Environment>(
 }
 
 /// The chunks as an in-memory log with L and γ in its metadata.
-pub(super) fn to_log<E: Environment>(env: &E, name: &str, parts: &[Steps]) -> Result<LogSet> {
+fn to_log<E: Environment>(env: &E, name: &str, parts: &[Steps]) -> Result<LogSet> {
     let info = env.info();
     let batches = parts
         .iter()
@@ -166,6 +166,23 @@ pub(super) fn to_log<E: Environment>(env: &E, name: &str, parts: &[Steps]) -> Re
         (metadata::HORIZON.to_string(), info.horizon.to_string()),
     ];
     LogSet::from_batches(name, batches, &meta, ColumnMap::new(), Needs::default())
+}
+
+/// m episodes of the pair's π_b, with π_e's probabilities, as an in-memory log.
+pub(super) fn draw_log<E: Environment>(
+    env: &E,
+    pair: &PolicyPair,
+    m: u64,
+    seed: u64,
+) -> Result<LogSet> {
+    let parts = draw(
+        env,
+        (pair.behavior.as_ref(), pair.eval.as_ref()),
+        m,
+        seed,
+        0,
+    )?;
+    to_log(env, "D", &parts)
 }
 
 /// π_D fitted on `log` as a policy file, a table padded with uniform rows to every state of
