@@ -27,7 +27,13 @@ run "IS, WIS, PDIS, PDWIS (policy file)" estimate "$dir/log.parquet" --estimator
 run "all 8 estimators (two passes)" estimate "$dir/log.parquet" --eval-policy "$dir/log.eval_policy.json"
 run "IS family, RIS(0) weights (pi_D by counts)" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:0
 run "IS family, RIS(1) weights" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:1
-run "IS family, RIS(3) weights" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:3
+for n in 2 3 5 10 full; do
+  run "IS family, RIS($n) weights" estimate "$dir/log.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/log.eval_policy.json" --weights ris:$n
+done
+# Peak memory of the RIS fits (GNU time's maximum resident set size).
+for n in 0 3 10 full; do
+  /usr/bin/time -f "peak memory, RIS($n): %M KB" "$bin" estimate "$dir/log.parquet" --estimators is --eval-policy "$dir/log.eval_policy.json" --weights ris:$n >/dev/null
+done
 run "weights stage to Parquet" weights "$dir/log.parquet" -o "$dir/weights.parquet"
 
 # Generation to Parquet (sampling in parallel, encoding on its own thread), ~10 M steps each.

@@ -409,3 +409,88 @@ fn ris_is_consistent_its_error_shrinks_with_data() {
         }
     }
 }
+
+/// Collects π_D of every step, in row order.
+struct ProbsOf<'a>(&'a dyn ripe::weights::BehaviorModel, &'a LogSet);
+
+impl ripe::io::Visitor for ProbsOf<'_> {
+    type State = Vec<((usize, u64), Vec<f64>)>;
+
+    fn init(&self) -> Self::State {
+        Vec::new()
+    }
+
+    fn visit(
+        &self,
+        state: &mut Self::State,
+        episodes: &ripe::io::Episodes<'_>,
+    ) -> ripe::Result<()> {
+        let mut out = Vec::new();
+        self.0.probs(episodes, self.1, &mut out)?;
+        state.push(((episodes.steps.file, episodes.steps.first_row), out));
+        Ok(())
+    }
+
+    fn merge(&self, into: &mut Self::State, mut other: Self::State) {
+        into.append(&mut other);
+    }
+}
+
+#[test]
+fn counting_windows_by_hash_maps_or_by_sorting_gives_the_same_pi_d() {
+    use ripe::ris::fit::{FitOptions, FittedBehavior, fit};
+    let dir = tempfile::tempdir().unwrap();
+    let (a, ..) = gridworld(dir.path(), "a", 300, 0.2, 5, 500);
+    let (b, ..) = gridworld(dir.path(), "b", 200, 0.2, 6, 700);
+    let log = LogSet::open(&[a, b], ColumnMap::new(), Needs::all()).unwrap();
+    let scan_options = ripe::io::ScanOptions {
+        needs: ripe::ris::fit::fit_needs(),
+        batch_size: 300,
+        horizon: None,
+    };
+    let fitted = |n: usize, hashed_windows: usize, sort_memory: u64| {
+        let options = FitOptions {
+            window: Window::Steps(n),
+            batch_size: 300,
+            hashed_windows,
+            sort_memory,
+            ..FitOptions::default()
+        };
+        let (behavior, _) = fit(&log, &options).unwrap();
+        let (mut probs, _) =
+            ripe::io::scan(&log, &scan_options, &ProbsOf(behavior.model(), &log)).unwrap();
+        probs.sort_by_key(|(at, _)| *at);
+        let probs: Vec<f64> = probs.into_iter().flat_map(|(_, p)| p).collect();
+        (behavior, probs)
+    };
+    for n in [1, 3, 8] {
+        let (hashed, want) = fitted(n, usize::MAX, u64::MAX);
+        assert!(matches!(hashed, FittedBehavior::Counts(_)));
+        // Sorting from the start, after outgrowing 10 windows, and not at all within a
+        // memory budget too small for the log.
+        for (windows, memory, sorts) in [(0, u64::MAX, true), (10, u64::MAX, true), (0, 1, false)] {
+            let (behavior, got) = fitted(n, windows, memory);
+            assert_eq!(
+                matches!(behavior, FittedBehavior::Sorted(_)),
+                sorts,
+                "n = {n}"
+            );
+            assert_eq!(got, want, "n = {n}");
+            let (s, w) = (behavior.summary(), hashed.summary());
+            assert_eq!(s.steps(), w.steps());
+            assert!(
+                (s.log_likelihood() - w.log_likelihood()).abs() < 1e-6 * w.log_likelihood().abs()
+            );
+        }
+    }
+    // A π_D fitted step by step refuses another log.
+    let (sorted, _) = fitted(3, 0, u64::MAX);
+    let other = LogSet::open(
+        &[dir.path().join("a.parquet")],
+        ColumnMap::new(),
+        Needs::all(),
+    )
+    .unwrap();
+    let err = ripe::io::scan(&other, &scan_options, &ProbsOf(sorted.model(), &other));
+    assert!(err.is_err());
+}

@@ -46,6 +46,24 @@ pub struct Smoothing {
     pub num_actions: usize,
 }
 
+/// π_D from counts c(h, a) and c(h): their ratio, or smoothed; 0 for a window never seen
+/// without smoothing, 1/|A| with it.
+#[inline]
+pub fn ratio(smoothing: Option<Smoothing>, pair: u64, context: u64) -> f64 {
+    let (pair, context) = (pair as f64, context as f64);
+    match smoothing {
+        Some(s) => (pair + s.alpha) / (context + s.alpha * s.num_actions as f64),
+        None if context > 0.0 => pair / context,
+        None => 0.0,
+    }
+}
+
+/// c ln c, 0 for c = 0: the terms of the log-likelihood Σ_{h,a} c(h,a) ln(c(h,a)/c(h)).
+pub fn c_ln_c(c: u64) -> f64 {
+    let c = c as f64;
+    if c > 0.0 { c * c.ln() } else { 0.0 }
+}
+
 /// States below this and actions below [`DENSE_ACTIONS`] are counted in arrays when n = 0.
 pub const DENSE_STATES: i64 = 1 << 20;
 /// See [`DENSE_STATES`].
@@ -137,10 +155,60 @@ pub struct HistoryCounts {
     pairs: KeyMap,
     steps: u64,
     smoothing: Option<Smoothing>,
-    /// The largest (state, action) ids seen, while both columns are discrete.
+    extent: IdExtent,
+}
+
+/// The largest (state, action) ids of the steps seen, while both columns are discrete.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct IdExtent {
     max_ids: Option<(i64, i64)>,
     /// Some step had a vector state or action.
     vectors: bool,
+}
+
+impl IdExtent {
+    /// Takes in the steps of `episodes`; their discrete (states, actions), if both are.
+    pub fn observe<'a>(&mut self, episodes: &Episodes<'a>) -> Option<(&'a [i64], &'a [i64])> {
+        match (episodes.steps.state, episodes.steps.action) {
+            (Some(ValuesRef::Discrete(s)), Some(ValuesRef::Discrete(a))) => {
+                let max = |v: &[i64]| v.iter().copied().max();
+                if let (Some(ms), Some(ma)) = (max(s), max(a)) {
+                    self.merge(IdExtent {
+                        max_ids: Some((ms, ma)),
+                        vectors: false,
+                    });
+                }
+                Some((s, a))
+            }
+            _ => {
+                self.vectors = true;
+                None
+            }
+        }
+    }
+
+    /// Folds in another extent.
+    pub fn merge(&mut self, other: IdExtent) {
+        self.vectors |= other.vectors;
+        self.max_ids = match (self.max_ids, other.max_ids) {
+            (Some((s1, a1)), Some((s2, a2))) => Some((s1.max(s2), a1.max(a2))),
+            (a, b) => a.or(b),
+        };
+    }
+
+    /// (|S|, |A|) as the largest logged ids + 1, for discrete states and actions.
+    pub fn discrete_extent(&self) -> Option<(usize, usize)> {
+        if self.vectors {
+            return None;
+        }
+        let (s, a) = self.max_ids?;
+        Some((usize::try_from(s).ok()? + 1, usize::try_from(a).ok()? + 1))
+    }
+
+    /// The number of action ids 0..=max logged id (1 when unknown).
+    pub fn action_ids(&self) -> usize {
+        self.discrete_extent().map_or(1, |(_, a)| a)
+    }
 }
 
 /// What a fitted π_D looks like.
@@ -195,20 +263,7 @@ impl HistoryCounts {
     /// Internal, when the columns were not decoded.
     pub fn add_episodes(&mut self, episodes: &Episodes<'_>) -> Result<()> {
         self.steps += episodes.steps.episode.len() as u64;
-        let discrete = match (episodes.steps.state, episodes.steps.action) {
-            (Some(ValuesRef::Discrete(s)), Some(ValuesRef::Discrete(a))) => {
-                let max = |v: &[i64]| v.iter().copied().max();
-                if let (Some(ms), Some(ma)) = (max(s), max(a)) {
-                    let (ps, pa) = self.max_ids.unwrap_or((ms, ma));
-                    self.max_ids = Some((ps.max(ms), pa.max(ma)));
-                }
-                Some((s, a))
-            }
-            _ => {
-                self.vectors = true;
-                None
-            }
-        };
+        let discrete = self.extent.observe(episodes);
         if let (Some(dense), Some((s, a))) = (&mut self.dense, discrete)
             && DenseCounts::fits(s, a)
         {
@@ -223,18 +278,14 @@ impl HistoryCounts {
         })
     }
 
-    /// (|S|, |A|) as the largest logged ids + 1, for discrete states and actions.
-    pub fn discrete_extent(&self) -> Option<(usize, usize)> {
-        if self.vectors {
-            return None;
-        }
-        let (s, a) = self.max_ids?;
-        Some((usize::try_from(s).ok()? + 1, usize::try_from(a).ok()? + 1))
+    /// The ids seen.
+    pub fn extent(&self) -> IdExtent {
+        self.extent
     }
 
-    /// The number of action ids 0..=max logged id (1 when unknown).
-    pub fn action_ids(&self) -> usize {
-        self.discrete_extent().map_or(1, |(_, a)| a)
+    /// Distinct windows counted so far in the hash maps (0 on the array path).
+    pub fn hashed_windows(&self) -> usize {
+        self.contexts.len()
     }
 
     /// Folds in counts of the same n.
@@ -257,23 +308,12 @@ impl HistoryCounts {
             }
         }
         self.steps += other.steps;
-        self.vectors |= other.vectors;
-        self.max_ids = match (self.max_ids, other.max_ids) {
-            (Some((s1, a1)), Some((s2, a2))) => Some((s1.max(s2), a1.max(a2))),
-            (a, b) => a.or(b),
-        };
+        self.extent.merge(other.extent);
     }
 
-    /// π_D from counts c(h, a) and c(h): their ratio, or smoothed; 0 for a window never seen
-    /// without smoothing, 1/|A| with it.
     #[inline]
     fn ratio(&self, pair: u64, context: u64) -> f64 {
-        let (pair, context) = (pair as f64, context as f64);
-        match self.smoothing {
-            Some(s) => (pair + s.alpha) / (context + s.alpha * s.num_actions as f64),
-            None if context > 0.0 => pair / context,
-            None => 0.0,
-        }
+        ratio(self.smoothing, pair, context)
     }
 
     /// π_D(a | h) for the step with `keys` (the hashed path).
@@ -320,10 +360,6 @@ impl HistoryCounts {
 
     /// The fit's size and log-likelihood.
     pub fn summary(&self) -> CountsSummary {
-        let c_ln_c = |c: u64| {
-            let c = c as f64;
-            if c > 0.0 { c * c.ln() } else { 0.0 }
-        };
         let (contexts, pairs, pair_sum, context_sum) = match &self.dense {
             Some(d) => (
                 d.states.iter().filter(|c| **c > 0).count(),
@@ -355,63 +391,19 @@ mod tests {
     use proptest::prelude::*;
 
     use super::*;
-    use crate::io::StepsView;
+    use crate::ris::flat::Flat;
 
-    /// Episodes of discrete (states, actions), flattened into columns.
-    struct Flat {
-        states: Vec<i64>,
-        actions: Vec<i64>,
-        episode: Vec<i64>,
-        offsets: Vec<usize>,
-    }
-
-    impl Flat {
-        fn new(episodes: &[(&[i64], &[i64])]) -> Flat {
-            let mut f = Flat {
-                states: vec![],
-                actions: vec![],
-                episode: vec![],
-                offsets: vec![0],
-            };
-            for (i, (s, a)) in episodes.iter().enumerate() {
-                f.states.extend_from_slice(s);
-                f.actions.extend_from_slice(a);
-                f.episode.extend(std::iter::repeat_n(i as i64, s.len()));
-                f.offsets.push(f.states.len());
-            }
-            f
-        }
-
-        fn episodes(&self) -> Episodes<'_> {
-            Episodes {
-                steps: StepsView {
-                    file: 0,
-                    first_row: 0,
-                    episode: &self.episode,
-                    step: &[],
-                    reward: &[],
-                    state: Some(ValuesRef::Discrete(&self.states)),
-                    action: Some(ValuesRef::Discrete(&self.actions)),
-                    behavior_prob: None,
-                    eval_prob: None,
-                    terminal: None,
-                },
-                offsets: self.offsets.clone(),
-            }
-        }
-
-        fn counts(&self, n: usize) -> HistoryCounts {
-            let mut c = HistoryCounts::new(n);
-            c.add_episodes(&self.episodes()).unwrap();
-            c
-        }
+    fn counts(flat: &Flat, n: usize) -> HistoryCounts {
+        let mut c = HistoryCounts::new(n);
+        c.add_episodes(&flat.episodes()).unwrap();
+        c
     }
 
     /// π_D of every step of `episodes`, fitted on them with n.
     fn fitted(episodes: &[(&[i64], &[i64])], n: usize) -> Vec<f64> {
         let flat = Flat::new(episodes);
         let mut out = Vec::new();
-        flat.counts(n).probs(&flat.episodes(), &mut out).unwrap();
+        counts(&flat, n).probs(&flat.episodes(), &mut out).unwrap();
         out
     }
 
@@ -464,12 +456,12 @@ mod tests {
     #[test]
     fn summary_log_likelihood_and_smoothing() {
         let flat = Flat::new(&LOG);
-        let c = flat.counts(0);
+        let c = counts(&flat, 0);
         let summary = c.summary();
         let want: f64 = fitted(&LOG, 0).iter().map(|p| p.ln()).sum();
         assert!((summary.log_likelihood - want).abs() < 1e-12);
         assert_eq!((summary.contexts, summary.pairs, summary.steps), (2, 4, 8));
-        assert_eq!(c.discrete_extent(), Some((2, 2)));
+        assert_eq!(c.extent().discrete_extent(), Some((2, 2)));
         assert_eq!(c.markov_prob(7, 0), None);
         assert_eq!(c.markov_prob(1, 0), Some(1.0 / 3.0));
         // Laplace α = 1, |A| = 3: (3 + 1) / (5 + 3) for (s0, a0); an unseen state: 1/3.
@@ -495,7 +487,7 @@ mod tests {
         for n in [0, 1, 2] {
             let mut merged = HistoryCounts::new(n);
             for p in &parts {
-                merged.merge(p.counts(n));
+                merged.merge(counts(p, n));
             }
             let mut got = Vec::new();
             for p in &parts {

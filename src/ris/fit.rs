@@ -3,9 +3,10 @@
 
 use serde::Serialize;
 
-use super::counts::{CountsSummary, HistoryCounts, Smoothing};
+use super::counts::{CountsSummary, HistoryCounts, IdExtent, Smoothing};
 use super::linear::{LinearGaussianFit, LinearGaussianSums, polynomial_features};
 use super::mlp::{LossPoint, MlpArchitecture, MlpData, MlpFit, MlpTraining, fit_mlp};
+use super::sorted::{PEAK_BYTES_PER_STEP, StepProbs, WindowRecords};
 use super::{AUTO_DEGREE, BehaviorClass, PolicyBehavior, Window};
 use crate::error::{Error, Result};
 use crate::io::scan::DEFAULT_BATCH_SIZE;
@@ -31,7 +32,19 @@ pub struct FitOptions {
     pub batch_size: usize,
     /// Gradient descent for an MLP π_D.
     pub training: MlpTraining,
+    /// The most distinct windows one thread counts in hash maps before the fit counts by
+    /// sorting instead ([`super::sorted`]); 0 sorts from the start.
+    pub hashed_windows: usize,
+    /// The most memory the sorted count may take (about
+    /// [`super::sorted::PEAK_BYTES_PER_STEP`] a step); a longer log is counted in hash maps
+    /// however many windows it has, in memory that grows with the distinct windows only.
+    pub sort_memory: u64,
 }
+
+/// [`FitOptions::hashed_windows`] by default: maps of this size still fit in a core's cache.
+pub const HASHED_WINDOWS: usize = 1 << 14;
+/// [`FitOptions::sort_memory`] by default: 4 GiB.
+pub const SORT_MEMORY: u64 = 4 << 30;
 
 impl Default for FitOptions {
     fn default() -> Self {
@@ -43,6 +56,8 @@ impl Default for FitOptions {
             horizon: None,
             batch_size: DEFAULT_BATCH_SIZE,
             training: MlpTraining::default(),
+            hashed_windows: HASHED_WINDOWS,
+            sort_memory: SORT_MEMORY,
         }
     }
 }
@@ -52,6 +67,8 @@ impl Default for FitOptions {
 pub enum FittedBehavior {
     /// Counts over windows.
     Counts(HistoryCounts),
+    /// Counts over windows, by sorting, for the steps of the fitted log.
+    Sorted(StepProbs),
     /// A linear-Gaussian regression.
     Linear {
         /// The fit.
@@ -166,6 +183,7 @@ impl FittedBehavior {
     pub fn model(&self) -> &dyn BehaviorModel {
         match self {
             FittedBehavior::Counts(c) => c,
+            FittedBehavior::Sorted(c) => c,
             FittedBehavior::Linear { policy, .. } | FittedBehavior::Mlp { policy, .. } => policy,
         }
     }
@@ -174,6 +192,7 @@ impl FittedBehavior {
     pub fn summary(&self) -> BehaviorSummary {
         match self {
             FittedBehavior::Counts(c) => BehaviorSummary::Counts(c.summary()),
+            FittedBehavior::Sorted(c) => BehaviorSummary::Counts(c.summary()),
             FittedBehavior::Linear { fit, .. } => BehaviorSummary::Linear {
                 steps: fit.steps,
                 std: fit.std.clone(),
@@ -247,26 +266,50 @@ pub fn fit(log: &LogSet, options: &FitOptions) -> Result<(FittedBehavior, ScanSt
         batch_size: options.batch_size,
         horizon: options.horizon,
     };
-    let pass = FitPass {
-        class,
-        n: window_steps(options.window),
+    let n = window_steps(options.window);
+    let rows: u64 = log.files.iter().map(|f| f.rows).sum();
+    let can_sort = rows.saturating_mul(PEAK_BYTES_PER_STEP) <= options.sort_memory;
+    let counting = if can_sort && options.hashed_windows == 0 {
+        Counting::Sorted(WindowRecords::new(n, log))
+    } else {
+        Counting::Hashed {
+            max_windows: if can_sort {
+                options.hashed_windows
+            } else {
+                usize::MAX
+            },
+        }
     };
-    let (state, stats) = scan(log, &scan_options, &pass)?;
+    let pass = FitPass { class, n, counting };
+    let (mut state, mut stats) = scan(log, &scan_options, &pass)?;
+    if matches!(state, FitState::Overflow) {
+        let pass = FitPass {
+            counting: Counting::Sorted(WindowRecords::new(n, log)),
+            ..pass
+        };
+        (state, stats) = scan(log, &scan_options, &pass)?;
+    }
+    let smoothing = |extent: IdExtent| match options.smoothing {
+        None => Ok(None),
+        Some(alpha) if alpha > 0.0 && alpha.is_finite() => Ok(Some(Smoothing {
+            alpha,
+            num_actions: options.num_actions.unwrap_or(extent.action_ids()),
+        })),
+        Some(alpha) => Err(Error::usage(format!(
+            "--smoothing {alpha} must be positive and finite"
+        ))),
+    };
     let fitted = match state {
         FitState::Counts(c) => {
-            let smoothing = match options.smoothing {
-                None => None,
-                Some(alpha) if alpha > 0.0 && alpha.is_finite() => Some(Smoothing {
-                    alpha,
-                    num_actions: options.num_actions.unwrap_or(c.action_ids()),
-                }),
-                Some(alpha) => {
-                    return Err(Error::usage(format!(
-                        "--smoothing {alpha} must be positive and finite"
-                    )));
-                }
-            };
+            let smoothing = smoothing(c.extent())?;
             FittedBehavior::Counts(c.with_smoothing(smoothing))
+        }
+        FitState::Records(r) => {
+            let smoothing = smoothing(r.extent())?;
+            FittedBehavior::Sorted(r.finish(smoothing)?)
+        }
+        FitState::Overflow => {
+            return Err(Error::Internal("the sorted count overflowed".into()));
         }
         FitState::Linear(sums) => {
             let sums = sums.ok_or_else(|| Error::usage("the log has no steps to fit π_D on"))?;
@@ -296,11 +339,23 @@ pub fn fit(log: &LogSet, options: &FitOptions) -> Result<(FittedBehavior, ScanSt
 struct FitPass {
     class: BehaviorClass,
     n: usize,
+    counting: Counting,
+}
+
+/// How the pass counts windows.
+enum Counting {
+    /// In hash maps, until one holds more than `max_windows`.
+    Hashed { max_windows: usize },
+    /// By sorting records (each state a clone of this empty one).
+    Sorted(WindowRecords),
 }
 
 /// Its running state.
 enum FitState {
     Counts(HistoryCounts),
+    /// The hash maps grew too large: the pass is run again with sorting.
+    Overflow,
+    Records(WindowRecords),
     /// Built at the first batch, which fixes the state's length.
     Linear(Option<LinearGaussianSums>),
     /// The steps, for gradient descent.
@@ -314,13 +369,26 @@ impl Visitor for FitPass {
         match self.class {
             BehaviorClass::Linear { .. } => FitState::Linear(None),
             BehaviorClass::Mlp(_) => FitState::Mlp(MlpData::new()),
-            _ => FitState::Counts(HistoryCounts::new(self.n)),
+            _ => match &self.counting {
+                Counting::Hashed { .. } => FitState::Counts(HistoryCounts::new(self.n)),
+                Counting::Sorted(empty) => FitState::Records(empty.clone()),
+            },
         }
     }
 
     fn visit(&self, state: &mut FitState, episodes: &Episodes<'_>) -> Result<()> {
         match state {
-            FitState::Counts(c) => c.add_episodes(episodes),
+            FitState::Counts(c) => {
+                c.add_episodes(episodes)?;
+                if let Counting::Hashed { max_windows } = self.counting
+                    && c.hashed_windows() > max_windows
+                {
+                    *state = FitState::Overflow;
+                }
+                Ok(())
+            }
+            FitState::Overflow => Ok(()),
+            FitState::Records(r) => r.add_episodes(episodes),
             FitState::Mlp(data) => data.add_episodes(episodes),
             FitState::Linear(sums) => {
                 if sums.is_none() {
@@ -353,6 +421,9 @@ impl Visitor for FitPass {
     fn merge(&self, into: &mut FitState, other: FitState) {
         match (into, other) {
             (FitState::Counts(a), FitState::Counts(b)) => a.merge(b),
+            (FitState::Records(a), FitState::Records(b)) => a.merge(b),
+            (into, FitState::Overflow) => *into = FitState::Overflow,
+            (into @ FitState::Counts(_), FitState::Records(_)) => *into = FitState::Overflow,
             (FitState::Mlp(a), FitState::Mlp(b)) => a.merge(b),
             (FitState::Linear(a), FitState::Linear(Some(b))) => match a {
                 Some(a) => a.merge(&b),
@@ -384,13 +455,8 @@ pub fn fit_behavior(log: &LogSet, options: &FitOptions) -> Result<BehaviorFile> 
     let policy = match &fitted {
         FittedBehavior::Linear { fit, .. } => fit.policy.clone(),
         FittedBehavior::Mlp { fit, .. } => fit.policy.to_spec(),
-        FittedBehavior::Counts(c) => {
-            if c.n() != 0 {
-                return Err(Error::usage(
-                    "only π_D^(0) is a policy over states; RIS(n) with n > 0 is fitted in place by ripe estimate --weights ris:N",
-                ));
-            }
-            let (states, actions) = c.discrete_extent().ok_or_else(|| {
+        FittedBehavior::Counts(c) if c.n() == 0 => {
+            let (states, actions) = c.extent().discrete_extent().ok_or_else(|| {
                 Error::usage("a policy table needs discrete (integer) states and actions")
             })?;
             let actions = options.num_actions.unwrap_or(actions).max(actions);
@@ -407,6 +473,11 @@ pub fn fit_behavior(log: &LogSet, options: &FitOptions) -> Result<BehaviorFile> 
                 num_actions: actions,
                 probs,
             }
+        }
+        FittedBehavior::Counts(_) | FittedBehavior::Sorted(_) => {
+            return Err(Error::usage(
+                "only π_D^(0) is a policy over states; RIS(n) with n > 0 is fitted in place by ripe estimate --weights ris:N",
+            ));
         }
     };
     Ok(BehaviorFile { policy, summary })

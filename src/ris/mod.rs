@@ -9,6 +9,7 @@
 //! - [`linear`]: π_D as a linear-Gaussian policy by least squares (real actions, Section 5.4).
 //! - [`mlp`]: π_D as a Gaussian with an MLP mean by gradient descent (Section 5.5.2.4).
 //! - [`fit`]: the streaming pass that fits π_D over a log, and [`fit::fit_behavior`].
+//! - [`sorted`]: the same counts by sorting, for long windows with few repeats.
 //! - [`reg`]: the REG estimator (Appendix D.3), RIS(L − 1)'s reference where P is known.
 //!
 //! A π_D fitted on other data (the *independent* and *extra-data* estimates of Section
@@ -16,9 +17,12 @@
 
 pub mod counts;
 pub mod fit;
+#[cfg(test)]
+mod flat;
 pub mod linear;
 pub mod mlp;
 pub mod reg;
+pub mod sorted;
 pub mod window;
 
 use std::fmt;
