@@ -13,8 +13,10 @@
 //!
 //! The per-episode statistics are computed once, in one streaming pass of the `ripe estimate`
 //! pipeline ([`crate::estimate::scan_weighted`], so OIS, a behavior policy file and RIS weights
-//! all work), and every resample is evaluated from them ([`sample`], [`resample`]). All
-//! bootstrap methods of one call share the same b resamples.
+//! all work), and every resample is evaluated from them ([`sample`], [`resample`]); PDWIS and
+//! WDR, whose per-step normalisers are recomputed on every resample, take blocks of resamples
+//! as one matrix product ([`matrix`]). All bootstrap methods of one call share the same b
+//! resamples.
 //!
 //! # Example
 //! ```no_run
@@ -31,6 +33,7 @@
 pub mod bca;
 pub mod concentration;
 pub mod dist;
+pub mod matrix;
 pub mod method;
 pub mod percentile;
 pub mod resample;

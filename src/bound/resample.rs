@@ -1,21 +1,65 @@
 //! The bootstrap engine: b resamples of the m episodes with replacement (Algorithm 6, lines
 //! 1–3), evaluated in parallel.
 //!
-//! Resample k draws its m episode indices from its own ChaCha8 stream, seeded with the seed
-//! and `set_stream(k)`, so each resample, and the sorted distribution, is the same on any
-//! number of threads.
+//! Resample k draws its m episode indices from its own random stream: a xoshiro256++
+//! generator whose state is the first 256 bits of the ChaCha8 stream `set_stream(k)` of the
+//! seed. Each resample, and so the sorted distribution, is the same on any number of threads.
+//! ChaCha8 keys the streams apart; xoshiro256++ makes the draws, at a third of ChaCha8's cost
+//! per word (this is most of the bootstrap's time: m words a resample).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
+use super::matrix::{self, StepMatrix};
 use super::sample::Statistic;
 
 /// The random stream of resample `k`.
-pub fn resample_rng(seed: u64, k: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(k);
-    rng
+pub fn resample_rng(seed: u64, k: u64) -> Xoshiro256PlusPlus {
+    let mut keyed = ChaCha8Rng::seed_from_u64(seed);
+    keyed.set_stream(k);
+    let mut state = [0u8; 32];
+    keyed.fill_bytes(&mut state);
+    Xoshiro256PlusPlus::from_seed(state)
+}
+
+/// Words drawn from the stream at a time.
+const WORDS: usize = 256;
+
+/// A resample's stream as 32-bit words: each 64-bit output gives its low half, then its
+/// high half.
+struct Words<'a> {
+    rng: &'a mut Xoshiro256PlusPlus,
+    spare: Option<u32>,
+}
+
+impl Words<'_> {
+    /// The next `out.len()` words.
+    #[inline]
+    fn fill(&mut self, out: &mut [u32]) {
+        let out = match (self.spare.take(), out.split_first_mut()) {
+            (Some(w), Some((first, rest))) => {
+                *first = w;
+                rest
+            }
+            (spare, _) => {
+                self.spare = spare;
+                out
+            }
+        };
+        let mut pairs = out.chunks_exact_mut(2);
+        for pair in &mut pairs {
+            let r = self.rng.next_u64();
+            pair[0] = r as u32;
+            pair[1] = (r >> 32) as u32;
+        }
+        if let [last] = pairs.into_remainder() {
+            let r = self.rng.next_u64();
+            *last = r as u32;
+            self.spare = Some((r >> 32) as u32);
+        }
+    }
 }
 
 /// Fills `out` with `m` indices uniform on 0..m.
@@ -23,18 +67,39 @@ pub fn resample_rng(seed: u64, k: u64) -> ChaCha8Rng {
 /// # Formula
 /// Lemire's (2019) multiply-shift with rejection on 32-bit words: for a uniform u, p = u·m,
 /// j = ⌊p / 2³²⌋, redrawing while p mod 2³² < (2³² − m) mod m — exactly uniform, one 32-bit
-/// word per index almost always.
-pub fn draw(rng: &mut ChaCha8Rng, m: u32, out: &mut Vec<u32>) {
+/// word per index almost always. The words are taken from the stream a block at a time and
+/// mapped together (a rejected word is skipped, so the next word is its redraw): the same
+/// indices as drawing them one by one.
+pub fn draw(rng: &mut Xoshiro256PlusPlus, m: u32, out: &mut Vec<u32>) {
+    draw_indices(rng, m, m as usize, out);
+}
+
+/// Fills `out` with `count` indices uniform on 0..m, as [`draw`].
+fn draw_indices(rng: &mut Xoshiro256PlusPlus, m: u32, count: usize, out: &mut Vec<u32>) {
     out.clear();
     let threshold = m.wrapping_neg() % m.max(1);
-    out.extend((0..m).map(|_| {
-        loop {
-            let p = u64::from(rng.next_u32()) * u64::from(m);
-            if p as u32 >= threshold {
-                break (p >> 32) as u32;
-            }
+    let mut words = Words { rng, spare: None };
+    let mut block = [0u32; WORDS];
+    let mut index = [0u32; WORDS];
+    while out.len() < count {
+        let want = (count - out.len()).min(WORDS);
+        words.fill(&mut block[..want]);
+        // Branch-free over the block: every index, and the smallest remainder p mod 2³².
+        let mut low = u32::MAX;
+        for (j, &u) in index.iter_mut().zip(&block[..want]) {
+            let p = u64::from(u) * u64::from(m);
+            *j = (p >> 32) as u32;
+            low = low.min(p as u32);
         }
-    }));
+        if low >= threshold {
+            out.extend_from_slice(&index[..want]);
+        } else {
+            out.extend(block[..want].iter().filter_map(|&u| {
+                let p = u64::from(u) * u64::from(m);
+                (p as u32 >= threshold).then_some((p >> 32) as u32)
+            }));
+        }
+    }
 }
 
 /// The indices of resample `k` of `m` episodes.
@@ -46,19 +111,60 @@ pub fn resample(seed: u64, k: u64, m: u32) -> Vec<u32> {
 
 /// Every statistic's estimate on resamples 0..b of `m` episodes: `out[s][k]` for statistic
 /// s and resample k, `None` where the resample's estimate is undefined.
+///
+/// PDWIS and WDR are evaluated [`matrix::block`] resamples at a time in the matrix form of
+/// [`super::matrix`]; the others resample by resample from the drawn indices.
 pub fn replicates(stats: &[&Statistic], m: u32, seed: u64, b: usize) -> Vec<Vec<Option<f64>>> {
-    let per_resample: Vec<Vec<Option<f64>>> = (0..b as u64)
+    let matrices: Vec<Option<StepMatrix>> = stats.iter().map(|s| s.step_matrix()).collect();
+    let any_matrix = matrices.iter().any(Option::is_some);
+    let block = if any_matrix {
+        matrix::block(m as usize)
+    } else {
+        1
+    };
+    let per_block: Vec<Vec<Vec<Option<f64>>>> = (0..b.div_ceil(block))
         .into_par_iter()
         .map_init(
-            || Vec::with_capacity(m as usize),
-            |draws, k| {
-                draw(&mut resample_rng(seed, k), m, draws);
-                stats.iter().map(|s| s.evaluate(draws)).collect()
+            || (Vec::with_capacity(m as usize), Vec::new()),
+            |(draws, counts), blk| {
+                let resamples = blk * block..b.min((blk + 1) * block);
+                counts.clear();
+                if any_matrix {
+                    counts.resize(resamples.len() * m as usize, 0.0);
+                }
+                let mut direct: Vec<Vec<Option<f64>>> = vec![Vec::new(); stats.len()];
+                for (r, k) in resamples.enumerate() {
+                    draw(&mut resample_rng(seed, k as u64), m, draws);
+                    if any_matrix {
+                        let row = &mut counts[r * m as usize..(r + 1) * m as usize];
+                        for &j in draws.iter() {
+                            row[j as usize] += 1.0;
+                        }
+                    }
+                    for ((s, matrix), out) in stats.iter().zip(&matrices).zip(&mut direct) {
+                        if matrix.is_none() {
+                            out.push(s.evaluate(draws));
+                        }
+                    }
+                }
+                matrices
+                    .iter()
+                    .zip(direct)
+                    .map(|(matrix, direct)| match matrix {
+                        Some(matrix) => matrix.evaluate(counts),
+                        None => direct,
+                    })
+                    .collect()
             },
         )
         .collect();
     (0..stats.len())
-        .map(|s| per_resample.iter().map(|r| r[s]).collect())
+        .map(|s| {
+            per_block
+                .iter()
+                .flat_map(|blk| blk[s].iter().copied())
+                .collect()
+        })
         .collect()
 }
 
@@ -74,6 +180,58 @@ mod tests {
         assert_eq!(a, resample(7, 3, 10));
         assert_ne!(a, resample(7, 4, 10));
         assert_ne!(a, resample(8, 3, 10));
+    }
+
+    /// `count` indices one word at a time, as Lemire's method is written.
+    fn draw_one_by_one(words: &mut Words<'_>, m: u32, count: usize) -> Vec<u32> {
+        let threshold = m.wrapping_neg() % m.max(1);
+        let mut next = || {
+            let mut w = [0];
+            words.fill(&mut w);
+            w[0]
+        };
+        (0..count)
+            .map(|_| {
+                loop {
+                    let p = u64::from(next()) * u64::from(m);
+                    if p as u32 >= threshold {
+                        break (p >> 32) as u32;
+                    }
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn block_draws_equal_one_by_one_draws() {
+        // m = 3·2³⁰ rejects a word with probability 1/4, so blocks often hold rejections.
+        for (m, count) in [
+            (1, 1),
+            (7, 7),
+            (256, 256),
+            (257, 257),
+            (1000, 1000),
+            (3 << 30, 3001),
+        ] {
+            let mut block = Vec::new();
+            draw_indices(&mut resample_rng(9, 2), m, count, &mut block);
+            let mut rng = resample_rng(9, 2);
+            let mut words = Words {
+                rng: &mut rng,
+                spare: None,
+            };
+            assert_eq!(block, draw_one_by_one(&mut words, m, count), "m = {m}");
+        }
+        // Words come in the order of the 64-bit outputs, low half first.
+        let mut rng = resample_rng(9, 2);
+        let r = resample_rng(9, 2).next_u64();
+        let mut w = [0; 3];
+        Words {
+            rng: &mut rng,
+            spare: None,
+        }
+        .fill(&mut w);
+        assert_eq!(w[..2], [r as u32, (r >> 32) as u32]);
     }
 
     #[test]

@@ -15,6 +15,7 @@
 //!   model from its episodes (each counted as often as it was drawn) and solves it for
 //!   v̂(π_e, M̂) by dynamic programming — MB-BOOTSTRAP, Algorithm 7.
 
+use super::matrix::StepMatrix;
 use crate::estimate::BatchVisitor;
 use crate::estimators::accumulate::PerDecisionWeighted;
 use crate::estimators::{
@@ -286,6 +287,14 @@ impl Statistic {
                 }
             }
             other => other,
+        }
+    }
+
+    /// The matrix form of PDWIS and WDR ([`super::matrix`]), where it fits in memory.
+    pub fn step_matrix(&self) -> Option<StepMatrix> {
+        match self {
+            Statistic::PerDecision(p) => StepMatrix::new(p),
+            _ => None,
         }
     }
 

@@ -1,0 +1,281 @@
+//! PDWIS and WDR on many resamples at once, as one matrix product (the engine's matrix form).
+//!
+//! # Formula
+//! A resample is a vector of multiplicities c (c_i: how often episode i was drawn,
+//! Σ_i c_i = m). With the absorbing convention of
+//! [`PerDecisionWeighted`](crate::estimators::accumulate::PerDecisionWeighted) — episode i,
+//! of length T_i, keeps ρ̃_t^i = ρ_{min(t, T_i − 1)}^i in the normaliser of every later step and
+//! adds x_t^i = 0 there — the per-step sums of a resample are
+//!
+//!   D_t = Σ_i c_i ρ̃_t^i,   N_t = Σ_i c_i ρ_t^i x_t^i,
+//!
+//! and its estimate is Σ_t N_t / D_t (terms with D_t = 0 are 0; undefined when D_0 = 0), plus
+//! (1/m) Σ_i c_i v̂(S_0^i) for WDR. For R resamples at once, with C the R × m matrix of their
+//! multiplicities and the m × (2T + 1) matrix P = [ρ̃ | ρ·x | v̂(S_0)], all the sums are the
+//! product C·P — a dense matrix multiplication (faer's), far faster than adding the m·T
+//! per-step terms of every resample one by one.
+//!
+//! Every column t of ρ̃ and ρ·x is divided by s_t = max_i ρ̃_t^i, which leaves each N_t / D_t
+//! unchanged and keeps the products in range. Where a column's positive weights span more
+//! than 10³⁰⁰ (so the smallest would vanish next to s_t) the matrix form is not used and the
+//! resamples are evaluated step by step, in log space. Each block of resamples is multiplied
+//! on one thread, so the results do not depend on the thread count.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+use super::sample::PerDecisionTerms;
+
+/// Resamples multiplied together for `m` episodes: as many as keep their multiplicities
+/// within 16 M entries (128 MB), from 8 to 256. It depends on m alone, not on the threads.
+pub fn block(m: usize) -> usize {
+    ((1usize << 24) / m.max(1)).clamp(8, 256)
+}
+
+/// The most entries of P the matrix form builds (2 GiB of f64); a larger log resamples step
+/// by step.
+const MAX_ENTRIES: usize = 1 << 28;
+
+/// ln 10³⁰⁰: the widest span of positive weights in one column the scaling keeps exact.
+const MAX_LOG_SPAN: f64 = 690.8;
+
+/// P = [ρ̃ | ρ·x | v̂(S_0)] of one estimator, row-major, one row per episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepMatrix {
+    episodes: usize,
+    steps: usize,
+    p: Vec<f64>,
+}
+
+impl StepMatrix {
+    /// Columns of P.
+    fn width(&self) -> usize {
+        2 * self.steps + 1
+    }
+
+    /// P for `terms`, or `None` when it would be too large.
+    pub fn new(terms: &PerDecisionTerms) -> Option<StepMatrix> {
+        let episodes = terms.offsets.len() - 1;
+        let steps = terms.offsets.windows(2).map(|w| w[1] - w[0]).max()?;
+        let width = 2 * steps + 1;
+        if episodes.checked_mul(width)? > MAX_ENTRIES {
+            return None;
+        }
+        // ρ̃_t^i / s_t, from ρ when every weight is in range, else from ln ρ.
+        let frozen = |w: &[usize], t: usize| w[0] + t.min(w[1] - w[0] - 1);
+        let ends: Vec<&[usize]> = terms.offsets.windows(2).filter(|w| w[1] > w[0]).collect();
+        // Each column's largest and smallest positive weight, in log space or not.
+        let (value, log_space): (&[f64], bool) = match &terms.log_rho {
+            Some(l) => (l, true),
+            None => (&terms.rho, false),
+        };
+        let positive = |v: f64| if log_space { v.is_finite() } else { v > 0.0 };
+        let mut max = vec![f64::NEG_INFINITY; steps];
+        let mut min = vec![f64::INFINITY; steps];
+        for w in &ends {
+            for t in 0..steps {
+                let v = value[frozen(w, t)];
+                if positive(v) {
+                    max[t] = max[t].max(v);
+                    min[t] = min[t].min(v);
+                }
+            }
+        }
+        let too_wide = max.iter().zip(&min).any(|(&a, &b)| {
+            let span = if log_space { a - b } else { (a / b).ln() };
+            span > MAX_LOG_SPAN
+        });
+        if too_wide {
+            return None;
+        }
+        let scaled = |j: usize, t: usize| {
+            if !max[t].is_finite() {
+                0.0
+            } else if log_space {
+                (value[j] - max[t]).exp()
+            } else {
+                value[j] / max[t]
+            }
+        };
+        let mut p = vec![0.0; episodes * width];
+        for (i, w) in terms.offsets.windows(2).enumerate() {
+            let len = w[1] - w[0];
+            if len == 0 {
+                continue;
+            }
+            let row = &mut p[i * width..(i + 1) * width];
+            for t in 0..steps {
+                let j = frozen(w, t);
+                let weight = scaled(j, t);
+                row[t] = weight;
+                if t < len {
+                    row[steps + t] = weight * terms.x[j];
+                }
+            }
+            if let Some(base) = &terms.base {
+                row[2 * steps] = base[i];
+            }
+        }
+        Some(StepMatrix { episodes, steps, p })
+    }
+
+    /// The estimates of the resamples whose multiplicities are the rows of `counts`
+    /// (row-major, `m` columns).
+    pub fn evaluate(&self, counts: &[f64]) -> Vec<Option<f64>> {
+        let (m, width) = (self.episodes, self.width());
+        let rows = counts.len() / m;
+        let mut sums = vec![0.0; rows * width];
+        matmul(
+            MatMut::from_row_major_slice_mut(&mut sums, rows, width),
+            Accum::Replace,
+            MatRef::from_row_major_slice(counts, rows, m),
+            MatRef::from_row_major_slice(&self.p, m, width),
+            1.0,
+            Par::Seq,
+        );
+        sums.chunks_exact(width)
+            .map(|s| {
+                let (den, rest) = s.split_at(self.steps);
+                let (num, base) = rest.split_at(self.steps);
+                (den[0] > 0.0).then(|| {
+                    let total: f64 = num
+                        .iter()
+                        .zip(den)
+                        .map(|(&n, &d)| if d > 0.0 { n / d } else { 0.0 })
+                        .sum();
+                    total + base[0] / m as f64
+                })
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::bound::resample::resample;
+    use crate::bound::sample::Statistic;
+
+    /// Episodes of the given lengths with weights from `rho`, terms from `x`.
+    fn terms(lengths: &[usize], rho: &[f64], x: &[f64], wdr: bool, logs: bool) -> PerDecisionTerms {
+        let mut t = PerDecisionTerms {
+            offsets: vec![0],
+            base: wdr.then(Vec::new),
+            ..PerDecisionTerms::default()
+        };
+        let mut j = 0;
+        for (i, &len) in lengths.iter().enumerate() {
+            // Running products of the per-step ratios, as the weights are.
+            let mut w = 1.0;
+            for _ in 0..len {
+                w *= rho[j % rho.len()];
+                t.rho.push(w);
+                t.x.push(x[j % x.len()]);
+                j += 1;
+            }
+            t.offsets.push(j);
+            if let Some(b) = &mut t.base {
+                b.push(i as f64 - 1.5);
+            }
+        }
+        if logs {
+            t.log_rho = Some(t.rho.iter().map(|r| r.ln()).collect());
+        }
+        t
+    }
+
+    /// Each resample's estimate by the matrix form and step by step.
+    fn both(t: &PerDecisionTerms, resamples: u64) -> Vec<(Option<f64>, Option<f64>)> {
+        let m = t.offsets.len() - 1;
+        let direct = Statistic::PerDecision(t.clone());
+        let matrix = direct.step_matrix().unwrap();
+        let draws: Vec<Vec<u32>> = (0..resamples).map(|k| resample(3, k, m as u32)).collect();
+        let mut counts = vec![0.0; draws.len() * m];
+        for (r, d) in draws.iter().enumerate() {
+            for &j in d {
+                counts[r * m + j as usize] += 1.0;
+            }
+        }
+        let fast = matrix.evaluate(&counts);
+        draws
+            .iter()
+            .zip(fast)
+            .map(|(d, f)| (f, direct.evaluate(d)))
+            .collect()
+    }
+
+    fn close(a: Option<f64>, b: Option<f64>) -> bool {
+        match (a, b) {
+            (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+            (a, b) => a == b,
+        }
+    }
+
+    #[test]
+    fn by_hand() {
+        // Two episodes, lengths 2 and 1, PDWIS: ρ = (2, 1) then (0.5); x = (1, 3) then (4).
+        // Resample {0, 1}: D_0 = 2 + 0.5, N_0 = 2·1 + 0.5·4 = 4; D_1 = 1 + 0.5 (episode 1
+        // frozen at 0.5), N_1 = 1·3 = 3. Estimate 4/2.5 + 3/1.5 = 3.6.
+        let t = PerDecisionTerms {
+            offsets: vec![0, 2, 3],
+            rho: vec![2.0, 1.0, 0.5],
+            log_rho: None,
+            x: vec![1.0, 3.0, 4.0],
+            base: None,
+        };
+        let m = StepMatrix::new(&t).unwrap();
+        let got = m.evaluate(&[1.0, 1.0, 2.0, 0.0, 0.0, 2.0]);
+        assert!((got[0].unwrap() - 3.6).abs() < 1e-12);
+        // {0, 0}: 2·2/(2·2) + 2·3/(2·1) = 1 + 3 = 4. {1, 1}: 4 (step 1 has no weight).
+        assert!((got[1].unwrap() - 4.0).abs() < 1e-12);
+        assert!((got[2].unwrap() - 4.0).abs() < 1e-12);
+        assert_eq!(got.len(), 3);
+    }
+
+    #[test]
+    fn all_zero_weights_are_undefined() {
+        let t = terms(&[2, 3], &[0.0], &[1.0], false, false);
+        let both = both(&t, 4);
+        assert!(both.iter().all(|&(f, d)| f.is_none() && d.is_none()));
+    }
+
+    proptest! {
+        /// The matrix form equals the resample-by-resample estimate, for PDWIS and WDR, with
+        /// weights in range or in log space.
+        #[test]
+        fn matrix_form_equals_direct_resampling(
+            lengths in proptest::collection::vec(1usize..7, 1..20),
+            rho in proptest::collection::vec(prop_oneof![Just(0.0), 0.1f64..3.0], 1..9),
+            x in proptest::collection::vec(-5.0f64..5.0, 1..9),
+            wdr in any::<bool>(),
+            logs in any::<bool>(),
+        ) {
+            let t = terms(&lengths, &rho, &x, wdr, logs);
+            for (fast, direct) in both(&t, 20) {
+                prop_assert!(close(fast, direct), "{fast:?} vs {direct:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn extreme_weights_in_log_space() {
+        // Weights of 10^±130 around 10^400 (beyond f64) agree in log space.
+        let mut t = terms(&[3, 2, 4], &[1.0], &[1.0, -2.0], true, true);
+        let set = |t: &mut PerDecisionTerms, spread: f64| {
+            for (j, l) in t.log_rho.as_mut().unwrap().iter_mut().enumerate() {
+                *l = 921.0 + if j % 2 == 0 { spread } else { -spread } + j as f64;
+            }
+        };
+        set(&mut t, 300.0);
+        for (fast, direct) in both(&t, 10) {
+            assert!(close(fast, direct), "{fast:?} vs {direct:?}");
+        }
+        // Spread over 10^±400 within a column, the smallest weights would vanish: no matrix
+        // form (the engine then resamples step by step).
+        set(&mut t, 921.0);
+        assert!(StepMatrix::new(&t).is_none());
+        assert!(Statistic::PerDecision(t).step_matrix().is_none());
+    }
+}
