@@ -1,6 +1,10 @@
 //! Models of the environment and their value functions.
 
 pub mod counts;
+pub mod regression;
+pub mod rollout;
 pub mod tabular;
 
+pub use regression::{Basis, RegressionModel, RegressionSums, RewardKind};
+pub use rollout::Simulator;
 pub use tabular::{LastStep, ModelValues, TabularCounts};

@@ -236,7 +236,7 @@ pub(crate) fn set_point(values: &ValuesRef<'_>, i: usize, out: &mut Point) {
 
 /// The lower Cholesky factor of the symmetric `n`×`n` matrix `a`, with the smallest ridge
 /// that makes it positive definite.
-fn cholesky_with_ridge(a: &[f64], n: usize) -> Vec<f64> {
+pub(crate) fn cholesky_with_ridge(a: &[f64], n: usize) -> Vec<f64> {
     let trace: f64 = (0..n)
         .map(|i| a[i * n + i])
         .sum::<f64>()
@@ -275,7 +275,7 @@ fn cholesky(a: &[f64], n: usize, ridge: f64) -> Option<Vec<f64>> {
 }
 
 /// x with L Lᵀ x = b.
-fn cholesky_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
     let mut y = b.to_vec();
     for i in 0..n {
         let dot: f64 = (0..i).map(|k| l[i * n + k] * y[k]).sum();
