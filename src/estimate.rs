@@ -12,7 +12,13 @@ use crate::io::scan::DEFAULT_BATCH_SIZE;
 use crate::io::{
     Column, Episodes, LogSchema, LogSet, Needs, ScanOptions, ScanStats, ValueKind, Visitor, scan,
 };
-use crate::models::{LastStep, ModelValues, TabularCounts};
+use std::sync::Arc;
+
+use crate::models::options::{fit_regression, vector_pairs};
+use crate::models::{
+    LastStep, ModelOptions, ModelValues, RegressionModel, Simulator, TabularCounts,
+};
+use crate::policies::Policy;
 use crate::policy::{PolicySpec, TabularPolicy};
 use crate::ris::fit::{BehaviorSummary, FitOptions, FittedBehavior, fit};
 use crate::ris::mlp::MlpTraining;
@@ -68,6 +74,8 @@ pub struct EstimateOptions {
     pub behavior: Behavior,
     /// Gradient descent for an MLP π_D (`Behavior::Ris` with `BehaviorClass::Mlp`).
     pub training: MlpTraining,
+    /// The model of DR, WDR and MB: tabular, or a regression model on continuous logs.
+    pub model: ModelOptions,
 }
 
 impl Default for EstimateOptions {
@@ -80,6 +88,7 @@ impl Default for EstimateOptions {
             horizon: None,
             batch_size: DEFAULT_BATCH_SIZE,
             training: MlpTraining::default(),
+            model: ModelOptions::default(),
         }
     }
 }
@@ -92,7 +101,7 @@ impl EstimateOptions {
     pub fn needs(&self) -> Needs {
         let weighted = self.estimators.iter().any(|k| k.needs_weights());
         let logged = self.behavior == Behavior::Logged;
-        let tabular = self.eval_policy.is_some()
+        let tabular = (self.eval_policy.is_some() || self.model.eval_policy.is_some())
             && self
                 .estimators
                 .iter()
@@ -147,6 +156,9 @@ pub struct Diagnostics {
     pub max_weight_share: Option<f64>,
     /// Episodes whose full-trajectory weight is 0.
     pub zero_weight_episodes: Option<u64>,
+    /// The regression model of DR, WDR and MB on a continuous log.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Distinct (s, a) pairs in the model.
     pub model_pairs: Option<usize>,
     /// Share of those pairs seen fewer than 2 times.
@@ -232,6 +244,7 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
         max_weight: spread.map(|s| s.max_weight()),
         max_weight_share: spread.and_then(|s| s.max_share()),
         zero_weight_episodes: spread.map(|s| s.zeros()),
+        model: prepared.regression.as_ref().map(|r| r.model.describe()),
         model_pairs: model.map(|(_, (seen, _))| *seen),
         rare_pair_share: model.map(|(_, (seen, rare))| {
             if *seen == 0 {
@@ -330,7 +343,15 @@ struct Prepared<'a> {
     behavior_model: Option<FittedBehavior>,
     given_policy: Option<PolicyBehavior>,
     model: Option<(ModelValues, (usize, usize))>,
+    regression: Option<PreparedRegression>,
     earlier_stats: Vec<ScanStats>,
+}
+
+/// A regression model fitted in pass 1, with π_e and L.
+struct PreparedRegression {
+    model: RegressionModel,
+    policy: Arc<dyn Policy>,
+    horizon: usize,
 }
 
 impl<'a> Prepared<'a> {
@@ -353,7 +374,11 @@ impl<'a> Prepared<'a> {
             LogSchema::resolve(&file.arrow_schema, &log.map, required, &file.path)?;
         }
         let mut unavailable = BTreeMap::new();
-        let model_reason = model_unavailable(log, options.eval_policy.as_ref());
+        let basis = options.model.basis(log);
+        let model_reason = match basis {
+            Some(_) => regression_unavailable(log, &options.model),
+            None => model_unavailable(log, options.eval_policy.as_ref()),
+        };
         let mut run: Vec<EstimatorKind> = Vec::new();
         for &k in kinds {
             match (&model_reason, k.needs_model()) {
@@ -403,7 +428,16 @@ impl<'a> Prepared<'a> {
 
         // Pass 1: the tabular model.
         let mut model: Option<(ModelValues, (usize, usize))> = None;
-        if use_model {
+        let mut regression = None;
+        if let (true, Some(basis)) = (use_model, basis) {
+            let (fitted, stats) = fit_regression(log, basis, options.batch_size, horizon_hint)?;
+            regression = Some(PreparedRegression {
+                model: fitted,
+                policy: options.model.policy()?,
+                horizon: horizon_hint.unwrap_or(stats.longest),
+            });
+            earlier_stats.push(stats);
+        } else if use_model {
             let policy = options
                 .eval_policy
                 .as_ref()
@@ -441,6 +475,7 @@ impl<'a> Prepared<'a> {
             behavior_model,
             given_policy,
             model,
+            regression,
             earlier_stats,
         })
     }
@@ -459,7 +494,7 @@ impl<'a> Prepared<'a> {
             (None, None) => BehaviorSource::Column,
         };
         let modelled = matches!(behavior, BehaviorSource::Model(_));
-        let use_model = self.model.is_some();
+        let use_model = self.model.is_some() || self.regression.is_some();
         let uses_policy = matches!(self.source, Some(EvalSource::Policy(_))) && weighted;
         let needs = Needs {
             state: uses_policy || use_model || modelled,
@@ -479,6 +514,15 @@ impl<'a> Prepared<'a> {
             source: if weighted { self.source } else { None },
             behavior,
             values: self.model.as_ref().map(|(m, _)| m),
+            simulator: self
+                .regression
+                .as_ref()
+                .map(|r| Simulator::new(&r.model, r.policy.as_ref(), self.gamma, r.horizon)),
+            model_options: &options.model,
+            deltas: self
+                .run
+                .iter()
+                .any(|k| matches!(k, EstimatorKind::Dr | EstimatorKind::Wdr)),
             gamma: self.gamma,
         };
         let (state, stats) = scan(log, &scan_options, &pass)?;
@@ -505,6 +549,25 @@ fn model_unavailable(log: &LogSet, policy: Option<&TabularPolicy>) -> Option<Str
         || schema.action_kind != Some(ValueKind::Discrete)
     {
         return Some("needs discrete (integer) states and actions for the tabular model".into());
+    }
+    None
+}
+
+/// Why DR/WDR/MB cannot run on `log` with a regression model, or `None` when they can.
+fn regression_unavailable(log: &LogSet, options: &ModelOptions) -> Option<String> {
+    if options.eval_policy.is_none() {
+        return Some(
+            "needs --eval-policy: π_e acts in the regression model (any policy kind)".into(),
+        );
+    }
+    if !log.all_have(Column::State) || !log.all_have(Column::Action) {
+        return Some("needs state and action columns".into());
+    }
+    let schema = log.schema();
+    if !matches!(schema.state_kind, Some(ValueKind::Vector { .. }))
+        || !matches!(schema.action_kind, Some(ValueKind::Vector { .. }))
+    {
+        return Some("needs real (vector) states and actions for a regression model".into());
     }
     None
 }
@@ -552,6 +615,10 @@ struct EstimatePass<'a, V> {
     source: Option<EvalSource<'a>>,
     behavior: BehaviorSource<'a>,
     values: Option<&'a ModelValues>,
+    simulator: Option<Simulator<'a>>,
+    model_options: &'a ModelOptions,
+    /// Whether DR or WDR run (else the regression model's δ are not needed).
+    deltas: bool,
     gamma: f64,
 }
 
@@ -572,14 +639,26 @@ impl<V: BatchVisitor> Visitor for EstimatePass<'_, V> {
             )?),
             None => None,
         };
-        let model = match self.values {
-            Some(values) => {
+        let model = match (self.values, &self.simulator) {
+            (Some(values), _) => {
                 let (states, actions) = discrete_pairs(episodes, self.log)?;
                 Some(ModelTerms::compute(
                     episodes, states, actions, values, self.gamma,
                 ))
             }
-            None => None,
+            (None, Some(sim)) => {
+                let (_, states, _, actions) = vector_pairs(episodes)?;
+                let o = self.model_options;
+                Some(sim.terms(
+                    episodes,
+                    states,
+                    actions,
+                    o.value_samples,
+                    o.seed,
+                    self.deltas,
+                ))
+            }
+            (None, None) => None,
         };
         let batch = Batch {
             episodes,

@@ -33,6 +33,7 @@ pub mod concentration;
 pub mod dist;
 pub mod method;
 pub mod percentile;
+pub mod regression;
 pub mod resample;
 pub mod sample;
 
@@ -199,12 +200,33 @@ pub fn bound(log: &LogSet, options: &BoundOptions) -> Result<BoundReport> {
         }),
         _ => None,
     };
+    let regression = match (
+        estimate.model.basis(log),
+        kinds.contains(&EstimatorKind::Mb),
+    ) {
+        (Some(basis), true) => match &estimate.model.eval_policy {
+            Some(spec) => Some(regression::RegressionSetup {
+                basis,
+                spec: spec.clone(),
+                policy: estimate.model.policy()?,
+                horizon: estimate.horizon.or(log.metadata.horizon),
+                rollouts: estimate.model.rollouts,
+                seed: estimate.model.seed,
+                domain: log.metadata.domain.clone(),
+            }),
+            // scan_weighted reports why MB cannot run.
+            None => None,
+        },
+        _ => None,
+    };
+    let model = if regression.is_some() { None } else { model };
     let scan = scan_weighted(
         log,
         &estimate,
         &Collect {
             kinds: &kinds,
             model,
+            regression,
         },
     )?;
     let sample = scan.state.finish();

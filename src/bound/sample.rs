@@ -23,6 +23,8 @@ use crate::estimators::{
 use crate::models::{LastStep, TabularCounts};
 use crate::policy::TabularPolicy;
 
+use super::regression::{RegressionEpisodes, RegressionSetup};
+
 /// The per-episode statistics of one estimator.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Statistic {
@@ -40,6 +42,8 @@ pub enum Statistic {
     PerDecision(PerDecisionTerms),
     /// MB: the episodes themselves, for a model per resample (Algorithm 7).
     Model(ModelEpisodes),
+    /// MB with a regression model: per-episode sums, for a model per resample (Algorithm 7).
+    Regression(RegressionEpisodes),
 }
 
 /// What MB-BOOTSTRAP needs beside the episodes: π_e as a table, L if known, and whether the
@@ -116,8 +120,15 @@ pub struct PerDecisionTerms {
 }
 
 impl Statistic {
-    fn empty(kind: EstimatorKind, model: Option<&ModelSetup>) -> Self {
+    fn empty(
+        kind: EstimatorKind,
+        model: Option<&ModelSetup>,
+        regression: Option<&RegressionSetup>,
+    ) -> Self {
         match kind {
+            EstimatorKind::Mb if regression.is_some() => Statistic::Regression(
+                RegressionEpisodes::new(regression.cloned().expect("checked")),
+            ),
             EstimatorKind::Mb => Statistic::Model(ModelEpisodes::new(
                 model
                     .cloned()
@@ -143,6 +154,7 @@ impl Statistic {
             Statistic::Ratio { g, .. } => g.len(),
             Statistic::PerDecision(p) => p.offsets.len() - 1,
             Statistic::Model(e) => e.offsets.len() - 1,
+            Statistic::Regression(e) => e.len(),
         }
     }
 
@@ -202,6 +214,7 @@ impl Statistic {
                     e.offsets.push(e.states.len());
                 }
             }
+            Statistic::Regression(e) => e.add(batch),
             Statistic::PerDecision(p) => {
                 let w = batch.weights();
                 let start = p.rho.len();
@@ -270,6 +283,7 @@ impl Statistic {
                 a.longest = a.longest.max(b.longest);
                 a.gamma = b.gamma;
             }
+            (Statistic::Regression(a), Statistic::Regression(b)) => a.append(b),
             // Both sides come from the same `Statistic::empty`.
             _ => unreachable!("statistics of different estimators"),
         }
@@ -320,6 +334,7 @@ impl Statistic {
                 }
                 e.value(times.into_iter().enumerate())
             }
+            Statistic::Regression(e) => e.evaluate(draws),
             Statistic::PerDecision(p) => {
                 let mut acc = PerDecisionWeighted::default();
                 for &j in draws {
@@ -369,6 +384,7 @@ impl Statistic {
             Statistic::Model(e) => (0..e.offsets.len() - 1)
                 .map(|i| e.value((0..e.offsets.len() - 1).map(|j| (j, u64::from(j != i)))))
                 .collect(),
+            Statistic::Regression(e) => e.leave_one_out(),
         }
     }
 
@@ -505,6 +521,8 @@ pub(crate) struct Collect<'a> {
     pub kinds: &'a [EstimatorKind],
     /// π_e and the horizon, for MB-BOOTSTRAP.
     pub model: Option<ModelSetup>,
+    /// The same for MB-BOOTSTRAP with a regression model (continuous logs).
+    pub regression: Option<RegressionSetup>,
 }
 
 impl BatchVisitor for Collect<'_> {
@@ -516,7 +534,7 @@ impl BatchVisitor for Collect<'_> {
             stats: self
                 .kinds
                 .iter()
-                .map(|&k| Statistic::empty(k, self.model.as_ref()))
+                .map(|&k| Statistic::empty(k, self.model.as_ref(), self.regression.as_ref()))
                 .collect(),
         }
     }

@@ -8,14 +8,14 @@ use clap::Args;
 use ripe::bound::{BoundOptions, BoundReport, BoundResult, Method, Range, bound};
 use ripe::estimate::EstimateOptions;
 
-use super::{BehaviorArgs, Format, LogArgs, load_policy, num};
+use super::{BehaviorArgs, EvalPolicy, Format, LogArgs, ModelArgs, num};
 
 /// Arguments of `ripe bound`.
 #[derive(Debug, Args)]
 #[command(
     after_help = "Methods: bootstrap:EST (the percentile bootstrap, Algorithm 6 of Hanna \
-(2019); EST one of is, wis, pdis, pdwis, dr, wdr, mb; dr, wdr and mb need --eval-policy and discrete \
-states and actions; bootstrap:wdr is WDR-BOOTSTRAP, Algorithm 8, also wdr-bootstrap; bootstrap:mb is \
+(2019); EST one of is, wis, pdis, pdwis, dr, wdr, mb; dr, wdr and mb need --eval-policy, and use the tabular \
+model on discrete states and actions, a regression model (--model lr or pr) on real ones; bootstrap:wdr is WDR-BOOTSTRAP, Algorithm 8, also wdr-bootstrap; bootstrap:mb is \
 MB-BOOTSTRAP, Algorithm 7, a model rebuilt on every resample, also mb-bootstrap), bca:EST (bias-corrected and accelerated), student-t:EST, hoeffding:EST and \
 bernstein:EST (EST one of is, pdis, dr: bounds on the mean of the per-episode terms; hoeffding and \
 bernstein need --range). All bootstrap methods of one call share the same resamples."
@@ -64,6 +64,9 @@ pub struct BoundArgs {
     #[command(flatten)]
     pub behavior: BehaviorArgs,
 
+    #[command(flatten)]
+    pub model: ModelArgs,
+
     /// Output format (table or json).
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -96,16 +99,19 @@ pub fn run(args: BoundArgs) -> anyhow::Result<()> {
     options.seed = args.behavior.training.seed;
     options.two_sided = args.two_sided;
     options.range = args.range.as_deref().map(parse_range).transpose()?;
+    let mut eval = EvalPolicy::load(args.eval_policy.as_ref())?;
     options.estimate = EstimateOptions {
         estimators: options.estimate.estimators.clone(),
-        eval_policy: load_policy(args.eval_policy.as_ref())?,
+        eval_policy: eval.table.clone(),
         gamma: args.gamma,
         horizon: args.horizon,
         batch_size: args.log.batch_size,
         behavior: args.behavior.behavior()?,
         training: args.behavior.training.training(),
+        model: args.model.options(&eval, args.behavior.training.seed)?,
     };
     let log = args.log.open(options.estimate_options().needs())?;
+    eval.check(options.estimate.model.basis(&log).is_some())?;
     let report = bound(&log, &options)?;
     let text = match args.format {
         Format::Json if report.bounds.len() == 1 => {

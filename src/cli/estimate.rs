@@ -7,14 +7,15 @@ use clap::Args;
 use ripe::estimate::{EstimateOptions, EstimateReport, estimate};
 use ripe::estimators::EstimatorKind;
 
-use super::{BehaviorArgs, Format, LogArgs, load_policy, num};
+use super::{BehaviorArgs, EvalPolicy, Format, LogArgs, ModelArgs, num};
 
 /// Arguments of `ripe estimate`.
 #[derive(Debug, Args)]
 #[command(
     after_help = "Estimators: is (ordinary, trajectory-wise importance sampling), wis, pdis, pdwis, dr, wdr, \
-mb (model-based), on_policy_mc. DR, WDR and MB need --eval-policy and discrete states and actions; \
-the others need --eval-policy or an eval_prob column. Conventions: Section 2.2.3 of Hanna (2019); \
+mb (model-based), on_policy_mc. DR, WDR and MB need --eval-policy: with discrete states and actions they use the tabular model, with \
+real (vector) ones a regression model (--model lr or pr; then --eval-policy may be any policy kind and the \
+values come from model episodes); the others need --eval-policy or an eval_prob column. Conventions: Section 2.2.3 of Hanna (2019); \
 see schemas/trajectory.md."
 )]
 pub struct EstimateArgs {
@@ -40,6 +41,9 @@ pub struct EstimateArgs {
     #[command(flatten)]
     pub behavior: BehaviorArgs,
 
+    #[command(flatten)]
+    pub model: ModelArgs,
+
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -48,17 +52,19 @@ pub struct EstimateArgs {
 /// Runs `ripe estimate`.
 pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
     let estimators = EstimatorKind::parse_list(&args.estimators)?;
-    let eval_policy = load_policy(args.eval_policy.as_ref())?;
+    let mut eval = EvalPolicy::load(args.eval_policy.as_ref())?;
     let options = EstimateOptions {
         estimators,
-        eval_policy,
+        eval_policy: eval.table.clone(),
         gamma: args.gamma,
         horizon: args.horizon,
         batch_size: args.log.batch_size,
         behavior: args.behavior.behavior()?,
         training: args.behavior.training.training(),
+        model: args.model.options(&eval, args.behavior.training.seed)?,
     };
     let log = args.log.open(options.needs())?;
+    eval.check(options.model.basis(&log).is_some())?;
     let report = estimate(&log, &options)?;
     let text = match args.format {
         Format::Json => serde_json::to_string_pretty(&report)? + "\n",
@@ -120,6 +126,9 @@ fn table(report: &EstimateReport) -> String {
     }
     if let Some(z) = d.zero_weight_episodes.filter(|&z| z > 0) {
         out += &format!("zero-weight episodes    {z}\n");
+    }
+    if let Some(m) = &d.model {
+        out += &format!("model                   {m}\n");
     }
     if let (Some(pairs), Some(rare)) = (d.model_pairs, d.rare_pair_share) {
         out += &format!(

@@ -17,6 +17,7 @@ use anyhow::Context;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use ripe::estimate::Behavior;
 use ripe::io::{ColumnMap, LogSet, Needs};
+use ripe::models::{ModelClass, ModelOptions};
 use ripe::policy::{PolicySpec, TabularPolicy};
 use ripe::ris::mlp::MlpTraining;
 use ripe::ris::{BehaviorClass, Weighting};
@@ -184,6 +185,80 @@ pub fn load_policy(path: Option<&PathBuf>) -> anyhow::Result<Option<TabularPolic
             .with_context(|| format!("reading --eval-policy {}", p.display()))
     })
     .transpose()
+}
+
+/// The model of DR, WDR and MB: every command that runs them takes these.
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// The model of DR, WDR and MB: auto (tabular for integer states and actions, lr for
+    /// vectors), tabular, lr (linear-Gaussian regression on [1, s, a]) or pr (regression on
+    /// 1, x², x³ of each state feature x, and the actions).
+    #[arg(long, default_value = "auto", value_name = "MODEL")]
+    pub model: String,
+
+    /// Model episodes per q̂(s, a, t) and v̂(s, t) of a regression model (DR, WDR, MB).
+    #[arg(long, default_value_t = ModelOptions::default().value_samples, value_name = "K")]
+    pub value_samples: usize,
+
+    /// Model episodes per v̂(π_e, M̂) of MB-BOOTSTRAP with a regression model.
+    #[arg(long, default_value_t = ModelOptions::default().rollouts, value_name = "R")]
+    pub rollouts: usize,
+}
+
+impl ModelArgs {
+    /// The options, with π_e's policy file and the seed of the model episodes.
+    pub fn options(&self, eval: &EvalPolicy, seed: u64) -> anyhow::Result<ModelOptions> {
+        Ok(ModelOptions {
+            class: self.model.parse::<ModelClass>()?,
+            eval_policy: eval.spec.clone(),
+            value_samples: self.value_samples,
+            rollouts: self.rollouts,
+            seed,
+        })
+    }
+}
+
+/// `--eval-policy FILE`: a table for the weights and the tabular model, and the policy file
+/// itself for a regression model, which takes any kind.
+#[derive(Debug, Default)]
+pub struct EvalPolicy {
+    /// The table, when the file is tabular.
+    pub table: Option<TabularPolicy>,
+    /// The file.
+    pub spec: Option<PolicySpec>,
+    table_error: Option<anyhow::Error>,
+}
+
+impl EvalPolicy {
+    /// Reads `path` (none: no policy).
+    pub fn load(path: Option<&PathBuf>) -> anyhow::Result<Self> {
+        let Some(p) = path else {
+            return Ok(EvalPolicy::default());
+        };
+        let context = || format!("reading --eval-policy {}", p.display());
+        let spec = PolicySpec::read(p).with_context(context)?;
+        let (table, table_error) = match spec.to_table() {
+            Ok(t) => (Some(t), None),
+            Err(m) => {
+                let e = ripe::Error::data(ripe::Location::file(p), format!("invalid policy: {m}"));
+                (None, Some(anyhow::Error::from(e).context(context())))
+            }
+        };
+        Ok(EvalPolicy {
+            table,
+            spec: Some(spec),
+            table_error,
+        })
+    }
+
+    /// The error of a policy file that is not a table, unless a regression model on a
+    /// continuous log is what uses it (`regression`).
+    pub fn check(&mut self, regression: bool) -> anyhow::Result<()> {
+        match self.table_error.take() {
+            Some(e) if !regression => Err(e),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Runs the parsed command.

@@ -18,6 +18,12 @@
 //!   and x³ but not x (footnotes 29 and 36; the 1s of the features coincide, so one intercept),
 //!   and the actions linearly: a model class that excludes the true dynamics.
 //!
+//! A fitted model clips each sampled next state to the box of states in its data (per
+//! coordinate, the smallest and largest logged value): a model outside its true class (`pr`'s
+//! cubics) otherwise extrapolates to states that grow without bound over a few dozen steps;
+//! for `lr` on its own data the box is rarely reached. A bootstrap resample uses the box of
+//! the whole log.
+//!
 //! Rewards and episode ends ([`Reward`]): when the log names a domain whose reward r(s, a, s')
 //! and terminal rule are known functions of the transition (Cliff World: −(‖p − g‖₁ + ‖a‖₁),
 //! minus the cliff penalty, ending the episode, when the segment p → p' touches a cliff), the
@@ -135,6 +141,10 @@ impl Shape {
 pub struct RegressionSums {
     shape: Shape,
     data: Vec<f64>,
+    /// The smallest and largest logged value of each state coordinate (not summed: merged by
+    /// min and max, and set for a bootstrap resample by [`RegressionSums::set_box`]).
+    lo: Vec<f64>,
+    hi: Vec<f64>,
 }
 
 impl RegressionSums {
@@ -143,6 +153,8 @@ impl RegressionSums {
         RegressionSums {
             shape,
             data: vec![0.0; shape.sums_len()],
+            lo: vec![f64::INFINITY; shape.ds],
+            hi: vec![f64::NEG_INFINITY; shape.ds],
         }
     }
 
@@ -164,6 +176,12 @@ impl RegressionSums {
         let f = self.shape.features();
         let n = rewards.len();
         let mut phi = vec![0.0; f];
+        for s in states.chunks_exact(ds.max(1)) {
+            for ((lo, hi), &x) in self.lo.iter_mut().zip(&mut self.hi).zip(s) {
+                *lo = lo.min(x);
+                *hi = hi.max(x);
+            }
+        }
         let (trans, rew) = self.data.split_at_mut(f * f + f * ds + ds + 1);
         let (xx, rest) = trans.split_at_mut(f * f);
         let (xy, rest) = rest.split_at_mut(f * ds);
@@ -214,6 +232,22 @@ impl RegressionSums {
     /// Folds in `other`.
     pub fn merge(&mut self, other: &RegressionSums) {
         self.add_scaled(&other.data, 1.0);
+        self.set_box(&other.lo, &other.hi);
+    }
+
+    /// Widens the box of logged states to include [`lo`, `hi`].
+    pub fn set_box(&mut self, lo: &[f64], hi: &[f64]) {
+        for (a, &b) in self.lo.iter_mut().zip(lo) {
+            *a = a.min(b);
+        }
+        for (a, &b) in self.hi.iter_mut().zip(hi) {
+            *a = a.max(b);
+        }
+    }
+
+    /// The box of logged states: (lo, hi) per coordinate.
+    pub fn state_box(&self) -> (&[f64], &[f64]) {
+        (&self.lo, &self.hi)
     }
 
     /// Transitions counted (Σ c).
@@ -249,11 +283,18 @@ impl RegressionSums {
             }
             RewardKind::CliffWorld => Reward::CliffWorld,
         };
+        let bounds = self
+            .lo
+            .iter()
+            .zip(&self.hi)
+            .all(|(l, h)| l <= h)
+            .then(|| (self.lo.clone(), self.hi.clone()));
         Ok(RegressionModel {
             shape: self.shape,
             weights,
             std,
             reward,
+            bounds,
         })
     }
 }
@@ -330,6 +371,8 @@ pub struct RegressionModel {
     weights: Vec<f64>,
     std: Vec<f64>,
     reward: Reward,
+    /// The box of logged states that model states are clipped to, if any.
+    bounds: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl RegressionModel {
@@ -358,6 +401,7 @@ impl RegressionModel {
             weights,
             std,
             reward,
+            bounds: None,
         })
     }
 
@@ -381,6 +425,26 @@ impl RegressionModel {
         &self.reward
     }
 
+    /// Where the rewards come from.
+    pub fn reward_kind(&self) -> RewardKind {
+        match self.reward {
+            Reward::Fitted(_) => RewardKind::Fitted,
+            Reward::CliffWorld => RewardKind::CliffWorld,
+        }
+    }
+
+    /// How a report names the model: basis, features, σ̂ and reward.
+    pub fn describe(&self) -> String {
+        let std: Vec<String> = self.std.iter().map(|s| format!("{s:.4}")).collect();
+        format!(
+            "{} regression, {} features, sigma = [{}], {}",
+            self.shape.basis,
+            self.shape.features(),
+            std.join(", "),
+            self.reward_kind().describe()
+        )
+    }
+
     /// E[S' | s, a] = Ŵᵀ φ into `out`, with φ(s, a) written into `phi`.
     #[inline]
     pub fn mean(&self, s: &[f64], a: &[f64], phi: &mut [f64], out: &mut [f64]) {
@@ -390,6 +454,16 @@ impl RegressionModel {
         for (row, &p) in self.weights.chunks_exact(ds).zip(phi.iter()) {
             for (o, &w) in out.iter_mut().zip(row) {
                 *o += p * w;
+            }
+        }
+    }
+
+    /// Clips a sampled next state to the box of logged states (no box: unchanged).
+    #[inline]
+    pub fn clip(&self, next: &mut [f64]) {
+        if let Some((lo, hi)) = &self.bounds {
+            for ((x, &l), &h) in next.iter_mut().zip(lo).zip(hi) {
+                *x = x.clamp(l, h);
             }
         }
     }

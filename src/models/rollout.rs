@@ -133,6 +133,7 @@ impl<'a> Simulator<'a> {
                 }
                 j += 2;
             }
+            self.model.clip(&mut w.next);
             let (r, terminal) = self.model.reward_of(&w.state, a, &w.next, &w.phi);
             g += discount * r;
             discount *= self.gamma;
@@ -215,7 +216,7 @@ impl<'a> Simulator<'a> {
 
     /// δ_t = R_t − q̂(S_t, A_t, t) + γ v̂(S_{t+1}, t+1) and v̂(S_0, 0) for `episodes`, whose
     /// states and actions are the row-major `states` (ds each) and `actions` (da each), with
-    /// `samples` model episodes per value.
+    /// `samples` model episodes per value; without `deltas` only v̂(S_0, 0) (MB alone), δ = 0.
     pub fn terms(
         &self,
         episodes: &Episodes<'_>,
@@ -223,6 +224,7 @@ impl<'a> Simulator<'a> {
         actions: &[f64],
         samples: usize,
         seed: u64,
+        deltas: bool,
     ) -> ModelTerms {
         let shape = self.model.shape();
         let (ds, da) = (shape.ds, shape.da);
@@ -234,6 +236,9 @@ impl<'a> Simulator<'a> {
             let s = |i: usize| &states[i * ds..(i + 1) * ds];
             let mut v_next = self.mean_return(s(r.start), None, 0, samples, seed, &mut w);
             v0.push(v_next);
+            if !deltas {
+                continue;
+            }
             for i in r.clone() {
                 let t = i - r.start;
                 let q = self.mean_return(
