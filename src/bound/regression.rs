@@ -194,7 +194,7 @@ impl RegressionEpisodes {
     }
 }
 
-/// Widens the box [`lo`, `hi`] (empty: none yet) to include `other`.
+/// Widens the box `lo`..`hi` (empty: none yet) to include `other`.
 fn widen(lo: &mut Vec<f64>, hi: &mut Vec<f64>, other: (&[f64], &[f64])) {
     if lo.is_empty() {
         lo.extend_from_slice(other.0);

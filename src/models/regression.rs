@@ -235,7 +235,7 @@ impl RegressionSums {
         self.set_box(&other.lo, &other.hi);
     }
 
-    /// Widens the box of logged states to include [`lo`, `hi`].
+    /// Widens the box of logged states to include `lo`..`hi`.
     pub fn set_box(&mut self, lo: &[f64], hi: &[f64]) {
         for (a, &b) in self.lo.iter_mut().zip(lo) {
             *a = a.min(b);
