@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
     let pdis = Statistic::Mean((0..m).map(|_| uniform(&mut rng)).collect());
     group.throughput(Throughput::Elements(m as u64 * b as u64));
     group.bench_function("bootstrap:pdis b=10000 m=100000", |bench| {
-        bench.iter(|| black_box(replicates(&[&pdis], m, 7, b)))
+        bench.iter(|| black_box(replicates(&[&pdis], m, 7, b, None).unwrap()))
     });
 
     let full = std::env::var_os("RIPE_BENCH_FULL").is_some();
@@ -68,7 +68,7 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements(m as u64 * b as u64 * 100));
         group.bench_function(
             format!("bootstrap:wdr b={b} m={m} L=100 (steps)"),
-            |bench| bench.iter(|| black_box(replicates(&[&wdr], m, 7, b))),
+            |bench| bench.iter(|| black_box(replicates(&[&wdr], m, 7, b, None).unwrap())),
         );
     }
     group.finish();

@@ -96,6 +96,9 @@ pub enum Error {
     /// A broken invariant inside ripe.
     #[error("internal error (this is a bug in ripe, please report it): {0}")]
     Internal(String),
+    /// The user stopped the run ([`crate::progress::interrupt`], e.g. on Ctrl-C).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl Error {
@@ -105,6 +108,11 @@ impl Error {
             location,
             message: message.into(),
         }
+    }
+
+    /// True for [`Error::Interrupted`].
+    pub fn is_interrupted(&self) -> bool {
+        matches!(self, Error::Interrupted)
     }
 
     /// A usage error.

@@ -18,7 +18,8 @@
 //! - [`bound`]: high-confidence bounds on v(π_e): bootstrap, BCa and concentration (Ch. 8).
 //! - [`weights_stage`]: the `ripe weights` pipeline stage.
 //! - [`inspect`]: the `ripe inspect` summary.
-//! - [`experiments`]: Chapter 5's RIS experiments (Figs. 5.4–5.8) as CSV, SVG and a summary.
+//! - [`experiments`]: the dissertation's experiments (Chs. 5 and 8) as CSV, SVG and a summary.
+//! - [`progress`]: progress bars, and stopping long runs on Ctrl-C.
 //! - [`learn`]: REINFORCE and the cross-entropy method, which make the domains' policies.
 //! - [`domains`]: environments and policies that generate logs with known ground truth.
 //! - `polars` (feature `polars`): polars `DataFrame`s / `LazyFrame`s in and out.
@@ -46,6 +47,7 @@ pub mod learn;
 pub mod models;
 pub mod policies;
 pub mod policy;
+pub mod progress;
 pub mod ris;
 pub mod weights;
 pub mod weights_stage;

@@ -8,13 +8,21 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
+    // Ctrl-C: long loops stop at their next check and nothing half-done is written; a second
+    // Ctrl-C exits at once.
+    let _ = ctrlc::set_handler(|| {
+        if ripe::progress::interrupt() {
+            std::process::exit(130);
+        }
+    });
     match cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => exit_for(&err),
     }
 }
 
-/// Exit 0 on a closed pipe, 2 on a usage error, 1 on anything else; the message goes to stderr.
+/// Exit 0 on a closed pipe, 130 when interrupted, 2 on a usage error, 1 on anything else; the
+/// message goes to stderr.
 fn exit_for(err: &anyhow::Error) -> ExitCode {
     let ripe_error = err.chain().find_map(|e| e.downcast_ref::<ripe::Error>());
     let broken_pipe = ripe_error.is_some_and(ripe::Error::is_broken_pipe)
@@ -24,6 +32,10 @@ fn exit_for(err: &anyhow::Error) -> ExitCode {
             .any(|e| e.kind() == std::io::ErrorKind::BrokenPipe);
     if broken_pipe {
         return ExitCode::SUCCESS;
+    }
+    if ripe_error.is_some_and(ripe::Error::is_interrupted) {
+        eprintln!("ripe: interrupted");
+        return ExitCode::from(130);
     }
     eprintln!("ripe: error: {err:#}");
     if ripe_error.is_some_and(ripe::Error::is_usage) {

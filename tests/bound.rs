@@ -356,3 +356,34 @@ fn mb_bootstrap_covers_the_truth_on_the_tabular_grid_world() {
     eprintln!("mb-bootstrap: {errors} of {K} lower bounds above v(π_e)");
     assert!(errors <= 32, "{errors} errors of {K}");
 }
+
+#[test]
+fn ctrl_c_stops_the_bootstrap_cleanly() {
+    // 10⁸ resamples of the 300-episode sample would run for minutes; SIGINT after a second
+    // stops it between resamples: exit 130, "interrupted", nothing on stdout.
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_ripe"))
+        .args([
+            "bound",
+            "sample_data/gridworld-slippery.parquet",
+            "--method",
+            "bootstrap:pdis",
+            "--eval-policy",
+            "sample_data/gridworld-slippery.eval_policy.json",
+            "--resamples",
+            "100000000",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert!(out.stdout.is_empty());
+}

@@ -225,4 +225,86 @@ mod tests {
         assert!(student_t(&[1.0], 0.05, false).unwrap_err().is_usage());
         assert!(bernstein(&[1.0], Range::new(0.0, 1.0).unwrap(), 0.05, false).is_err());
     }
+
+    /// Draws one term.
+    type Sampler = Box<dyn Fn(&mut rand_chacha::ChaCha8Rng) -> f64>;
+
+    /// Trials where each bound's lower end exceeds the mean, out of `k`, for `n` draws of
+    /// `sample` (mean `mean`) per trial; and checks every two-sided interval is ordered.
+    fn errors(
+        sample: impl Fn(&mut rand_chacha::ChaCha8Rng) -> f64,
+        mean: f64,
+        n: usize,
+        k: u64,
+        delta: f64,
+    ) -> [usize; 3] {
+        use rand::SeedableRng;
+        let r = Range::new(0.0, 1.0).unwrap();
+        let mut out = [0; 3];
+        for trial in 0..k {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(trial);
+            let x: Vec<f64> = (0..n).map(|_| sample(&mut rng)).collect();
+            let bounds = [
+                hoeffding(&x, r, delta, false).unwrap(),
+                bernstein(&x, r, delta, false).unwrap(),
+                student_t(&x, delta, false).unwrap(),
+            ];
+            for (e, b) in out.iter_mut().zip(bounds) {
+                *e += usize::from(b.lower > mean);
+            }
+            for two in [
+                hoeffding(&x, r, delta, true).unwrap(),
+                bernstein(&x, r, delta, true).unwrap(),
+                student_t(&x, delta, true).unwrap(),
+            ] {
+                assert!(two.lower <= two.upper.unwrap(), "{two:?}");
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn exact_bounds_cover_at_least_one_minus_delta() {
+        // K = 2000 simulated samples from skewed distributions on [0, 1] with known means,
+        // δ = 0.1. Hoeffding and Bernstein are exact 1 − δ bounds: their lower ends may
+        // exceed the mean in at most Binomial(2000, 0.1) trials, 200 ± 13.4, so more than
+        // 200 + 3·13.4 = 240 fails (they are conservative, and should make far fewer).
+        // Student's t is only approximate; it is reported, not held to δ.
+        use rand::Rng;
+        let (k, delta) = (2000, 0.1);
+        let uniform =
+            |rng: &mut rand_chacha::ChaCha8Rng| (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let max = (k as f64 * delta + 3.0 * (k as f64 * delta * (1.0 - delta)).sqrt()) as usize;
+        let cases: [(&str, Sampler, f64); 2] = [
+            // U⁴: mean 1/5, a long right tail.
+            ("U^4", Box::new(move |r| uniform(r).powi(4)), 0.2),
+            // Bernoulli(0.05): rare ones.
+            (
+                "Bernoulli(0.05)",
+                Box::new(move |r| f64::from(u8::from(uniform(r) < 0.05))),
+                0.05,
+            ),
+        ];
+        for (name, sample, mean) in &cases {
+            for n in [20, 200] {
+                let [h, b, t] = errors(sample, *mean, n, k, delta);
+                eprintln!("{name}, n = {n}: Hoeffding {h}, Bernstein {b}, Student-t {t} of {k}");
+                assert!(h <= max && b <= max, "{name}, n = {n}: {h}, {b} > {max}");
+            }
+        }
+    }
+
+    #[test]
+    fn bernstein_is_tighter_than_hoeffding_at_low_variance() {
+        // Bernoulli(0.05), n = 2000, δ = 0.1: Hoeffding's ε = √(ln 10 / 4000) = 0.0240;
+        // Bernstein's ≈ √(2·0.0475·ln 20/2000) + 7 ln 20/(3·1999) = 0.0120 + 0.0035.
+        let x: Vec<f64> = (0..2000)
+            .map(|i| f64::from(u8::from(i % 20 == 0)))
+            .collect();
+        let r = Range::new(0.0, 1.0).unwrap();
+        let h = 0.05 - hoeffding(&x, r, 0.1, false).unwrap().lower;
+        let b = 0.05 - bernstein(&x, r, 0.1, false).unwrap().lower;
+        assert!((h - (10f64.ln() / 4000.0).sqrt()).abs() < 1e-12);
+        assert!(b < h && b > 0.0, "Bernstein {b}, Hoeffding {h}");
+    }
 }

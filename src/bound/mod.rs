@@ -50,6 +50,7 @@ use crate::estimate::{EstimateOptions, scan_weighted};
 use crate::estimators::EstimatorKind;
 use crate::io::Column;
 use crate::io::LogSet;
+use crate::progress::Progress;
 use sample::{Collect, EpisodeSample, ModelSetup, Statistic};
 
 /// What to bound and how.
@@ -69,6 +70,8 @@ pub struct BoundOptions {
     pub range: Option<Range>,
     /// π_e, π_b, γ, L as for `ripe estimate` (its `estimators` are set from `methods`).
     pub estimate: EstimateOptions,
+    /// Draw a progress bar of the resamples on stderr (when it is a terminal).
+    pub progress: bool,
 }
 
 impl BoundOptions {
@@ -86,6 +89,7 @@ impl BoundOptions {
                 estimators,
                 ..EstimateOptions::default()
             },
+            progress: false,
         }
     }
 
@@ -268,7 +272,18 @@ pub fn bounds_of(sample: &EpisodeSample, options: &BoundOptions) -> Result<Vec<B
     boot_kinds.sort();
     boot_kinds.dedup();
     let boot_stats: Vec<&Statistic> = boot_kinds.iter().map(|&k| stat(k)).collect::<Result<_>>()?;
-    let replicates = resample::replicates(&boot_stats, m, options.seed, options.resamples);
+    let bar = (options.progress && !boot_stats.is_empty())
+        .then(|| Progress::new("resamples", options.resamples));
+    let replicates = resample::replicates(
+        &boot_stats,
+        m,
+        options.seed,
+        options.resamples,
+        bar.as_ref(),
+    )?;
+    if let Some(bar) = &bar {
+        bar.finish();
+    }
     let all: Vec<u32> = (0..m).collect();
 
     let mut out = Vec::with_capacity(options.methods.len());

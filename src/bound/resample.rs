@@ -14,6 +14,8 @@ use rayon::prelude::*;
 
 use super::matrix::{self, StepMatrix};
 use super::sample::Statistic;
+use crate::error::Result;
+use crate::progress::Progress;
 
 /// The random stream of resample `k`.
 pub fn resample_rng(seed: u64, k: u64) -> Xoshiro256PlusPlus {
@@ -113,8 +115,19 @@ pub fn resample(seed: u64, k: u64, m: u32) -> Vec<u32> {
 /// s and resample k, `None` where the resample's estimate is undefined.
 ///
 /// PDWIS and WDR are evaluated [`matrix::block`] resamples at a time in the matrix form of
-/// [`super::matrix`]; the others resample by resample from the drawn indices.
-pub fn replicates(stats: &[&Statistic], m: u32, seed: u64, b: usize) -> Vec<Vec<Option<f64>>> {
+/// [`super::matrix`]; the others resample by resample from the drawn indices. `progress`
+/// advances as resamples finish.
+///
+/// # Errors
+/// [`crate::Error::Interrupted`] when the run is interrupted ([`crate::progress::check`],
+/// polled between resamples).
+pub fn replicates(
+    stats: &[&Statistic],
+    m: u32,
+    seed: u64,
+    b: usize,
+    progress: Option<&Progress>,
+) -> Result<Vec<Vec<Option<f64>>>> {
     let matrices: Vec<Option<StepMatrix>> = stats.iter().map(|s| s.step_matrix()).collect();
     let any_matrix = matrices.iter().any(Option::is_some);
     let block = if any_matrix {
@@ -127,7 +140,9 @@ pub fn replicates(stats: &[&Statistic], m: u32, seed: u64, b: usize) -> Vec<Vec<
         .map_init(
             || (Vec::with_capacity(m as usize), Vec::new()),
             |(draws, counts), blk| {
+                crate::progress::check()?;
                 let resamples = blk * block..b.min((blk + 1) * block);
+                let size = resamples.len();
                 counts.clear();
                 if any_matrix {
                     counts.resize(resamples.len() * m as usize, 0.0);
@@ -147,25 +162,29 @@ pub fn replicates(stats: &[&Statistic], m: u32, seed: u64, b: usize) -> Vec<Vec<
                         }
                     }
                 }
-                matrices
+                let done = matrices
                     .iter()
                     .zip(direct)
                     .map(|(matrix, direct)| match matrix {
                         Some(matrix) => matrix.evaluate(counts),
                         None => direct,
                     })
-                    .collect()
+                    .collect();
+                if let Some(p) = progress {
+                    p.advance(size);
+                }
+                Ok(done)
             },
         )
-        .collect();
-    (0..stats.len())
+        .collect::<Result<_>>()?;
+    Ok((0..stats.len())
         .map(|s| {
             per_block
                 .iter()
                 .flat_map(|blk| blk[s].iter().copied())
                 .collect()
         })
-        .collect()
+        .collect())
 }
 
 #[cfg(test)]

@@ -98,6 +98,7 @@ pub fn run(args: BoundArgs) -> anyhow::Result<()> {
     options.resamples = args.resamples;
     options.seed = args.behavior.training.seed;
     options.two_sided = args.two_sided;
+    options.progress = true;
     options.range = args.range.as_deref().map(parse_range).transpose()?;
     let mut eval = EvalPolicy::load(args.eval_policy.as_ref())?;
     options.estimate = EstimateOptions {

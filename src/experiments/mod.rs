@@ -12,7 +12,7 @@
 //!   estimate along the gradient steps of the fit).
 //!
 //! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop),
-//! [`progress`] (the progress bar), [`table`] (MSE, its 95% half-width,
+//! [`crate::progress`] (the progress bar), [`table`] (MSE, its 95% half-width,
 //! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
 
 pub mod bounds;
@@ -20,7 +20,6 @@ pub mod gridworld;
 pub mod lds;
 pub mod nn;
 pub mod plan;
-pub mod progress;
 pub mod singlepath;
 pub mod summary;
 pub mod svg;

@@ -23,8 +23,8 @@ use crate::ris::mlp::MlpArchitecture;
 use crate::ris::reg::RegSums;
 use crate::ris::{BehaviorClass, Window};
 
-use super::progress::Progress;
 use super::table::{Row, error_stats};
+use crate::progress::Progress;
 
 /// Where the importance weights' π_b comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
