@@ -56,7 +56,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     let written = experiments::write(&result, &args.out)
         .with_context(|| format!("writing the results to {}", args.out.display()))?;
     for path in written {
-        println!("{}", path.display());
+        super::say(path.display())?;
     }
     eprintln!(
         "{} done in {:.1} s",

@@ -133,7 +133,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         &options,
         output,
     )?;
-    println!(
+    super::say(format!(
         "wrote {} episodes ({} steps) to {}\npolicies: {} (behavior), {} (evaluation)\nv(pi_e) = {}{}; v(pi_b) = {}",
         summary.episodes,
         summary.steps,
@@ -149,8 +149,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             .behavior_value
             .map(|v| v.to_string())
             .unwrap_or_else(|| "not computed".into())
-    );
-    Ok(())
+    ))
 }
 
 fn list() -> anyhow::Result<()> {

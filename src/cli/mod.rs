@@ -261,6 +261,14 @@ impl EvalPolicy {
     }
 }
 
+/// Writes `text` and a newline to standard output; a closed pipe is an error that `main`
+/// turns into exit 0, not a panic.
+pub fn say(text: impl std::fmt::Display) -> anyhow::Result<()> {
+    use std::io::Write;
+    writeln!(std::io::stdout().lock(), "{text}")?;
+    Ok(())
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     if let Some(n) = cli.threads {

@@ -25,6 +25,10 @@ pub fn run(args: PoliciesArgs) -> anyhow::Result<()> {
         ..DomainOptions::default()
     };
     let written = write_policy_library(&args.out, &options)?;
-    println!("wrote {} files to {}", written.len(), args.out.display());
+    super::say(format!(
+        "wrote {} files to {}",
+        written.len(),
+        args.out.display()
+    ))?;
     Ok(())
 }

@@ -46,12 +46,12 @@ pub fn run(args: WeightsArgs) -> anyhow::Result<()> {
     };
     let summary = write_weights(&log, &options, &args.output, &write)?;
     if args.output.as_os_str() != "-" {
-        println!(
+        super::say(format!(
             "wrote {} rows ({} episodes) to {}",
             summary.rows,
             summary.episodes,
             args.output.display()
-        );
+        ))?;
     }
     Ok(())
 }

@@ -48,14 +48,11 @@ pub enum Activation {
 }
 
 impl Activation {
-    #[inline]
+    #[inline(always)]
     fn apply(self, x: &mut [f64]) {
         match self {
-            Activation::Tanh => {
-                // fast_tanh in two passes, so that the second runs in vector registers.
-                x.iter_mut().for_each(|v| *v = (2.0 * *v).exp());
-                x.iter_mut().for_each(|v| *v = 1.0 - 2.0 / (*v + 1.0));
-            }
+            // Branch-free, so the loop runs in vector registers.
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = fast_tanh(*v)),
             Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
         }
     }
@@ -70,11 +67,49 @@ impl Activation {
     }
 }
 
-/// tanh x as 1 − 2 / (e^{2x} + 1): one `exp` instead of libm's `tanh` (about half the time),
-/// within 4e-16 of it in absolute terms; ±1 at ±∞, NaN at NaN.
-#[inline]
+/// tanh x as 1 − 2 / (e^{2x} + 1), with e^{2x} from [`exp_near`] (2x clamped to ±40, where
+/// tanh is ±1 in f64): no call into libm and no branch, so a layer's units are computed in
+/// vector registers — about three times the speed of libm's `tanh` and `exp` on the MLP
+/// policies; within 4e-16 of libm's `tanh` in absolute terms; ±1 at ±∞, NaN at NaN.
+#[inline(always)]
 pub fn fast_tanh(x: f64) -> f64 {
-    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+    1.0 - 2.0 / (exp_near((2.0 * x).clamp(-40.0, 40.0)) + 1.0)
+}
+
+/// e^y for |y| ≤ 40 (NaN for NaN), branch-free.
+///
+/// # Formula
+/// Cody & Waite's reduction: n = round(y / ln 2) (by adding and subtracting 1.5·2⁵², whose
+/// low mantissa bits then hold n), r = y − n·ln 2 in two parts so that it is exact, |r| ≤
+/// ln 2 / 2; e^r by its Taylor series to r¹³ (truncation below 5e-18 relative), times 2ⁿ
+/// built from the exponent bits.
+#[inline(always)]
+fn exp_near(y: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let t = y * std::f64::consts::LOG2_E + SHIFT;
+    let n = t - SHIFT;
+    let r = (y - n * LN2_HI) - n * LN2_LO;
+    // 1/k! for k = 13 down to 1, by Horner's rule.
+    const INV_FACT: [f64; 13] = [
+        1.0 / 6_227_020_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+    ];
+    let p = INV_FACT.iter().fold(0.0, |acc, &c| acc * r + c) * r + 1.0;
+    let n_bits = t.to_bits().wrapping_sub(SHIFT.to_bits());
+    p * f64::from_bits(n_bits.wrapping_add(1023) << 52)
 }
 
 /// One layer as written in a policy file: `weights[i][j]` from input j to output i, `bias[i]`.
@@ -297,7 +332,36 @@ impl Mlp {
 
     /// The forward pass keeping every layer's output in `acts` (`activations_len()` long:
     /// x, h_1, …, h_{L−1}, y); returns y, the tail of `acts`.
+    ///
+    /// On x86-64 with AVX2 the same code runs in 256-bit registers: the same operations in the
+    /// same order, so the same bits (no fused multiply-add), about twice as fast.
     pub fn forward_into<'a>(&self, x: &[f64], acts: &'a mut [f64]) -> &'a [f64] {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { self.forward_avx2(x, acts) };
+        } else {
+            self.forward_layers(x, acts);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.forward_layers(x, acts);
+        let end = self.activations_len();
+        &acts[end - self.output_dim()..end]
+    }
+
+    /// [`Mlp::forward_layers`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn forward_avx2(&self, x: &[f64], acts: &mut [f64]) {
+        self.forward_layers(x, acts);
+    }
+
+    /// The layers of the forward pass, into `acts`.
+    #[inline(always)]
+    fn forward_layers(&self, x: &[f64], acts: &mut [f64]) {
         let layers = self.sizes.len() - 1;
         acts[..self.sizes[0]].copy_from_slice(x);
         let (mut in_off, mut p_off, mut panel_off) = (0, 0, 0);
@@ -324,7 +388,6 @@ impl Mlp {
             p_off += nin * nout + nout;
             panel_off += nin * grouped;
         }
-        &acts[in_off..in_off + self.output_dim()]
     }
 
     /// Backpropagates `grad_output` = ∂J/∂y through the network whose forward pass left `acts`,
@@ -381,7 +444,7 @@ impl Mlp {
 /// [`PANEL`], `panels` as [`Mlp::refresh_panels`] lays them out), with the very additions of
 /// [`dot`] (four accumulators over j mod 4, then the tail), so every output has the same bits;
 /// [`PANEL`] rows at a time, so they run in vector registers.
-#[inline]
+#[inline(always)]
 fn affine(panels: &[f64], bias: &[f64], x: &[f64], out: &mut [f64]) {
     let nin = x.len();
     let body = nin / 4 * 4;
@@ -480,6 +543,17 @@ mod tests {
         assert_eq!(fast_tanh(-1e6), -1.0);
         assert_eq!(fast_tanh(f64::INFINITY), 1.0);
         assert!(fast_tanh(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn exp_near_is_exp() {
+        let worst = (-800_000..=800_000)
+            .map(|i| f64::from(i) * 5e-5)
+            .map(|y| ((exp_near(y) - y.exp()) / y.exp()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 5e-16, "{worst:e}");
+        assert_eq!(exp_near(0.0), 1.0);
+        assert!(exp_near(f64::NAN).is_nan());
     }
 
     #[test]
