@@ -174,3 +174,69 @@ fn bounds_mountain_car_writes_bounds_and_error_rates() {
         .1;
     assert!(svg.contains("<polyline"));
 }
+
+/// The CSV row of `method` at size m in `bounds.csv`: (trials, valid, mean valid bound,
+/// error rate).
+fn bounds_row(result: &ExperimentResult, method: &str, m: u64) -> (usize, usize, f64, f64) {
+    let (_, csv) = result
+        .files
+        .iter()
+        .find(|(name, _)| name == "bounds.csv")
+        .expect("bounds.csv");
+    let line = csv
+        .lines()
+        .find(|l| l.starts_with(&format!("{method},{m},")))
+        .unwrap_or_else(|| panic!("no row {method} {m} in {csv}"));
+    let cols: Vec<&str> = line.split(',').collect();
+    (
+        cols[2].parse().unwrap(),
+        cols[3].parse().unwrap(),
+        cols[4].parse().unwrap(),
+        cols[6].parse().unwrap(),
+    )
+}
+
+#[test]
+fn bounds_cliff_world_lr_is_tight_and_valid_while_pr_biases_mb() {
+    let result = run(Experiment::BoundsCliffWorld, 3, &[50], 20_000);
+    let (_, csv) = result
+        .files
+        .iter()
+        .find(|(name, _)| name == "bounds.csv")
+        .expect("bounds.csv");
+    // 4 IS bootstraps, MB and WDR with lr and pr, 4 RIS(0) IS bootstraps; one size.
+    assert_eq!(csv.lines().count(), 1 + 12, "{csv}");
+    let truth = csv
+        .lines()
+        .nth(1)
+        .and_then(|l| l.rsplit(',').next())
+        .and_then(|t| t.parse::<f64>().ok())
+        .expect("the truth column");
+    // v(π_e) of π_e = N(π_d, 0.5²I) is about −265 (src/domains/cliff_world.rs).
+    assert!((truth + 265.0).abs() < 5.0, "{truth}");
+    // lr is the true model class: MB-BOOTSTRAP^LR and WDR-BOOTSTRAP^LR are valid here, and
+    // MB-BOOTSTRAP^LR within 30 of v(π_e) (Fig. 8.2b: "converges to a tight lower bound");
+    // WDR's importance weights make its bound looser and noisier at m = 50.
+    for method in ["mb-bootstrap (LR)", "wdr-bootstrap (LR)"] {
+        let (trials, valid, _, rate) = bounds_row(&result, method, 50);
+        assert_eq!((trials, valid, rate), (3, 3, 0.0), "{method}");
+    }
+    let (_, _, mb_lr, _) = bounds_row(&result, "mb-bootstrap (LR)", 50);
+    assert!(mb_lr > truth - 30.0 && mb_lr <= truth, "MB^LR {mb_lr}");
+    // pr excludes the dynamics: MB-BOOTSTRAP^PR's bound is hundreds below v(π_e), the
+    // negative asymptotic bias of Section 8.4.2.2.
+    let (_, valid, mean, _) = bounds_row(&result, "mb-bootstrap (PR)", 50);
+    assert_eq!(valid, 3);
+    assert!(mean < truth - 200.0 && mean < mb_lr - 200.0, "MB^PR {mean}");
+    let svg = &result
+        .files
+        .iter()
+        .find(|(n, _)| n == "fig8_2b.svg")
+        .expect("fig")
+        .1;
+    assert!(svg.contains("<polyline") && svg.contains("mb-bootstrap (PR)"));
+    assert!(
+        !svg.contains(">bootstrap:is<"),
+        "IS is left out of Fig. 8.2b"
+    );
+}

@@ -1,5 +1,5 @@
 //! `ripe experiment NAME --out DIR [--trials K] [--seed S]`: reruns one of Chapter 5's
-//! experiments (Figs. 5.4–5.6) and writes `results.csv`, one SVG per figure and `summary.md`.
+//! experiments (Figs. 5.4–5.8, 8.2–8.3) and writes `results.csv`, one SVG per figure and `summary.md`.
 
 use std::path::PathBuf;
 
@@ -11,7 +11,8 @@ use ripe::experiments::{self, Experiment};
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
-    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8) or bounds-mountain-car (Figs. 8.2a, 8.3a).
+    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a) or
+    /// bounds-cliff-world (Figs. 8.2b, 8.3b).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -20,7 +21,7 @@ pub struct ExperimentArgs {
     pub out: PathBuf,
 
     /// Trials K per dataset size (default: 100 for ris-gridworld and bounds-mountain-car, 20 for
-    /// ris-nn, 200 otherwise).
+    /// ris-nn and bounds-cliff-world, 200 otherwise; the dissertation's Cliff World: 100).
     #[arg(long, value_name = "K")]
     pub trials: Option<usize>,
 

@@ -6,8 +6,8 @@
 //! - [`singlepath`]: `ris-singlepath`, Fig. 5.5 (IS with OIS, RIS(0), RIS(3), RIS(4)).
 //! - [`lds`]: `ris-lds`, Fig. 5.6 (IS, WIS, PDIS with OIS and linear-Gaussian RIS(0) weights;
 //!   the independent and extra-data π_D).
-//! - [`bounds`]: `bounds-mountain-car`, Figs. 8.2a and 8.3a (Chapter 8's bootstrap lower
-//!   bounds, their mean valid value and error rate).
+//! - [`bounds`]: `bounds-mountain-car` and `bounds-cliff-world`, Figs. 8.2a/b and 8.3a/b
+//!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //!
@@ -51,16 +51,19 @@ pub enum Experiment {
     RisNn,
     /// Figs. 8.2a, 8.3a: bootstrap lower bounds in Mountain Car.
     BoundsMountainCar,
+    /// Figs. 8.2b, 8.3b: bootstrap lower bounds in Cliff World, `lr` and `pr` models.
+    BoundsCliffWorld,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 5] = [
+    pub const ALL: [Experiment; 6] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
         Experiment::RisNn,
         Experiment::BoundsMountainCar,
+        Experiment::BoundsCliffWorld,
     ];
 
     /// The name on the command line.
@@ -71,6 +74,7 @@ impl Experiment {
             Experiment::RisLds => "ris-lds",
             Experiment::RisNn => "ris-nn",
             Experiment::BoundsMountainCar => "bounds-mountain-car",
+            Experiment::BoundsCliffWorld => "bounds-cliff-world",
         }
     }
 
@@ -87,6 +91,7 @@ impl Experiment {
         match self {
             Experiment::RisNn => sizes = vec![100],
             Experiment::BoundsMountainCar => sizes = vec![10, 20, 50, 100, 200, 500],
+            Experiment::BoundsCliffWorld => sizes = vec![10, 20, 50, 100],
             _ => {}
         }
         let trials = match self {
@@ -94,6 +99,7 @@ impl Experiment {
             Experiment::RisSinglepath | Experiment::RisLds => 200,
             Experiment::RisNn => 20,
             Experiment::BoundsMountainCar => 100,
+            Experiment::BoundsCliffWorld => 20,
         };
         ExperimentConfig {
             sizes,
@@ -244,6 +250,9 @@ pub fn run(
         Experiment::RisLds => lds::run(&scale, config.truth_episodes, progress),
         Experiment::RisNn => nn::run(&scale, config.truth_episodes, progress),
         Experiment::BoundsMountainCar => bounds::run(&scale, config.truth_episodes, progress),
+        Experiment::BoundsCliffWorld => {
+            bounds::run_cliff_world(&scale, config.truth_episodes, progress)
+        }
     }
 }
 

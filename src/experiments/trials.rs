@@ -154,7 +154,8 @@ fn draw<E: Environment>(
     Ok(parts)
 }
 
-/// The chunks as an in-memory log with L and γ in its metadata.
+/// The chunks as an in-memory log with L, γ and the domain's name in its metadata (the name
+/// gives a regression model the domain's known reward, [`crate::models::RewardKind`]).
 fn to_log<E: Environment>(env: &E, name: &str, parts: &[Steps]) -> Result<LogSet> {
     let info = env.info();
     let batches = parts
@@ -164,6 +165,7 @@ fn to_log<E: Environment>(env: &E, name: &str, parts: &[Steps]) -> Result<LogSet
     let meta = [
         (metadata::GAMMA.to_string(), info.gamma.to_string()),
         (metadata::HORIZON.to_string(), info.horizon.to_string()),
+        (metadata::DOMAIN.to_string(), info.name.clone()),
     ];
     LogSet::from_batches(name, batches, &meta, ColumnMap::new(), Needs::default())
 }
