@@ -7,6 +7,7 @@ pub mod experiment;
 pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
+pub mod model_error;
 pub mod policies;
 pub mod truth;
 pub mod weights;
@@ -53,6 +54,8 @@ pub enum Command {
     Truth(truth::TruthArgs),
     /// Write every domain's default policies, and the grid world's π1 and π2, with recipes.
     Policies(policies::PoliciesArgs),
+    /// Theorem 8.1's model-error bound: the importance-weighted NLL of a regression model.
+    ModelError(model_error::ModelErrorArgs),
     /// Rerun a Chapter 5 experiment (Figs. 5.4–5.8): MSE per dataset size as CSV, SVG, summary.
     Experiment(experiment::ExperimentArgs),
 }
@@ -278,6 +281,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Generate(args) => generate::run(args),
         Command::Truth(args) => truth::run(args),
         Command::Policies(args) => policies::run(args),
+        Command::ModelError(args) => model_error::run(args),
         Command::Experiment(args) => experiment::run(args),
     }
 }

@@ -1,6 +1,7 @@
 //! Models of the environment and their value functions.
 
 pub mod counts;
+pub mod model_error;
 pub mod options;
 pub mod regression;
 pub mod rollout;
