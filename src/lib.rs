@@ -13,7 +13,8 @@
 //! - [`ris`]: regression importance sampling: π_D fitted from the data it weights (Ch. 5).
 //! - [`estimators`]: IS, WIS, PDIS, PDWIS, DR, WDR, MB and on-policy MC, one file each, each a
 //!   state with `update` / `merge` / `finish`.
-//! - [`models`]: the tabular model of the environment and its value functions.
+//! - [`models`]: the tabular and regression models of the environment, their value functions,
+//!   and the model-error estimate of Theorem 8.1 (`ripe model-error`).
 //! - [`estimate`]: the `ripe estimate` pipeline as a library call.
 //! - [`bound`]: high-confidence bounds on v(π_e): bootstrap, BCa and concentration (Ch. 8).
 //! - [`weights_stage`]: the `ripe weights` pipeline stage.

@@ -56,7 +56,7 @@ pub enum Command {
     Policies(policies::PoliciesArgs),
     /// Theorem 8.1's model-error bound: the importance-weighted NLL of a regression model.
     ModelError(model_error::ModelErrorArgs),
-    /// Rerun a Chapter 5 experiment (Figs. 5.4–5.8): MSE per dataset size as CSV, SVG, summary.
+    /// Rerun an experiment (Figs. 5.4–5.8, 8.2–8.3): results per dataset size as CSV, SVG, summary.
     Experiment(experiment::ExperimentArgs),
 }
 

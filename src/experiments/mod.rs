@@ -81,7 +81,9 @@ impl Experiment {
     /// The default configuration: the dissertation's trial counts (100 for the grid world,
     /// 200 otherwise) over log-spaced dataset sizes; `ris-nn` one batch size, m = 100, over
     /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
-    /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500.
+    /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500;
+    /// `bounds-cliff-world` 20 trials (the dissertation: 100, `--trials 100`) over m = 10 … 100,
+    /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples).
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
