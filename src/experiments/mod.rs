@@ -6,8 +6,8 @@
 //! - [`singlepath`]: `ris-singlepath`, Fig. 5.5 (IS with OIS, RIS(0), RIS(3), RIS(4)).
 //! - [`lds`]: `ris-lds`, Fig. 5.6 (IS, WIS, PDIS with OIS and linear-Gaussian RIS(0) weights;
 //!   the independent and extra-data π_D).
-//! - [`bounds`]: `bounds-mountain-car`, Figs. 8.2a and 8.3a (Chapter 8's bootstrap lower
-//!   bounds, their mean valid value and error rate).
+//! - [`bounds`]: `bounds-mountain-car` and `bounds-cliff-world`, Figs. 8.2a/b and 8.3a/b
+//!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //!
@@ -50,16 +50,19 @@ pub enum Experiment {
     RisNn,
     /// Figs. 8.2a, 8.3a: bootstrap lower bounds in Mountain Car.
     BoundsMountainCar,
+    /// Figs. 8.2b, 8.3b: bootstrap lower bounds in Cliff World, `lr` and `pr` models.
+    BoundsCliffWorld,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 5] = [
+    pub const ALL: [Experiment; 6] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
         Experiment::RisNn,
         Experiment::BoundsMountainCar,
+        Experiment::BoundsCliffWorld,
     ];
 
     /// The name on the command line.
@@ -70,13 +73,16 @@ impl Experiment {
             Experiment::RisLds => "ris-lds",
             Experiment::RisNn => "ris-nn",
             Experiment::BoundsMountainCar => "bounds-mountain-car",
+            Experiment::BoundsCliffWorld => "bounds-cliff-world",
         }
     }
 
     /// The default configuration: the dissertation's trial counts (100 for the grid world,
     /// 200 otherwise) over log-spaced dataset sizes; `ris-nn` one batch size, m = 100, over
     /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
-    /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500.
+    /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500;
+    /// `bounds-cliff-world` 20 trials (the dissertation: 100, `--trials 100`) over m = 10 … 100,
+    /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples).
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
@@ -86,6 +92,7 @@ impl Experiment {
         match self {
             Experiment::RisNn => sizes = vec![100],
             Experiment::BoundsMountainCar => sizes = vec![10, 20, 50, 100, 200, 500],
+            Experiment::BoundsCliffWorld => sizes = vec![10, 20, 50, 100],
             _ => {}
         }
         let trials = match self {
@@ -93,6 +100,7 @@ impl Experiment {
             Experiment::RisSinglepath | Experiment::RisLds => 200,
             Experiment::RisNn => 20,
             Experiment::BoundsMountainCar => 100,
+            Experiment::BoundsCliffWorld => 20,
         };
         ExperimentConfig {
             sizes,
@@ -243,6 +251,9 @@ pub fn run(
         Experiment::RisLds => lds::run(&scale, config.truth_episodes, progress),
         Experiment::RisNn => nn::run(&scale, config.truth_episodes, progress),
         Experiment::BoundsMountainCar => bounds::run(&scale, config.truth_episodes, progress),
+        Experiment::BoundsCliffWorld => {
+            bounds::run_cliff_world(&scale, config.truth_episodes, progress)
+        }
     }
 }
 
