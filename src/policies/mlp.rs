@@ -86,8 +86,8 @@ pub fn fast_tanh(x: f64) -> f64 {
 #[inline(always)]
 fn exp_near(y: f64) -> f64 {
     const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = 0.693_147_180_369_123_8; // ln 2 rounded to 32 bits (fdlibm)
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 − LN2_HI
     let t = y * std::f64::consts::LOG2_E + SHIFT;
     let n = t - SHIFT;
     let r = (y - n * LN2_HI) - n * LN2_LO;
