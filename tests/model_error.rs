@@ -72,11 +72,7 @@ fn the_command_prints_a_table_and_rejects_bad_input() {
         .args(["--eval-policy", "sample_data/cliff-world.eval_policy.json"])
         .output()
         .expect("ripe runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("rho_t-weighted cross-entropy"), "{text}");
     assert!(text.contains("not estimated"), "{text}");

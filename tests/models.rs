@@ -2,6 +2,8 @@
 //! `lr` model land within a few standard errors of the true value; MB-BOOTSTRAP and
 //! WDR-BOOTSTRAP give the same bits on 1 and 2 threads; the command line runs them.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -124,11 +126,7 @@ fn cli_estimate_and_bound_with_a_regression_model() {
         .args(["--model", "lr", "--format", "json"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(json["estimates"]["mb"].is_f64(), "{json}");
     assert!(
@@ -149,11 +147,7 @@ fn cli_estimate_and_bound_with_a_regression_model() {
         .args(["--model", "pr", "--resamples", "10", "--rollouts", "32"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("bootstrap:mb"));
     // A model name that does not exist is a usage error (exit 2).
     let out = Command::new(ripe)

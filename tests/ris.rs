@@ -129,11 +129,7 @@ fn fit_behavior_writes_the_policy_ris0_uses() {
         .args(["fit-behavior", &p(&log), "-o", &p(&pi_d)])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("log-likelihood"), "{text}");
     let (spec, table) = PolicySpec::load(&pi_d).unwrap();

@@ -18,6 +18,16 @@ pub fn ripe() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("ripe").expect("the ripe binary is built")
 }
 
+/// Panics, with the command's stderr, unless it exited 0.
+pub fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// `ripe COMMAND ARGS --format json` → the parsed output; panics, with stderr, on failure.
 pub fn json_of<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(
     command: &str,
