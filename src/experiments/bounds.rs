@@ -15,7 +15,7 @@
 //!   domain's known reward and cliff rule, which the in-memory logs name in `ripe.domain`),
 //!   and the IS bootstraps with RIS(0) weights.
 //!
-//! A domain is a [`Spec`]: its method groups (one `bound` call each, sharing the resamples)
+//! A domain is a `Spec`: its method groups (one `bound` call each, sharing the resamples)
 //! and its figures; the trial loop and the report are the same for both.
 
 use std::fmt::Write as _;

@@ -15,7 +15,7 @@
 //! with ρ_t = Π_{k≤t} π_e(A_k|S_k)/π_b(A_k|S_k) the per-decision weight of the step whose
 //! transition S_t → S_{t+1} is modelled (time 0-based here; the dissertation counts from 1) and
 //! ε_0 = D_KL(d_0 ‖ d̂_0). (The proof, Lemma E.1, needs only |g(h)| ≤ L·r_max, so rewards of
-//! either sign with |r| ≤ r_max do; the dissertation states [0, r_max].) D_KL = H[P, P̂] − H[P]:
+//! either sign with |r| ≤ r_max do; the dissertation states [0, r_max].) D_KL = H\[P, P̂\] − H\[P\]:
 //! the cross-entropy minus the true entropy. What a log estimates is the cross-entropy part,
 //!
 //! ```text

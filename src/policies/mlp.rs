@@ -67,7 +67,7 @@ impl Activation {
     }
 }
 
-/// tanh x as 1 − 2 / (e^{2x} + 1), with e^{2x} from [`exp_near`] (2x clamped to ±40, where
+/// tanh x as 1 − 2 / (e^{2x} + 1), with e^{2x} from `exp_near` (2x clamped to ±40, where
 /// tanh is ±1 in f64): no call into libm and no branch, so a layer's units are computed in
 /// vector registers — about three times the speed of libm's `tanh` and `exp` on the MLP
 /// policies; within 4e-16 of libm's `tanh` in absolute terms; ±1 at ±∞, NaN at NaN.
