@@ -228,16 +228,19 @@ fn cli_prints_one_object_or_a_list_and_is_thread_independent() {
     }
     assert_eq!(one["method"], "bootstrap:pdwis");
     assert_eq!(one["resamples"], 100);
-    let two = bound_json(&[
-        log,
-        "--methods",
-        "bootstrap:is,hoeffding:is",
-        "--range",
-        "-10,20",
-        "--two-sided",
-        "--threads",
-        "2",
-    ]);
+    let two_sided = |threads: &str| {
+        bound_json(&[
+            log,
+            "--methods",
+            "bootstrap:is,hoeffding:is",
+            "--range",
+            "-10,20",
+            "--two-sided",
+            "--threads",
+            threads,
+        ])
+    };
+    let two = two_sided("2");
     let bounds = two["bounds"].as_array().unwrap();
     assert_eq!(bounds.len(), 2);
     for b in bounds {
@@ -247,17 +250,7 @@ fn cli_prints_one_object_or_a_list_and_is_thread_independent() {
         );
         assert_eq!(b["lower"], b["bound"]);
     }
-    let single = bound_json(&[
-        log,
-        "--methods",
-        "bootstrap:is,hoeffding:is",
-        "--range",
-        "-10,20",
-        "--two-sided",
-        "--threads",
-        "1",
-    ]);
-    assert_eq!(single, two);
+    assert_eq!(two_sided("1"), two);
 }
 
 #[test]
