@@ -135,48 +135,31 @@ pub fn replicates(
     } else {
         1
     };
-    let per_block: Vec<Vec<Vec<Option<f64>>>> = (0..b.div_ceil(block))
+    // Each thread takes a contiguous run of blocks with buffers of its own, allocated once:
+    // a fresh 128 MB block of multiplicities per block would cost more in page faults than
+    // the counting itself. Every block is computed alone, so the results do not depend on
+    // the split.
+    let blocks = b.div_ceil(block);
+    let groups = rayon::current_num_threads().clamp(1, blocks.max(1));
+    let per_group: Vec<Vec<Vec<Vec<Option<f64>>>>> = (0..groups)
         .into_par_iter()
-        .map_init(
-            || (Vec::with_capacity(m as usize), Vec::new()),
-            |(draws, counts), blk| {
-                crate::progress::check()?;
-                let resamples = blk * block..b.min((blk + 1) * block);
-                let size = resamples.len();
-                counts.clear();
-                if any_matrix {
-                    counts.resize(resamples.len() * m as usize, 0.0);
-                }
-                let mut direct: Vec<Vec<Option<f64>>> = vec![Vec::new(); stats.len()];
-                for (r, k) in resamples.enumerate() {
-                    draw(&mut resample_rng(seed, k as u64), m, draws);
-                    if any_matrix {
-                        let row = &mut counts[r * m as usize..(r + 1) * m as usize];
-                        for &j in draws.iter() {
-                            row[j as usize] += 1.0;
-                        }
+        .map(|g| {
+            let mut buffers = Buffers::new(m, any_matrix.then_some(block));
+            (g * blocks / groups..(g + 1) * blocks / groups)
+                .map(|blk| {
+                    crate::progress::check()?;
+                    let resamples = blk * block..b.min((blk + 1) * block);
+                    let size = resamples.len();
+                    let done = buffers.evaluate(stats, &matrices, seed, resamples);
+                    if let Some(p) = progress {
+                        p.advance(size);
                     }
-                    for ((s, matrix), out) in stats.iter().zip(&matrices).zip(&mut direct) {
-                        if matrix.is_none() {
-                            out.push(s.evaluate(draws));
-                        }
-                    }
-                }
-                let done = matrices
-                    .iter()
-                    .zip(direct)
-                    .map(|(matrix, direct)| match matrix {
-                        Some(matrix) => matrix.evaluate(counts),
-                        None => direct,
-                    })
-                    .collect();
-                if let Some(p) = progress {
-                    p.advance(size);
-                }
-                Ok(done)
-            },
-        )
+                    Ok(done)
+                })
+                .collect::<Result<Vec<_>>>()
+        })
         .collect::<Result<_>>()?;
+    let per_block: Vec<_> = per_group.into_iter().flatten().collect();
     Ok((0..stats.len())
         .map(|s| {
             per_block
@@ -185,6 +168,70 @@ pub fn replicates(
                 .collect()
         })
         .collect())
+}
+
+/// One thread's work space for [`replicates`]: the drawn indices, and for the matrix form
+/// the multiplicities of a block of resamples with an L2-sized counter for one resample.
+struct Buffers {
+    m: u32,
+    draws: Vec<u32>,
+    /// c_i of the resample being counted, zero between resamples.
+    tally: Vec<u32>,
+    /// The block's multiplicities as f64, row-major (empty without a matrix form).
+    counts: Vec<f64>,
+}
+
+impl Buffers {
+    fn new(m: u32, block: Option<usize>) -> Self {
+        let n = m as usize;
+        Buffers {
+            m,
+            draws: Vec::with_capacity(n),
+            tally: if block.is_some() { vec![0; n] } else { Vec::new() },
+            counts: block.map_or_else(Vec::new, |rows| vec![0.0; rows * n]),
+        }
+    }
+
+    /// Every statistic's estimates on `resamples`.
+    fn evaluate(
+        &mut self,
+        stats: &[&Statistic],
+        matrices: &[Option<StepMatrix>],
+        seed: u64,
+        resamples: std::ops::Range<usize>,
+    ) -> Vec<Vec<Option<f64>>> {
+        let n = self.m as usize;
+        let rows = resamples.len();
+        let mut direct: Vec<Vec<Option<f64>>> = vec![Vec::new(); stats.len()];
+        for (r, k) in resamples.enumerate() {
+            draw(&mut resample_rng(seed, k as u64), self.m, &mut self.draws);
+            if !self.counts.is_empty() {
+                // Count in the small integer tally (it stays in cache), then write the row
+                // in order, clearing the tally for the next resample.
+                for &j in &self.draws {
+                    self.tally[j as usize] += 1;
+                }
+                let row = &mut self.counts[r * n..(r + 1) * n];
+                for (c, t) in row.iter_mut().zip(&mut self.tally) {
+                    *c = f64::from(*t);
+                    *t = 0;
+                }
+            }
+            for ((s, matrix), out) in stats.iter().zip(matrices).zip(&mut direct) {
+                if matrix.is_none() {
+                    out.push(s.evaluate(&self.draws));
+                }
+            }
+        }
+        matrices
+            .iter()
+            .zip(direct)
+            .map(|(matrix, direct)| match matrix {
+                Some(matrix) => matrix.evaluate(&self.counts[..rows * n]),
+                None => direct,
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]

@@ -11,10 +11,11 @@ use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_writer::{
     ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, compute_leaves,
 };
-use parquet::basic::{Compression, ZstdLevel};
+use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
 use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
 use tempfile::NamedTempFile;
@@ -66,10 +67,16 @@ impl WriteOptions {
             .iter()
             .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
             .collect();
+        // Episode ids are sorted runs: their deltas are 0 or 1, which delta encoding packs into a
+        // bit or two per row, where a dictionary would hash every row into a dictionary as large
+        // as the episodes and then fall back to plain.
+        let episode = ColumnPath::from("episode");
         WriterProperties::builder()
             .set_compression(compression)
             .set_max_row_group_row_count(Some(self.row_group_size.max(1)))
             .set_key_value_metadata((!kv.is_empty()).then_some(kv))
+            .set_column_dictionary_enabled(episode.clone(), false)
+            .set_column_encoding(episode, Encoding::DELTA_BINARY_PACKED)
             .build()
     }
 }
