@@ -11,8 +11,9 @@ use ripe::experiments::{self, Experiment};
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
-    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a) or
-    /// bounds-cliff-world (Figs. 8.2b, 8.3b).
+    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a),
+    /// bounds-cliff-world (Figs. 8.2b, 8.3b), sec-gridworld (Fig. 6.6), sec-mountain-car
+    /// (Fig. 6.5) or sec-lds (Fig. 6.4a).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -37,6 +38,11 @@ pub struct ExperimentArgs {
     /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn).
     #[arg(long, value_name = "N", hide = true)]
     pub truth_episodes: Option<u64>,
+
+    /// Learning iterations of sec-gridworld (default 100), sec-mountain-car (1000) and
+    /// sec-lds (200).
+    #[arg(long, value_name = "N")]
+    pub iterations: Option<usize>,
 }
 
 /// Runs `ripe experiment`.
@@ -52,6 +58,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(n) = args.truth_episodes {
         config.truth_episodes = n;
     }
+    config.iterations = args.iterations;
     let start = std::time::Instant::now();
     let result = experiments::run(args.name, &config, &mut |line| eprintln!("{line}"))?;
     let written = experiments::write(&result, &args.out)

@@ -10,6 +10,8 @@
 //!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
+//! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, Figs. 6.4–6.6 (Chapter 6's
+//!   learning curves, Monte Carlo against sampling error corrected policy gradients).
 //!
 //! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop),
 //! [`crate::progress`] (the progress bar), [`table`] (MSE, its 95% half-width,
@@ -20,6 +22,7 @@ pub mod gridworld;
 pub mod lds;
 pub mod nn;
 pub mod plan;
+pub mod sec;
 pub mod singlepath;
 pub mod summary;
 pub mod svg;
@@ -52,17 +55,26 @@ pub enum Experiment {
     BoundsMountainCar,
     /// Figs. 8.2b, 8.3b: bootstrap lower bounds in Cliff World, `lr` and `pr` models.
     BoundsCliffWorld,
+    /// Fig. 6.6: SEC and its ablations in the grid world.
+    SecGridworld,
+    /// Fig. 6.5: SEC in Mountain Car at four batch sizes.
+    SecMountainCar,
+    /// Fig. 6.4a: SEC in the linear dynamical system.
+    SecLds,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 6] = [
+    pub const ALL: [Experiment; 9] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
         Experiment::RisNn,
         Experiment::BoundsMountainCar,
         Experiment::BoundsCliffWorld,
+        Experiment::SecGridworld,
+        Experiment::SecMountainCar,
+        Experiment::SecLds,
     ];
 
     /// The name on the command line.
@@ -74,6 +86,9 @@ impl Experiment {
             Experiment::RisNn => "ris-nn",
             Experiment::BoundsMountainCar => "bounds-mountain-car",
             Experiment::BoundsCliffWorld => "bounds-cliff-world",
+            Experiment::SecGridworld => "sec-gridworld",
+            Experiment::SecMountainCar => "sec-mountain-car",
+            Experiment::SecLds => "sec-lds",
         }
     }
 
@@ -93,6 +108,9 @@ impl Experiment {
             Experiment::RisNn => sizes = vec![100],
             Experiment::BoundsMountainCar => sizes = vec![10, 20, 50, 100, 200, 500],
             Experiment::BoundsCliffWorld => sizes = vec![10, 20, 50, 100],
+            Experiment::SecGridworld => sizes = vec![10],
+            Experiment::SecMountainCar => sizes = vec![100, 200, 600, 800],
+            Experiment::SecLds => sizes = vec![1000],
             _ => {}
         }
         let trials = match self {
@@ -101,12 +119,14 @@ impl Experiment {
             Experiment::RisNn => 20,
             Experiment::BoundsMountainCar => 100,
             Experiment::BoundsCliffWorld => 20,
+            Experiment::SecGridworld | Experiment::SecMountainCar | Experiment::SecLds => 25,
         };
         ExperimentConfig {
             sizes,
             trials,
             seed: 0,
             truth_episodes: 1_000_000,
+            iterations: None,
         }
     }
 }
@@ -145,6 +165,8 @@ pub struct ExperimentConfig {
     pub seed: u64,
     /// Monte Carlo rollouts for the truth where it is not exact (the LDS).
     pub truth_episodes: u64,
+    /// Learning iterations of the `sec-*` experiments (`None`: each one's default).
+    pub iterations: Option<usize>,
 }
 
 impl ExperimentConfig {
@@ -254,6 +276,13 @@ pub fn run(
         Experiment::BoundsCliffWorld => {
             bounds::run_cliff_world(&scale, config.truth_episodes, progress)
         }
+        Experiment::SecGridworld | Experiment::SecMountainCar | Experiment::SecLds => {
+            let options = sec::SecOptions {
+                iterations: config.iterations,
+                ..sec::SecOptions::default()
+            };
+            sec::run(experiment, &scale, &options, progress)
+        }
     }
 }
 
@@ -318,7 +347,9 @@ pub fn write(result: &ExperimentResult, dir: &Path) -> Result<Vec<PathBuf>> {
         written.push(path);
         Ok(())
     };
-    put("results.csv", &table::to_csv(&result.rows))?;
+    if !result.rows.is_empty() {
+        put("results.csv", &table::to_csv(&result.rows))?;
+    }
     for figure in &result.figures {
         put(&figure.file, &figure_svg(result, figure))?;
     }

@@ -5,7 +5,13 @@
 //! - [`rollout`]: episodes of a policy in an environment, reproducibly in parallel.
 //! - [`reinforce`]: the Monte Carlo policy gradient with a constant baseline.
 //! - [`cem`]: the cross-entropy method over a policy's parameter vector.
+//! - [`batch`], [`batch_pg`], [`sec`], [`sampling_error`]: batch policy gradient with the
+//!   Monte Carlo and the sampling error corrected gradient (Algorithms 1 and 4, Chapter 6).
 
+pub mod batch;
+pub mod batch_pg;
 pub mod cem;
 pub mod reinforce;
 pub mod rollout;
+pub mod sampling_error;
+pub mod sec;

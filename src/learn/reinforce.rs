@@ -43,12 +43,7 @@ pub fn gradient<E: Environment>(
     let mut grad = vec![0.0; policy.num_params()];
     let mut g_t = vec![0.0; policy.num_params()];
     for e in &episodes {
-        // G_t as a suffix sum of γ^t R_t.
-        let mut discounted: Vec<f64> = crate::estimators::discounted(&e.rewards, gamma).collect();
-        for t in (0..discounted.len().saturating_sub(1)).rev() {
-            discounted[t] += discounted[t + 1];
-        }
-        for (t, go) in discounted.iter().enumerate() {
+        for (t, go) in e.returns_to_go(gamma).iter().enumerate() {
             policy.grad_log_prob(&e.observations[t], &e.actions[t], &mut g_t);
             let baseline_t = baseline * gamma.powi(t as i32);
             for (g, d) in grad.iter_mut().zip(&g_t) {

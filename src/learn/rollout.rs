@@ -22,6 +22,16 @@ impl Episode {
     pub fn discounted_return(&self, gamma: f64) -> f64 {
         crate::estimators::discounted_sum(&self.rewards, gamma)
     }
+
+    /// G_t = Σ_{t'≥t} γ^{t'} R_{t'} for every t: the return from t, discounted from the start
+    /// of the episode as in eq. (2.1).
+    pub fn returns_to_go(&self, gamma: f64) -> Vec<f64> {
+        let mut g: Vec<f64> = crate::estimators::discounted(&self.rewards, gamma).collect();
+        for t in (0..g.len().saturating_sub(1)).rev() {
+            g[t] += g[t + 1];
+        }
+        g
+    }
 }
 
 /// Runs `policy` for one episode of at most `horizon` steps on the stream of `episode` under
