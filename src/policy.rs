@@ -45,6 +45,7 @@ use crate::policies::gaussian_mlp::GaussianMlpPolicy;
 use crate::policies::linear_softmax::LinearSoftmaxPolicy;
 use crate::policies::mlp::{Activation, LayerSpec, Mlp};
 use crate::policies::softmax::SoftmaxPolicy;
+use crate::policies::softmax_mlp::SoftmaxMlpPolicy;
 
 /// How far a tabular row may sum from 1.
 pub const ROW_SUM_TOLERANCE: f64 = 1e-6;
@@ -116,6 +117,47 @@ pub enum PolicySpec {
         #[serde(default = "yes")]
         learn_std: bool,
     },
+    /// Softmax over discrete actions with logits from a neural network of the observation.
+    SoftmaxMlp {
+        /// The length of the observation vector (the network's input).
+        observation_dim: usize,
+        /// The sizes of the hidden layers, e.g. `[32, 32]`.
+        hidden: Vec<usize>,
+        /// The hidden layers' nonlinearity; tanh unless stated.
+        #[serde(default)]
+        activation: Activation,
+        /// `hidden.len() + 1` layers, the last one linear with one logit per action.
+        layers: Vec<LayerSpec>,
+    },
+}
+
+/// The network of a policy file's `observation_dim`, `hidden`, `activation` and `layers`.
+fn network(
+    observation_dim: usize,
+    hidden: &[usize],
+    activation: Activation,
+    layers: &[LayerSpec],
+) -> std::result::Result<Mlp, String> {
+    if layers.len() != hidden.len() + 1 {
+        return Err(format!(
+            "hidden has {} sizes, so layers needs {} entries, not {}",
+            hidden.len(),
+            hidden.len() + 1,
+            layers.len()
+        ));
+    }
+    if let Some(l) = hidden
+        .iter()
+        .zip(layers)
+        .position(|(h, layer)| layer.weights.len() != *h)
+    {
+        return Err(format!(
+            "hidden[{l}] is {} but layers[{l}] has {} units",
+            hidden[l],
+            layers[l].weights.len()
+        ));
+    }
+    Mlp::from_layers(observation_dim, activation, layers)
 }
 
 fn one() -> f64 {
@@ -305,6 +347,7 @@ impl PolicySpec {
             PolicySpec::GaussianLinear { .. } => "gaussian_linear",
             PolicySpec::GaussianMlp { .. } => "gaussian_mlp",
             PolicySpec::GaussianController { .. } => "gaussian_controller",
+            PolicySpec::SoftmaxMlp { .. } => "softmax_mlp",
         }
     }
 
@@ -352,28 +395,20 @@ impl PolicySpec {
                 log_std,
                 learn_std,
             } => {
-                if layers.len() != hidden.len() + 1 {
-                    return Err(format!(
-                        "hidden has {} sizes, so layers needs {} entries, not {}",
-                        hidden.len(),
-                        hidden.len() + 1,
-                        layers.len()
-                    ));
-                }
-                if let Some(l) = hidden
-                    .iter()
-                    .zip(layers)
-                    .position(|(h, layer)| layer.weights.len() != *h)
-                {
-                    return Err(format!(
-                        "hidden[{l}] is {} but layers[{l}] has {} units",
-                        hidden[l],
-                        layers[l].weights.len()
-                    ));
-                }
-                let net = Mlp::from_layers(*observation_dim, *activation, layers)?;
+                let net = network(*observation_dim, hidden, *activation, layers)?;
                 Box::new(GaussianMlpPolicy::new(net, log_std, *learn_std)?)
             }
+            PolicySpec::SoftmaxMlp {
+                observation_dim,
+                hidden,
+                activation,
+                layers,
+            } => Box::new(SoftmaxMlpPolicy::new(network(
+                *observation_dim,
+                hidden,
+                *activation,
+                layers,
+            )?)?),
         })
     }
 

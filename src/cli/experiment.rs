@@ -13,7 +13,7 @@ pub struct ExperimentArgs {
     /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
     /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a),
     /// bounds-cliff-world (Figs. 8.2b, 8.3b), sec-gridworld (Fig. 6.6), sec-mountain-car
-    /// (Fig. 6.5) or sec-lds (Fig. 6.4a).
+    /// (Fig. 6.5), sec-lds (Fig. 6.4a) or sec-cartpole (Fig. 6.4b).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -39,8 +39,8 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "N", hide = true)]
     pub truth_episodes: Option<u64>,
 
-    /// Learning iterations of sec-gridworld (default 100), sec-mountain-car (1000) and
-    /// sec-lds (200).
+    /// Learning iterations of sec-gridworld (default 100), sec-mountain-car (1000), sec-lds
+    /// (200) and sec-cartpole (250).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 }

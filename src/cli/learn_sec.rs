@@ -19,6 +19,9 @@ pub enum SecDomain {
     MountainCar,
     /// The `lds`, linear-Gaussian π_θ, π_φ by least squares (Section 6.4.1.3).
     Lds,
+    /// `cartpole`, a 2 × 32 softmax network, π_φ a network or a linear model on its last
+    /// hidden layer (Section 6.4.1.4).
+    Cartpole,
 }
 
 /// Arguments of `ripe learn sec`.
@@ -29,20 +32,21 @@ pub struct SecArgs {
     pub domain: SecDomain,
 
     /// Estimators, comma-separated: mc (Monte Carlo), sec, independent (π_φ from a second
-    /// batch), random (normal weights of SEC's mean and spread); the last two in the grid
-    /// world only (default: all the domain's).
+    /// batch), random (normal weights of SEC's mean and spread), the last two in the grid
+    /// world only; in Cart Pole sec-network and sec-linear (default: all the domain's).
     #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
     pub estimator: Option<Vec<String>>,
 
-    /// Batch size m: trajectories (grid world 10, Mountain Car 100), steps for the LDS (1000).
+    /// Batch size m: trajectories (grid world 10, Mountain Car 100), steps for the LDS (1000)
+    /// and Cart Pole (200).
     #[arg(long, value_name = "M")]
     pub batch: Option<u64>,
 
-    /// Iterations (default: grid world 100, Mountain Car 1000, LDS 200).
+    /// Iterations (default: grid world 100, Mountain Car 1000, LDS 200, Cart Pole 250).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 
-    /// α of the normalised gradient steps (default: 1; the LDS 0.05).
+    /// α of the normalised gradient steps (default: 1; the LDS 0.05, Cart Pole 0.1).
     #[arg(long, value_name = "ALPHA")]
     pub step_size: Option<f64>,
 
@@ -65,6 +69,7 @@ pub fn run(args: SecArgs) -> anyhow::Result<()> {
         SecDomain::Gridworld => Experiment::SecGridworld,
         SecDomain::MountainCar => Experiment::SecMountainCar,
         SecDomain::Lds => Experiment::SecLds,
+        SecDomain::Cartpole => Experiment::SecCartpole,
     };
     let default = experiment.default_config();
     let scale = Scale {

@@ -10,7 +10,7 @@
 //!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
-//! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, Figs. 6.4–6.6 (Chapter 6's
+//! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, `sec-cartpole`, Figs. 6.4–6.6 (Chapter 6's
 //!   learning curves, Monte Carlo against sampling error corrected policy gradients).
 //!
 //! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop),
@@ -61,11 +61,13 @@ pub enum Experiment {
     SecMountainCar,
     /// Fig. 6.4a: SEC in the linear dynamical system.
     SecLds,
+    /// Fig. 6.4b: SEC with network π_φ in Cart Pole.
+    SecCartpole,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 9] = [
+    pub const ALL: [Experiment; 10] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -75,6 +77,7 @@ impl Experiment {
         Experiment::SecGridworld,
         Experiment::SecMountainCar,
         Experiment::SecLds,
+        Experiment::SecCartpole,
     ];
 
     /// The name on the command line.
@@ -89,6 +92,7 @@ impl Experiment {
             Experiment::SecGridworld => "sec-gridworld",
             Experiment::SecMountainCar => "sec-mountain-car",
             Experiment::SecLds => "sec-lds",
+            Experiment::SecCartpole => "sec-cartpole",
         }
     }
 
@@ -111,6 +115,7 @@ impl Experiment {
             Experiment::SecGridworld => sizes = vec![10],
             Experiment::SecMountainCar => sizes = vec![100, 200, 600, 800],
             Experiment::SecLds => sizes = vec![1000],
+            Experiment::SecCartpole => sizes = vec![200],
             _ => {}
         }
         let trials = match self {
@@ -119,7 +124,10 @@ impl Experiment {
             Experiment::RisNn => 20,
             Experiment::BoundsMountainCar => 100,
             Experiment::BoundsCliffWorld => 20,
-            Experiment::SecGridworld | Experiment::SecMountainCar | Experiment::SecLds => 25,
+            Experiment::SecGridworld
+            | Experiment::SecMountainCar
+            | Experiment::SecLds
+            | Experiment::SecCartpole => 25,
         };
         ExperimentConfig {
             sizes,
@@ -276,7 +284,10 @@ pub fn run(
         Experiment::BoundsCliffWorld => {
             bounds::run_cliff_world(&scale, config.truth_episodes, progress)
         }
-        Experiment::SecGridworld | Experiment::SecMountainCar | Experiment::SecLds => {
+        Experiment::SecGridworld
+        | Experiment::SecMountainCar
+        | Experiment::SecLds
+        | Experiment::SecCartpole => {
             let options = sec::SecOptions {
                 iterations: config.iterations,
                 ..sec::SecOptions::default()

@@ -1,4 +1,4 @@
-//! `sec-gridworld`, `sec-mountain-car`, `sec-lds`: Chapter 6's learning curves (Section 6.4),
+//! `sec-gridworld`, `sec-mountain-car`, `sec-lds`, `sec-cartpole`: Chapter 6's learning curves (Section 6.4),
 //! batch policy gradient with the Monte Carlo gradient against the sampling error corrected
 //! one, K trials each.
 //!
@@ -14,6 +14,11 @@
 //!   state-independent σ). The dissertation runs TRPO here; ripe has no trust-region learner
 //!   of its own in this module, so both estimators drive the same normalised gradient step
 //!   (α = [`LDS_STEP`]): the comparison is of the gradient estimators, not of TRPO.
+//! - `sec-cartpole` (Fig. 6.4b, Section 6.4.1.4): `cartpole` with L = [`CARTPOLE_HORIZON`], a
+//!   softmax network of 2 × 32 tanh units (Glorot-initialised from the trial's seed, the same
+//!   for every estimator), batches of 200 steps; MC, SEC Neural Network and SEC Linear
+//!   ([`crate::learn::sec_network`]); normalised gradient steps (α = [`CARTPOLE_STEP`])
+//!   instead of TRPO (ε = 0.001), as for the LDS.
 //!
 //! Trial k of a batch size draws from a seed derived from (seed, experiment, m, k) alone,
 //! the same for every estimator (so their first batches coincide and differences are
@@ -27,7 +32,9 @@ use super::svg;
 use super::table::mean_and_ci;
 use super::trials::{Scale, trial_seed};
 use super::{Experiment, ExperimentResult};
+use crate::domains::cartpole::CartPole;
 use crate::domains::env::{Environment, exact_value};
+use crate::domains::sample::episode_rng;
 use crate::domains::gridworld::{self, Gridworld};
 use crate::domains::lds::{self, Lds};
 use crate::domains::mountain_car::{self, MountainCar};
@@ -35,10 +42,13 @@ use crate::error::{Error, Result};
 use crate::learn::batch::BatchSize;
 use crate::learn::batch_pg::{BatchPgOptions, Iteration, StepRule, run as learn};
 use crate::learn::sec::{Estimator, PhiModel};
+use crate::learn::sec_network::NetworkFit;
 use crate::policies::Policy;
 use crate::policies::features::{FeatureMap, FeatureSpec};
 use crate::policies::gaussian::GaussianLinearPolicy;
+use crate::policies::mlp::{Activation, Mlp};
 use crate::policies::softmax::SoftmaxPolicy;
+use crate::policies::softmax_mlp::SoftmaxMlpPolicy;
 use crate::progress::Progress;
 
 /// Iterations of `sec-gridworld` (Fig. 6.6 does not state them; its curves converge well
@@ -50,6 +60,14 @@ pub const MOUNTAIN_CAR_ITERATIONS: usize = 1000;
 pub const LDS_ITERATIONS: usize = 200;
 /// α of the LDS's normalised steps (chosen).
 pub const LDS_STEP: f64 = 0.05;
+/// Iterations of `sec-cartpole` (chosen: 250 batches of 200 steps, 50,000 steps).
+pub const CARTPOLE_ITERATIONS: usize = 250;
+/// α of Cart Pole's normalised steps (chosen).
+pub const CARTPOLE_STEP: f64 = 0.1;
+/// L of `sec-cartpole`: Gym's CartPole-v0 limit (Section 6.4.1.4 does not state it).
+pub const CARTPOLE_HORIZON: usize = 200;
+/// π_θ's hidden layers in Cart Pole (Section 6.4.1.4).
+pub const CARTPOLE_HIDDEN: [usize; 2] = [32, 32];
 
 /// The learning curves of one estimator at one batch size: `[trial][iteration]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -84,7 +102,8 @@ fn entropy(it: &Iteration) -> Option<f64> {
 /// One domain's experiment: how to make π_θ0, which estimators, at which step.
 struct Setup<'a, E> {
     env: &'a E,
-    initial: &'a (dyn Fn() -> Box<dyn Policy> + Sync),
+    /// π_θ0 from the trial's seed.
+    initial: &'a (dyn Fn(u64) -> Box<dyn Policy> + Sync),
     estimators: Vec<Estimator>,
     batch: fn(u64) -> BatchSize,
     horizon: usize,
@@ -108,13 +127,14 @@ fn curves<E: Environment>(
             let runs = (0..scale.trials)
                 .into_par_iter()
                 .map(|k| {
-                    let mut policy = (setup.initial)();
+                    let seed = trial_seed(scale.seed, experiment as u64, m, k as u64, 0);
+                    let mut policy = (setup.initial)(seed);
                     let options = BatchPgOptions {
                         iterations: setup.iterations,
                         batch: (setup.batch)(m),
                         horizon: setup.horizon,
                         step: setup.step,
-                        seed: trial_seed(scale.seed, experiment as u64, m, k as u64, 0),
+                        seed,
                     };
                     let run = learn(setup.env, policy.as_mut(), estimator, &options, setup.value);
                     bar.tick();
@@ -310,6 +330,7 @@ pub fn run(
     let iterations = options.iterations.unwrap_or(match experiment {
         Experiment::SecGridworld => GRIDWORLD_ITERATIONS,
         Experiment::SecMountainCar => MOUNTAIN_CAR_ITERATIONS,
+        Experiment::SecCartpole => CARTPOLE_ITERATIONS,
         _ => LDS_ITERATIONS,
     });
     if iterations == 0 {
@@ -318,7 +339,11 @@ pub fn run(
     let mut files = Vec::new();
     let mut notes = vec![format!(
         "{iterations} iterations; sizes are the batch sizes m ({}).",
-        if experiment == Experiment::SecLds { "steps per batch" } else { "trajectories per batch" }
+        if matches!(experiment, Experiment::SecLds | Experiment::SecCartpole) {
+            "steps per batch"
+        } else {
+            "trajectories per batch"
+        }
     )];
     let sections;
     let curves;
@@ -329,7 +354,7 @@ pub fn run(
                 let table = p.to_spec().to_table().ok()?;
                 Some(exact_value(&world, &table, 1.0, gridworld::HORIZON))
             };
-            let initial = || uniform_softmax(gridworld::NUM_STATES, gridworld::NUM_ACTIONS);
+            let initial = |_| uniform_softmax(gridworld::NUM_STATES, gridworld::NUM_ACTIONS);
             let setup = Setup {
                 env: &world,
                 initial: &initial,
@@ -366,7 +391,7 @@ pub fn run(
         }
         Experiment::SecMountainCar => {
             let car = MountainCar::default();
-            let initial = || uniform_softmax(car.num_observations(), mountain_car::NUM_ACTIONS);
+            let initial = |_| uniform_softmax(car.num_observations(), mountain_car::NUM_ACTIONS);
             let setup = Setup {
                 env: &car,
                 initial: &initial,
@@ -399,7 +424,7 @@ pub fn run(
                 .map_err(Error::Internal)?;
             let initial = {
                 let features = features.clone();
-                move || -> Box<dyn Policy> {
+                move |_| -> Box<dyn Policy> {
                     Box::new(
                         GaussianLinearPolicy::zeros(features.clone(), &[0.0, 0.0], true)
                             .expect("σ = 1 is valid"),
@@ -431,6 +456,47 @@ pub fn run(
                 mean_return,
                 "the batches' mean return",
                 "SEC outperforms MC in time to convergence to optimal (Fig. 6.4a, TRPO, 1000 steps a batch, 25 trials).",
+            )];
+        }
+        Experiment::SecCartpole => {
+            let env = CartPole::with_horizon(CARTPOLE_HORIZON).map_err(Error::Internal)?;
+            let initial = |seed: u64| -> Box<dyn Policy> {
+                // A stream of its own, apart from the episodes' (numbered from 0).
+                let mut rng = episode_rng(seed, u64::MAX);
+                let mut sizes = vec![4];
+                sizes.extend(CARTPOLE_HIDDEN);
+                sizes.push(2);
+                let net = Mlp::glorot(&sizes, Activation::Tanh, &mut rng)
+                    .expect("the sizes are valid");
+                Box::new(SoftmaxMlpPolicy::new(net).expect("two outputs"))
+            };
+            let setup = Setup {
+                env: &env,
+                initial: &initial,
+                estimators: options.keep(vec![
+                    Estimator::MonteCarlo,
+                    Estimator::Sec(PhiModel::Network(NetworkFit::default())),
+                    Estimator::Sec(PhiModel::LastLayer(NetworkFit::default())),
+                ])?,
+                batch: |m| BatchSize::Steps(m as usize),
+                horizon: CARTPOLE_HORIZON,
+                step: options.step(StepRule::Normalized(CARTPOLE_STEP)),
+                iterations,
+                value: &|_| None,
+            };
+            curves = self::curves(experiment, &setup, scale, progress)?;
+            let m = scale.sizes[0];
+            files.push((
+                "fig6_4b.svg".into(),
+                figure(&curves, m, &["mc", "sec-network", "sec-linear"], mean_return, ("Fig. 6.4b: Cart Pole", "mean return of the batch")),
+            ));
+            let fit = NetworkFit::default();
+            notes.push(format!("cartpole: L = {CARTPOLE_HORIZON}, γ = 1, +1 a step; π_θ a softmax network 4–32–32–2 (tanh), Glorot-initialised per trial; π_φ from θ by {} full-batch Adam steps at {} on the batch's negative log-likelihood, all parameters (sec-network) or the output layer's (sec-linear); normalised gradient steps α = {CARTPOLE_STEP} for every estimator instead of the dissertation's TRPO (ε = 0.001).", fit.steps, fit.learning_rate));
+            sections = vec![headline(
+                &curves,
+                mean_return,
+                "the batches' mean return",
+                "both SEC variants learn faster than MC initially; MC catches up with SEC Neural Network, and SEC Linear does best (Fig. 6.4b, TRPO, 200 steps a batch, 25 trials).",
             )];
         }
         other => {

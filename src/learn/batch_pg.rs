@@ -303,11 +303,16 @@ mod tests {
     #[test]
     fn normalised_steps_have_length_alpha() {
         let mut policy = SoftmaxPolicy::new(&[vec![0.0, 0.0]], 1.0).unwrap();
+        let close = |p: &SoftmaxPolicy, want: [f64; 2]| {
+            let got = p.params();
+            assert!((got[0] - want[0]).abs() < 1e-15 && (got[1] - want[1]).abs() < 1e-15, "{got:?}");
+        };
+        // ‖(3, 4)‖ = 5: Δ = 2 · (3, 4) / 5.
         ascend(&mut policy, &[3.0, 4.0], StepRule::Normalized(2.0));
-        assert_eq!(policy.params(), vec![1.2, 1.6]);
+        close(&policy, [1.2, 1.6]);
         ascend(&mut policy, &[0.0, 0.0], StepRule::Normalized(2.0));
-        assert_eq!(policy.params(), vec![1.2, 1.6]);
+        close(&policy, [1.2, 1.6]);
         ascend(&mut policy, &[1.0, -1.0], StepRule::Plain(0.5));
-        assert_eq!(policy.params(), vec![1.7, 1.1]);
+        close(&policy, [1.7, 1.1]);
     }
 }

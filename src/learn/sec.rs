@@ -9,9 +9,8 @@
 //!   [`crate::ris::counts::HistoryCounts`];
 //! - least squares: A ~ N(W φ(s), diag σ²) on π_θ's features, σ state-independent
 //!   (Section 6.4.1.3), by [`crate::ris::linear::LinearGaussianSums`];
-//!
-//! Not built yet: the network classes of Section 6.4.1.4 (a network of π_θ's architecture, a
-//! linear softmax on π_θ's last hidden layer, Fig. 6.3), which need a softmax-network policy.
+//! - a network of π_θ's architecture, or a linear softmax on π_θ's last hidden layer
+//!   (Section 6.4.1.4, Fig. 6.3), by [`super::sec_network`].
 //!
 //! The ablations (Section 6.4.2.3): INDEPENDENT fits π_φ on a second batch of m fresh steps
 //! of π_θ and weights the first with it (a pair the second batch never saw keeps w = 1, the
@@ -31,6 +30,7 @@ use crate::ris::counts::HistoryCounts;
 use crate::ris::linear::LinearGaussianSums;
 
 use super::batch::Batch;
+use super::sec_network::{NetworkFit, fit_network};
 
 /// The class of π_φ.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +39,10 @@ pub enum PhiModel {
     Counts,
     /// A linear-Gaussian π_φ on these features (π_θ's), by ordinary least squares.
     LeastSquares(FeatureMap),
+    /// A softmax network of π_θ's architecture (SEC Neural Network), by gradient descent.
+    Network(NetworkFit),
+    /// A linear softmax on the activations of π_θ's last hidden layer (SEC Linear, Fig. 6.3).
+    LastLayer(NetworkFit),
 }
 
 impl PhiModel {
@@ -47,6 +51,8 @@ impl PhiModel {
         match self {
             PhiModel::Counts => "counts",
             PhiModel::LeastSquares(_) => "least-squares",
+            PhiModel::Network(_) => "network",
+            PhiModel::LastLayer(_) => "last-layer",
         }
     }
 }
@@ -70,10 +76,13 @@ impl Estimator {
         matches!(self, Estimator::Independent(_))
     }
 
-    /// The name in results: `mc`, `sec`, `independent`, `random`.
+    /// The name in results: `mc`, `sec` (`sec-network` and `sec-linear` for the network
+    /// classes), `independent`, `random`.
     pub fn name(&self) -> &'static str {
         match self {
             Estimator::MonteCarlo => "mc",
+            Estimator::Sec(PhiModel::Network(_)) => "sec-network",
+            Estimator::Sec(PhiModel::LastLayer(_)) => "sec-linear",
             Estimator::Sec(_) => "sec",
             Estimator::Independent(_) => "independent",
             Estimator::Random(_) => "random",
@@ -113,12 +122,14 @@ impl Phi {
     }
 }
 
-/// π_φ of class `model` fitted on `batch` by maximum likelihood, eq. (6.3).
+/// π_φ of class `model` fitted on `batch` by maximum likelihood, eq. (6.3); `policy` is π_θ
+/// (the network classes start from it and the last-layer class keeps its hidden layers).
 ///
 /// # Errors
 /// A usage error when the model does not fit the batch's spaces (counts on vector states,
-/// least squares on discrete actions or on fewer steps than features).
-pub fn fit_phi(model: &PhiModel, batch: &Batch) -> Result<Phi> {
+/// least squares on discrete actions or on fewer steps than features, a network class for a
+/// π_θ that is not a softmax network).
+pub fn fit_phi(model: &PhiModel, policy: &dyn Policy, batch: &Batch) -> Result<Phi> {
     let view = batch.view();
     match model {
         PhiModel::Counts => {
@@ -147,6 +158,8 @@ pub fn fit_phi(model: &PhiModel, batch: &Batch) -> Result<Phi> {
             let fit = sums.fit()?;
             Ok(Phi::Policy(fit.policy.to_policy().map_err(Error::Internal)?))
         }
+        PhiModel::Network(fit) => Ok(Phi::Policy(fit_network(policy, batch, fit, false)?)),
+        PhiModel::LastLayer(fit) => Ok(Phi::Policy(fit_network(policy, batch, fit, true)?)),
     }
 }
 
@@ -177,15 +190,15 @@ pub fn weights(
 ) -> Result<Option<Vec<f64>>> {
     Ok(match estimator {
         Estimator::MonteCarlo => None,
-        Estimator::Sec(model) => Some(ratios(policy, &fit_phi(model, batch)?, batch)),
+        Estimator::Sec(model) => Some(ratios(policy, &fit_phi(model, policy, batch)?, batch)),
         Estimator::Independent(model) => {
             let other = second.ok_or_else(|| {
                 Error::usage("the independent π_φ needs a second batch of π_θ's steps")
             })?;
-            Some(ratios(policy, &fit_phi(model, other)?, batch))
+            Some(ratios(policy, &fit_phi(model, policy, other)?, batch))
         }
         Estimator::Random(model) => {
-            let w = ratios(policy, &fit_phi(model, batch)?, batch);
+            let w = ratios(policy, &fit_phi(model, policy, batch)?, batch);
             let n = w.len() as f64;
             let mean = w.iter().sum::<f64>() / n;
             let sd = (w.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
@@ -295,7 +308,10 @@ mod tests {
             rewards: vec![0.0],
         };
         let batch = Batch::new(vec![e], 1.0).unwrap();
-        assert!(fit_phi(&PhiModel::Counts, &batch).is_err());
+        let policy = SoftmaxPolicy::new(&[vec![0.0, 0.0]], 1.0).unwrap();
+        assert!(fit_phi(&PhiModel::Counts, &policy, &batch).is_err());
+        let network = PhiModel::Network(NetworkFit::default());
+        assert!(fit_phi(&network, &policy, &batch).is_err());
     }
 
     #[test]
@@ -320,7 +336,8 @@ mod tests {
             0,
         )
         .unwrap();
-        let Phi::Policy(phi) = fit_phi(&PhiModel::LeastSquares(features), &batch).unwrap() else {
+        let model = PhiModel::LeastSquares(features);
+        let Phi::Policy(phi) = fit_phi(&model, &policy, &batch).unwrap() else {
             panic!("least squares gives a policy");
         };
         let PolicySpec::GaussianLinear {

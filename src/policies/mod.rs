@@ -7,6 +7,7 @@
 //! - [`linear_softmax`]: π(a|s) ∝ exp(θ_a·φ(s) / τ) over the [`features`] φ of an observation.
 //! - [`gaussian`]: A ~ N(W φ(s), diag σ²), σ state-independent (learned or fixed).
 //! - [`gaussian_mlp`]: A ~ N(μ_θ(s), diag σ²) with μ_θ an [`mlp`] (tanh hidden layers).
+//! - [`softmax_mlp`]: π(a|s) = softmax(net_θ(s))_a with net_θ an [`mlp`].
 //!
 //! [`crate::policy::PolicySpec::to_policy`] turns any policy file into a `Box<dyn Policy>`.
 //!
@@ -25,6 +26,7 @@ pub mod linear_softmax;
 pub mod mlp;
 mod scratch;
 pub mod softmax;
+pub mod softmax_mlp;
 pub mod tabular;
 #[cfg(test)]
 pub(crate) mod test_support;

@@ -15,6 +15,7 @@ use serde::Serialize;
 use crate::domains::env::EnvRng;
 use crate::error::{Error, Result};
 use crate::io::{Episodes, ValuesRef};
+use crate::learn::adam::Adam;
 use crate::policies::Policy;
 use crate::policies::gaussian_mlp::GaussianMlpPolicy;
 use crate::policies::mlp::{Activation, Mlp};
@@ -309,8 +310,8 @@ pub fn fit_mlp(
         .collect();
     let mut policy = GaussianMlpPolicy::new(net, &log_std, true).map_err(Error::Internal)?;
     let n = policy.num_params();
-    let (mut m1, mut m2, mut grad) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (beta1, beta2, eps): (f64, f64, f64) = (0.9, 0.999, 1e-8);
+    let mut grad = vec![0.0; n];
+    let mut adam = Adam::new(n, training.learning_rate);
     let mut params = policy.params();
     let mut best = (f64::INFINITY, 0, params.clone());
     let mut curve = Vec::new();
@@ -330,17 +331,8 @@ pub fn fit_mlp(
         } else if training.early_stopping && steps - best.1 >= training.patience {
             break;
         }
-        // Adam (Kingma & Ba, 2015).
         steps += 1;
-        let (c1, c2) = (
-            1.0 - beta1.powi(steps as i32),
-            1.0 - beta2.powi(steps as i32),
-        );
-        for (((p, g), m), v) in params.iter_mut().zip(&grad).zip(&mut m1).zip(&mut m2) {
-            *m = beta1 * *m + (1.0 - beta1) * g;
-            *v = beta2 * *v + (1.0 - beta2) * g * g;
-            *p -= training.learning_rate * (*m / c1) / ((*v / c2).sqrt() + eps);
-        }
+        adam.step(&mut params, &grad);
         if params.iter().any(|p| !p.is_finite()) {
             params = policy.params();
             break;
