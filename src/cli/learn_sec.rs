@@ -85,7 +85,9 @@ pub fn run(args: SecArgs) -> anyhow::Result<()> {
         estimators: args.estimator,
         step_size: args.step_size,
     };
-    let result = learn(experiment, &scale, &options, &mut |line| eprintln!("{line}"))?;
+    let result = learn(experiment, &scale, &options, &mut |line| {
+        eprintln!("{line}")
+    })?;
     let written = experiments::write(&result, &args.out)
         .with_context(|| format!("writing the results to {}", args.out.display()))?;
     for path in written {

@@ -34,10 +34,10 @@ use super::trials::{Scale, trial_seed};
 use super::{Experiment, ExperimentResult};
 use crate::domains::cartpole::CartPole;
 use crate::domains::env::{Environment, exact_value};
-use crate::domains::sample::episode_rng;
 use crate::domains::gridworld::{self, Gridworld};
 use crate::domains::lds::{self, Lds};
 use crate::domains::mountain_car::{self, MountainCar};
+use crate::domains::sample::episode_rng;
 use crate::error::{Error, Result};
 use crate::learn::batch::BatchSize;
 use crate::learn::batch_pg::{BatchPgOptions, Iteration, StepRule, run as learn};
@@ -196,7 +196,13 @@ fn to_csv(curves: &[Curves]) -> String {
 
 /// A figure of `metric` against the iteration (1-based, on the log axis of [`svg::render`])
 /// for the curves of `estimators` at batch size `m`.
-fn figure(curves: &[Curves], m: u64, estimators: &[&str], metric: Metric, text: (&str, &str)) -> String {
+fn figure(
+    curves: &[Curves],
+    m: u64,
+    estimators: &[&str],
+    metric: Metric,
+    text: (&str, &str),
+) -> String {
     let series = curves
         .iter()
         .filter(|c| c.batch == m && estimators.contains(&c.estimator))
@@ -238,7 +244,10 @@ fn headline(curves: &[Curves], metric: Metric, what: &str, claim: &str) -> Strin
         "## Headline: {what}, each estimator against MC\n\nPer trial, the mean over all iterations (area under the learning curve) and over the last tenth of the iterations; differences are paired by trial (same seeds), ± their 95% half-width.\n\n| batch | estimator | mean over iterations | last tenth | Δ vs MC, all | Δ vs MC, last tenth |\n| --- | --- | --- | --- | --- | --- |\n"
     );
     for c in curves {
-        let Some(mc) = curves.iter().find(|b| b.batch == c.batch && b.estimator == "mc") else {
+        let Some(mc) = curves
+            .iter()
+            .find(|b| b.batch == c.batch && b.estimator == "mc")
+        else {
             continue;
         };
         let (all, last) = per_trial(c, metric);
@@ -255,8 +264,16 @@ fn headline(curves: &[Curves], metric: Metric, what: &str, claim: &str) -> Strin
             "| {} | {} | {ma:.3} ± {ha:.3} | {ml:.3} ± {hl:.3} | {} | {} |",
             c.batch,
             c.estimator,
-            if c.estimator == "mc" { "—".into() } else { diff(&all, &mc_all) },
-            if c.estimator == "mc" { "—".into() } else { diff(&last, &mc_last) },
+            if c.estimator == "mc" {
+                "—".into()
+            } else {
+                diff(&all, &mc_all)
+            },
+            if c.estimator == "mc" {
+                "—".into()
+            } else {
+                diff(&last, &mc_last)
+            },
         );
     }
     let _ = write!(s, "\nThe dissertation: {claim}");
@@ -293,7 +310,10 @@ impl SecOptions {
         let Some(names) = &self.estimators else {
             return Ok(all);
         };
-        if let Some(bad) = names.iter().find(|n| !all.iter().any(|e| e.name() == n.as_str())) {
+        if let Some(bad) = names
+            .iter()
+            .find(|n| !all.iter().any(|e| e.name() == n.as_str()))
+        {
             let known: Vec<&str> = all.iter().map(Estimator::name).collect();
             return Err(Error::usage(format!(
                 "unknown estimator {bad:?} here: expected some of {}",
@@ -373,10 +393,30 @@ pub fn run(
             curves = self::curves(experiment, &setup, scale, progress)?;
             let m = scale.sizes[0];
             for (file, names, metric, text) in [
-                ("fig6_6a.svg", &["mc", "sec"][..], value as Metric, ("Fig. 6.6a: grid world, v(π_θ)", "v(π_θ), exact")),
-                ("fig6_6b.svg", &["mc", "sec"][..], emd, ("Fig. 6.6b: EMD(π_𝒯, π_θ)", "earth mover's distance")),
-                ("fig6_6c.svg", &["mc", "sec"][..], entropy, ("Fig. 6.6c: entropy of π_θ", "entropy (nats)")),
-                ("fig6_6d.svg", &["mc", "sec", "independent", "random"][..], value, ("Fig. 6.6d: ablations", "v(π_θ), exact")),
+                (
+                    "fig6_6a.svg",
+                    &["mc", "sec"][..],
+                    value as Metric,
+                    ("Fig. 6.6a: grid world, v(π_θ)", "v(π_θ), exact"),
+                ),
+                (
+                    "fig6_6b.svg",
+                    &["mc", "sec"][..],
+                    emd,
+                    ("Fig. 6.6b: EMD(π_𝒯, π_θ)", "earth mover's distance"),
+                ),
+                (
+                    "fig6_6c.svg",
+                    &["mc", "sec"][..],
+                    entropy,
+                    ("Fig. 6.6c: entropy of π_θ", "entropy (nats)"),
+                ),
+                (
+                    "fig6_6d.svg",
+                    &["mc", "sec", "independent", "random"][..],
+                    value,
+                    ("Fig. 6.6d: ablations", "v(π_θ), exact"),
+                ),
             ] {
                 files.push((file.to_string(), figure(&curves, m, names, metric, text)));
             }
@@ -395,8 +435,10 @@ pub fn run(
             let setup = Setup {
                 env: &car,
                 initial: &initial,
-                estimators: options
-                    .keep(vec![Estimator::MonteCarlo, Estimator::Sec(PhiModel::Counts)])?,
+                estimators: options.keep(vec![
+                    Estimator::MonteCarlo,
+                    Estimator::Sec(PhiModel::Counts),
+                ])?,
                 batch: BatchSize::Episodes,
                 horizon: mountain_car::HORIZON,
                 step: options.step(StepRule::Normalized(1.0)),
@@ -407,7 +449,16 @@ pub fn run(
             for &m in &scale.sizes {
                 files.push((
                     format!("fig6_5_m{m}.svg"),
-                    figure(&curves, m, &["mc", "sec"], mean_return, (&format!("Fig. 6.5: Mountain Car, batch {m}"), "mean return of the batch")),
+                    figure(
+                        &curves,
+                        m,
+                        &["mc", "sec"],
+                        mean_return,
+                        (
+                            &format!("Fig. 6.5: Mountain Car, batch {m}"),
+                            "mean return of the batch",
+                        ),
+                    ),
                 ));
             }
             notes.push("mountain-car: 6 × 8 cells, 3 actions, −1 a decision, L = 100 decisions, γ = 1; π_θ0 uniform; normalised steps, α = 1 (Section 6.4.1.2). Return = the mean return of each iteration's batch.".into());
@@ -420,8 +471,8 @@ pub fn run(
         }
         Experiment::SecLds => {
             let env = Lds::default();
-            let features = FeatureMap::new(&FeatureSpec::Identity { dim: 4 })
-                .map_err(Error::Internal)?;
+            let features =
+                FeatureMap::new(&FeatureSpec::Identity { dim: 4 }).map_err(Error::Internal)?;
             let initial = {
                 let features = features.clone();
                 move |_| -> Box<dyn Policy> {
@@ -448,7 +499,13 @@ pub fn run(
             let m = scale.sizes[0];
             files.push((
                 "fig6_4a.svg".into(),
-                figure(&curves, m, &["mc", "sec"], mean_return, ("Fig. 6.4a: LDS", "mean return of the batch")),
+                figure(
+                    &curves,
+                    m,
+                    &["mc", "sec"],
+                    mean_return,
+                    ("Fig. 6.4a: LDS", "mean return of the batch"),
+                ),
             ));
             notes.push(format!("lds: L = 20, γ = 1; π_θ0: A ~ N(W (1, s), diag σ²), W = 0, σ = 1, σ learned; π_φ by least squares on (1, s) with a state-independent σ; normalised gradient steps α = {LDS_STEP} for both estimators instead of the dissertation's TRPO (ε = 0.01)."));
             sections = vec![headline(
@@ -466,8 +523,8 @@ pub fn run(
                 let mut sizes = vec![4];
                 sizes.extend(CARTPOLE_HIDDEN);
                 sizes.push(2);
-                let net = Mlp::glorot(&sizes, Activation::Tanh, &mut rng)
-                    .expect("the sizes are valid");
+                let net =
+                    Mlp::glorot(&sizes, Activation::Tanh, &mut rng).expect("the sizes are valid");
                 Box::new(SoftmaxMlpPolicy::new(net).expect("two outputs"))
             };
             let setup = Setup {
@@ -488,7 +545,13 @@ pub fn run(
             let m = scale.sizes[0];
             files.push((
                 "fig6_4b.svg".into(),
-                figure(&curves, m, &["mc", "sec-network", "sec-linear"], mean_return, ("Fig. 6.4b: Cart Pole", "mean return of the batch")),
+                figure(
+                    &curves,
+                    m,
+                    &["mc", "sec-network", "sec-linear"],
+                    mean_return,
+                    ("Fig. 6.4b: Cart Pole", "mean return of the batch"),
+                ),
             ));
             let fit = NetworkFit::default();
             notes.push(format!("cartpole: L = {CARTPOLE_HORIZON}, γ = 1, +1 a step; π_θ a softmax network 4–32–32–2 (tanh), Glorot-initialised per trial; π_φ from θ by {} full-batch Adam steps at {} on the batch's negative log-likelihood, all parameters (sec-network) or the output layer's (sec-linear); normalised gradient steps α = {CARTPOLE_STEP} for every estimator instead of the dissertation's TRPO (ε = 0.001).", fit.steps, fit.learning_rate));
@@ -545,12 +608,19 @@ mod tests {
                 .filter(|l| l.starts_with(&format!("{estimator},")))
                 .map(|l| l.split(',').nth(7).unwrap().parse::<f64>().unwrap())
                 .collect();
-            (rows.iter().sum::<f64>() / rows.len() as f64, rows[0], rows[rows.len() - 1])
+            (
+                rows.iter().sum::<f64>() / rows.len() as f64,
+                rows[0],
+                rows[rows.len() - 1],
+            )
         };
         let (mc, mc_first, mc_last) = mean_value("mc");
         let (sec, sec_first, sec_last) = mean_value("sec");
         assert_eq!(mc_first, sec_first, "both start from θ = 0");
-        assert!(mc_last > mc_first + 20.0 && sec_last > sec_first + 20.0, "{mc_last} {sec_last}");
+        assert!(
+            mc_last > mc_first + 20.0 && sec_last > sec_first + 20.0,
+            "{mc_last} {sec_last}"
+        );
         assert!(sec > mc, "SEC {sec} vs MC {mc}");
         assert!(result.files.iter().any(|(f, _)| f == "fig6_6d.svg"));
     }

@@ -253,9 +253,15 @@ mod tests {
         )
         .unwrap();
         let mut rng = EnvRng::seed_from_u64(0);
-        let w = weights(&Estimator::Sec(PhiModel::Counts), &policy, &batch, None, &mut rng)
-            .unwrap()
-            .unwrap();
+        let w = weights(
+            &Estimator::Sec(PhiModel::Counts),
+            &policy,
+            &batch,
+            None,
+            &mut rng,
+        )
+        .unwrap()
+        .unwrap();
         for x in &w {
             assert!((x - 1.0).abs() < 1e-15, "{w:?}");
         }
@@ -288,13 +294,22 @@ mod tests {
         )
         .unwrap();
         let mut rng = EnvRng::seed_from_u64(0);
-        let w = weights(&Estimator::Sec(PhiModel::Counts), &policy, &batch, None, &mut rng)
-            .unwrap()
-            .unwrap();
+        let w = weights(
+            &Estimator::Sec(PhiModel::Counts),
+            &policy,
+            &batch,
+            None,
+            &mut rng,
+        )
+        .unwrap()
+        .unwrap();
         let g = gradient(&policy, &batch, Some(&w));
         // ∇ ln π(0) = (3/4, −3/4), ∇ ln π(1) = (−1/4, 1/4):
         // 1/4 · 2 · 3/4 + 3/4 · 8 · (−1/4) = 3/8 − 3/2 = −9/8 on θ_0, +9/8 on θ_1.
-        assert!((g[0] + 1.125).abs() < 1e-14 && (g[1] - 1.125).abs() < 1e-14, "{g:?}");
+        assert!(
+            (g[0] + 1.125).abs() < 1e-14 && (g[1] - 1.125).abs() < 1e-14,
+            "{g:?}"
+        );
         // Monte Carlo weights by π_𝒯 = (3/4, 1/4) instead: 3/4 · 2 · 3/4 − 1/4 · 8 · 1/4 = 5/8.
         let mc = gradient(&policy, &batch, None);
         assert!((mc[0] - 0.625).abs() < 1e-14, "{mc:?}");
@@ -305,7 +320,10 @@ mod tests {
         let mut policy = SoftmaxPolicy::new(&[vec![0.0, 0.0]], 1.0).unwrap();
         let close = |p: &SoftmaxPolicy, want: [f64; 2]| {
             let got = p.params();
-            assert!((got[0] - want[0]).abs() < 1e-15 && (got[1] - want[1]).abs() < 1e-15, "{got:?}");
+            assert!(
+                (got[0] - want[0]).abs() < 1e-15 && (got[1] - want[1]).abs() < 1e-15,
+                "{got:?}"
+            );
         };
         // ‖(3, 4)‖ = 5: Δ = 2 · (3, 4) / 5.
         ascend(&mut policy, &[3.0, 4.0], StepRule::Normalized(2.0));

@@ -97,7 +97,10 @@ mod tests {
         let batch = Batch::new(vec![e], 1.0).unwrap();
         let got = sampling_error(&policy, &batch, 2).unwrap().unwrap();
         // EMD: 3/4 · ½(|2/3 − 1/4| + |1/3 − 3/4|) + 1/4 · ½(1/2 + 1/2) = 3/4 · 5/12 + 1/8.
-        assert!((got.emd - (0.75 * 5.0 / 12.0 + 0.125)).abs() < 1e-15, "{got:?}");
+        assert!(
+            (got.emd - (0.75 * 5.0 / 12.0 + 0.125)).abs() < 1e-15,
+            "{got:?}"
+        );
         let h0 = -(0.25 * 0.25f64.ln() + 0.75 * 0.75f64.ln());
         let h1 = 2f64.ln();
         assert!((got.entropy - (0.75 * h0 + 0.25 * h1)).abs() < 1e-15);

@@ -156,7 +156,9 @@ pub fn fit_phi(model: &PhiModel, policy: &dyn Policy, batch: &Batch) -> Result<P
             let mut sums = LinearGaussianSums::new(features.clone(), dim);
             sums.add_episodes(&view)?;
             let fit = sums.fit()?;
-            Ok(Phi::Policy(fit.policy.to_policy().map_err(Error::Internal)?))
+            Ok(Phi::Policy(
+                fit.policy.to_policy().map_err(Error::Internal)?,
+            ))
         }
         PhiModel::Network(fit) => Ok(Phi::Policy(fit_network(policy, batch, fit, false)?)),
         PhiModel::LastLayer(fit) => Ok(Phi::Policy(fit_network(policy, batch, fit, true)?)),
@@ -202,11 +204,7 @@ pub fn weights(
             let n = w.len() as f64;
             let mean = w.iter().sum::<f64>() / n;
             let sd = (w.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
-            Some(
-                w.iter()
-                    .map(|_| mean + sd * standard_normal(rng))
-                    .collect(),
-            )
+            Some(w.iter().map(|_| mean + sd * standard_normal(rng)).collect())
         }
     })
 }
@@ -341,7 +339,9 @@ mod tests {
             panic!("least squares gives a policy");
         };
         let PolicySpec::GaussianLinear {
-            weights, log_std: fitted_log_std, ..
+            weights,
+            log_std: fitted_log_std,
+            ..
         } = phi.to_spec()
         else {
             panic!("not gaussian_linear");

@@ -64,7 +64,9 @@ pub fn fit_network(
     let mut phi = spec.to_policy().map_err(Error::Internal)?;
     let n = phi.num_params();
     let first = if last_layer_only {
-        let last = layers.last().map_or(0, |l| l.bias.len() * (l.weights[0].len() + 1));
+        let last = layers
+            .last()
+            .map_or(0, |l| l.bias.len() * (l.weights[0].len() + 1));
         n - last
     } else {
         0
@@ -96,7 +98,11 @@ mod tests {
     use crate::policies::softmax_mlp::SoftmaxMlpPolicy;
 
     fn policy() -> SoftmaxMlpPolicy {
-        let net = Mlp::glorot(&[2, 4, 4, 2], Activation::Tanh, &mut EnvRng::seed_from_u64(3));
+        let net = Mlp::glorot(
+            &[2, 4, 4, 2],
+            Activation::Tanh,
+            &mut EnvRng::seed_from_u64(3),
+        );
         SoftmaxMlpPolicy::new(net.unwrap()).unwrap()
     }
 
@@ -131,6 +137,11 @@ mod tests {
             }
         }
         let none = NetworkFit { steps: 0, ..fit };
-        assert_eq!(fit_network(&theta, &batch(), &none, false).unwrap().params(), theta.params());
+        assert_eq!(
+            fit_network(&theta, &batch(), &none, false)
+                .unwrap()
+                .params(),
+            theta.params()
+        );
     }
 }

@@ -127,7 +127,10 @@ impl Policy for SoftmaxMlpPolicy {
 
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point) {
         let u = rng.random::<f64>();
-        *out = Point::Discrete(self.with_probs(observation, |_, probs| draw(probs, u)).unwrap_or(0));
+        *out = Point::Discrete(
+            self.with_probs(observation, |_, probs| draw(probs, u))
+                .unwrap_or(0),
+        );
     }
 
     fn to_spec(&self) -> PolicySpec {
@@ -190,12 +193,24 @@ mod tests {
         let total: f64 = (0..3).map(|a| p.prob(&s, &Point::Discrete(a))).sum();
         assert!((total - 1.0).abs() < 1e-14);
         assert_eq!(p.prob(&s, &Point::Discrete(3)), 0.0);
-        assert!(p.prob(&Point::Vector(vec![0.0]), &Point::Discrete(0)).is_nan());
-        assert!(p.check_spaces(&Space::unbounded(4), &Space::Discrete { n: 3 }).is_ok());
-        assert!(p.check_spaces(&Space::unbounded(4), &Space::Discrete { n: 2 }).is_err());
+        assert!(
+            p.prob(&Point::Vector(vec![0.0]), &Point::Discrete(0))
+                .is_nan()
+        );
+        assert!(
+            p.check_spaces(&Space::unbounded(4), &Space::Discrete { n: 3 })
+                .is_ok()
+        );
+        assert!(
+            p.check_spaces(&Space::unbounded(4), &Space::Discrete { n: 2 })
+                .is_err()
+        );
         let one = Mlp::glorot(&[4, 1], Activation::Tanh, &mut EnvRng::seed_from_u64(2)).unwrap();
         assert!(SoftmaxMlpPolicy::new(one).is_err());
         let back = p.to_spec().to_policy().unwrap();
-        assert_eq!(back.prob(&s, &Point::Discrete(1)), p.prob(&s, &Point::Discrete(1)));
+        assert_eq!(
+            back.prob(&s, &Point::Discrete(1)),
+            p.prob(&s, &Point::Discrete(1))
+        );
     }
 }
