@@ -201,22 +201,14 @@ impl Batch {
 mod tests {
     use super::*;
 
-    fn episode(states: &[usize], actions: &[usize], rewards: &[f64]) -> Episode {
-        Episode {
-            observations: states.iter().map(|&s| Point::Discrete(s)).collect(),
-            actions: actions.iter().map(|&a| Point::Discrete(a)).collect(),
-            rewards: rewards.to_vec(),
-        }
-    }
-
     #[test]
     fn columns_and_returns_to_go_by_hand() {
         // γ = 0.5: episode 0 rewards (1, 2, 4) → q̂ = (1 + 1 + 1, 1 + 1, 1) = (3, 2, 1);
         // episode 1 reward (8) → q̂ = 8.
         let batch = Batch::new(
             vec![
-                episode(&[0, 1, 2], &[1, 0, 1], &[1.0, 2.0, 4.0]),
-                episode(&[0], &[0], &[8.0]),
+                Episode::discrete(&[0, 1, 2], &[1, 0, 1], &[1.0, 2.0, 4.0]),
+                Episode::discrete(&[0], &[0], &[8.0]),
             ],
             0.5,
         )
@@ -239,7 +231,7 @@ mod tests {
 
     #[test]
     fn mixed_points_are_refused() {
-        let mut e = episode(&[0, 1], &[0, 0], &[0.0, 0.0]);
+        let mut e = Episode::discrete(&[0, 1], &[0, 0], &[0.0, 0.0]);
         e.observations[1] = Point::Vector(vec![1.0]);
         assert!(Batch::new(vec![e], 1.0).is_err());
     }

@@ -217,12 +217,13 @@ mod tests {
     use crate::policies::softmax::SoftmaxPolicy;
     use rand::SeedableRng;
 
-    fn discrete(states: &[usize], actions: &[usize], rewards: &[f64]) -> Episode {
-        Episode {
-            observations: states.iter().map(|&s| Point::Discrete(s)).collect(),
-            actions: actions.iter().map(|&a| Point::Discrete(a)).collect(),
-            rewards: rewards.to_vec(),
-        }
+    /// The SEC weights with π_φ by counts.
+    fn sec_counts(policy: &dyn Policy, batch: &Batch) -> Vec<f64> {
+        let mut rng = EnvRng::seed_from_u64(0);
+        let sec = Estimator::Sec(PhiModel::Counts);
+        weights(&sec, policy, batch, None, &mut rng)
+            .unwrap()
+            .unwrap()
     }
 
     /// The gradient step by step, without the per-pair grouping.
@@ -246,22 +247,13 @@ mod tests {
         let policy = SoftmaxPolicy::new(&[vec![0.0, 3f64.ln()], vec![0.5, 0.5]], 1.0).unwrap();
         let batch = Batch::new(
             vec![
-                discrete(&[0, 1, 0], &[1, 0, 0], &[1.0, -2.0, 5.0]),
-                discrete(&[0, 1, 0], &[1, 1, 1], &[3.0, 0.5, -1.0]),
+                Episode::discrete(&[0, 1, 0], &[1, 0, 0], &[1.0, -2.0, 5.0]),
+                Episode::discrete(&[0, 1, 0], &[1, 1, 1], &[3.0, 0.5, -1.0]),
             ],
             1.0,
         )
         .unwrap();
-        let mut rng = EnvRng::seed_from_u64(0);
-        let w = weights(
-            &Estimator::Sec(PhiModel::Counts),
-            &policy,
-            &batch,
-            None,
-            &mut rng,
-        )
-        .unwrap()
-        .unwrap();
+        let w = sec_counts(&policy, &batch);
         for x in &w {
             assert!((x - 1.0).abs() < 1e-15, "{w:?}");
         }
@@ -285,24 +277,15 @@ mod tests {
         let policy = SoftmaxPolicy::new(&[vec![0.0, 3f64.ln()]], 1.0).unwrap();
         let batch = Batch::new(
             vec![
-                discrete(&[0], &[0], &[4.0]),
-                discrete(&[0], &[0], &[2.0]),
-                discrete(&[0], &[0], &[0.0]),
-                discrete(&[0], &[1], &[8.0]),
+                Episode::discrete(&[0], &[0], &[4.0]),
+                Episode::discrete(&[0], &[0], &[2.0]),
+                Episode::discrete(&[0], &[0], &[0.0]),
+                Episode::discrete(&[0], &[1], &[8.0]),
             ],
             1.0,
         )
         .unwrap();
-        let mut rng = EnvRng::seed_from_u64(0);
-        let w = weights(
-            &Estimator::Sec(PhiModel::Counts),
-            &policy,
-            &batch,
-            None,
-            &mut rng,
-        )
-        .unwrap()
-        .unwrap();
+        let w = sec_counts(&policy, &batch);
         let g = gradient(&policy, &batch, Some(&w));
         // ∇ ln π(0) = (3/4, −3/4), ∇ ln π(1) = (−1/4, 1/4):
         // 1/4 · 2 · 3/4 + 3/4 · 8 · (−1/4) = 3/8 − 3/2 = −9/8 on θ_0, +9/8 on θ_1.

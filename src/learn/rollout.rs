@@ -23,6 +23,16 @@ impl Episode {
         crate::estimators::discounted_sum(&self.rewards, gamma)
     }
 
+    /// An episode of discrete states and actions (for tests).
+    #[cfg(test)]
+    pub(crate) fn discrete(states: &[usize], actions: &[usize], rewards: &[f64]) -> Episode {
+        Episode {
+            observations: states.iter().map(|&s| Point::Discrete(s)).collect(),
+            actions: actions.iter().map(|&a| Point::Discrete(a)).collect(),
+            rewards: rewards.to_vec(),
+        }
+    }
+
     /// G_t = Σ_{t'≥t} γ^{t'} R_{t'} for every t: the return from t, discounted from the start
     /// of the episode as in eq. (2.1).
     pub fn returns_to_go(&self, gamma: f64) -> Vec<f64> {

@@ -218,14 +218,6 @@ mod tests {
     use crate::policies::features::FeatureSpec;
     use crate::policies::softmax::SoftmaxPolicy;
 
-    fn discrete(states: &[usize], actions: &[usize], rewards: &[f64]) -> Episode {
-        Episode {
-            observations: states.iter().map(|&s| Point::Discrete(s)).collect(),
-            actions: actions.iter().map(|&a| Point::Discrete(a)).collect(),
-            rewards: rewards.to_vec(),
-        }
-    }
-
     #[test]
     fn count_weights_are_pi_theta_over_pi_t_exactly() {
         // π_θ(·|0) = softmax(0, ln 3) = (1/4, 3/4); π_θ(·|1) = (1/2, 1/2).
@@ -233,8 +225,8 @@ mod tests {
         // State 0: actions 0, 0, 1 → π_𝒯(·|0) = (2/3, 1/3); state 1: action 1 once → (0, 1).
         let batch = Batch::new(
             vec![
-                discrete(&[0, 0, 1], &[0, 1, 1], &[1.0, 1.0, 1.0]),
-                discrete(&[0], &[0], &[1.0]),
+                Episode::discrete(&[0, 0, 1], &[0, 1, 1], &[1.0, 1.0, 1.0]),
+                Episode::discrete(&[0], &[0], &[1.0]),
             ],
             1.0,
         )
@@ -258,16 +250,22 @@ mod tests {
     #[test]
     fn independent_weights_use_the_other_batch_and_one_for_unseen_pairs() {
         let policy = SoftmaxPolicy::new(&[vec![0.0, 0.0], vec![0.0, 0.0]], 1.0).unwrap();
-        let batch = Batch::new(vec![discrete(&[0, 1], &[0, 1], &[0.0, 0.0])], 1.0).unwrap();
+        let batch =
+            Batch::new(vec![Episode::discrete(&[0, 1], &[0, 1], &[0.0, 0.0])], 1.0).unwrap();
         // The other batch saw state 0 twice (actions 0, 1), never state 1.
-        let other = Batch::new(vec![discrete(&[0, 0], &[0, 1], &[0.0, 0.0])], 1.0).unwrap();
+        let other =
+            Batch::new(vec![Episode::discrete(&[0, 0], &[0, 1], &[0.0, 0.0])], 1.0).unwrap();
         let mut rng = EnvRng::seed_from_u64(0);
         let estimator = Estimator::Independent(PhiModel::Counts);
         let w = weights(&estimator, &policy, &batch, Some(&other), &mut rng)
             .unwrap()
             .unwrap();
         assert_eq!(w, vec![1.0, 1.0]);
-        let other = Batch::new(vec![discrete(&[0, 0, 0, 0], &[0; 4], &[0.0; 4])], 1.0).unwrap();
+        let other = Batch::new(
+            vec![Episode::discrete(&[0, 0, 0, 0], &[0; 4], &[0.0; 4])],
+            1.0,
+        )
+        .unwrap();
         let w = weights(&estimator, &policy, &batch, Some(&other), &mut rng)
             .unwrap()
             .unwrap();
@@ -280,7 +278,11 @@ mod tests {
     fn random_weights_match_the_sec_weights_scale() {
         let policy = SoftmaxPolicy::new(&[vec![0.0, 3f64.ln()]], 1.0).unwrap();
         let actions: Vec<usize> = (0..400).map(|i| usize::from(i % 2 == 0)).collect();
-        let batch = Batch::new(vec![discrete(&[0; 400], &actions, &[0.0; 400])], 1.0).unwrap();
+        let batch = Batch::new(
+            vec![Episode::discrete(&[0; 400], &actions, &[0.0; 400])],
+            1.0,
+        )
+        .unwrap();
         // π_𝒯 = (1/2, 1/2): SEC weights 1/2 and 3/2, mean 1, sd 1/2.
         let w = weights(
             &Estimator::Random(PhiModel::Counts),
