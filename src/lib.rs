@@ -23,6 +23,7 @@
 //! - [`progress`]: progress bars, and stopping long runs on Ctrl-C.
 //! - [`learn`]: REINFORCE and the cross-entropy method, which make the domains' policies.
 //! - [`domains`]: environments and policies that generate logs with known ground truth.
+//! - [`sim`]: the bundled NAO simulator, its worlds and tasks (Ch. 7).
 //! - `polars` (feature `polars`): polars `DataFrame`s / `LazyFrame`s in and out.
 //!
 //! # Example
@@ -50,6 +51,7 @@ pub mod policies;
 pub mod policy;
 pub mod progress;
 pub mod ris;
+pub mod sim;
 pub mod weights;
 pub mod weights_stage;
 
