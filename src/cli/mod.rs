@@ -8,6 +8,7 @@ pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
 pub mod model_error;
+pub mod plot_rollout;
 pub mod policies;
 pub mod truth;
 pub mod weights;
@@ -58,6 +59,8 @@ pub enum Command {
     ModelError(model_error::ModelErrorArgs),
     /// Rerun an experiment (Figs. 5.4–5.8, 8.2–8.3): results per dataset size as CSV, SVG, summary.
     Experiment(experiment::ExperimentArgs),
+    /// Draw a NAO joint's command and position over time in sim and real, as SVG (Fig. 7.6).
+    PlotRollout(plot_rollout::PlotRolloutArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -291,6 +294,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Policies(args) => policies::run(args),
         Command::ModelError(args) => model_error::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::PlotRollout(args) => plot_rollout::run(args),
     }
 }
 

@@ -225,29 +225,7 @@ pub fn render(plot: &Plot) -> String {
             line.join(" ")
         );
     }
-    // Legend.
-    for (i, series) in plot.series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
-        let y = TOP + 10.0 + 20.0 * i as f64;
-        let x = px1 + 15.0;
-        let dash = if series.dashed {
-            r#" stroke-dasharray="6 4""#
-        } else {
-            ""
-        };
-        let _ = writeln!(
-            s,
-            r#"<line x1="{x:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{color}" stroke-width="2"{dash}/>"#,
-            x + 25.0
-        );
-        let _ = writeln!(
-            s,
-            r#"<text x="{:.1}" y="{:.1}">{}</text>"#,
-            x + 32.0,
-            y + 4.0,
-            escape(&series.label)
-        );
-    }
+    legend(&mut s, &plot.series);
     s.push_str("</svg>\n");
     s
 }
@@ -315,6 +293,91 @@ fn y_axis_and_frame(
         (py0 + py1) / 2.0,
         escape(y_label)
     );
+}
+
+/// The series' legend to the right of the plot: a swatch and the label per series.
+fn legend(s: &mut String, series: &[Series]) {
+    let x = WIDTH - RIGHT + 15.0;
+    for (i, series) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let y = TOP + 10.0 + 20.0 * i as f64;
+        let dash = if series.dashed {
+            r#" stroke-dasharray="6 4""#
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            s,
+            r#"<line x1="{x:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{color}" stroke-width="2"{dash}/>"#,
+            x + 25.0
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}">{}</text>"#,
+            x + 32.0,
+            y + 4.0,
+            escape(&series.label)
+        );
+    }
+}
+
+/// Lines over linear x and y axes, without bands (a signal over time, as in Figs. 7.6–7.7);
+/// each series' points are (x, y, ·, ·) and only x and y are drawn.
+pub fn time_series(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+    let finite = |p: &&(f64, f64, f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let pts = || series.iter().flat_map(|s| s.points.iter()).filter(finite);
+    let (x_lo, x_hi, x_ticks) = match extremes(pts().map(|p| p.0), true) {
+        Some((a, b)) => linear_ticks(a, b),
+        None => linear_ticks(0.0, 1.0),
+    };
+    let (y_lo, y_hi, y_ticks) = match extremes(pts().map(|p| p.1), true) {
+        Some((a, b)) => linear_ticks(a, b),
+        None => linear_ticks(0.0, 1.0),
+    };
+    let (px0, px1) = (LEFT, WIDTH - RIGHT);
+    let (py0, py1) = (HEIGHT - BOTTOM, TOP);
+    let xp = |x: f64| px0 + (x.clamp(x_lo, x_hi) - x_lo) / (x_hi - x_lo) * (px1 - px0);
+    let yp = |y: f64| py0 + (y.clamp(y_lo, y_hi) - y_lo) / (y_hi - y_lo) * (py1 - py0);
+    let mut s = open(title);
+    for (value, label) in &x_ticks {
+        let x = xp(*value);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{x:.1}" y1="{py1:.1}" x2="{x:.1}" y2="{py0:.1}" stroke="#dddddd"/>"##
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            py0 + 16.0,
+            escape(label)
+        );
+    }
+    y_axis_and_frame(&mut s, &y_ticks, &yp, (x_label, y_label));
+    for (i, one) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let line: Vec<String> = one
+            .points
+            .iter()
+            .filter(finite)
+            .map(|p| format!("{:.1},{:.1}", xp(p.0), yp(p.1)))
+            .collect();
+        if line.is_empty() {
+            continue;
+        }
+        let dash = if one.dashed {
+            r#" stroke-dasharray="6 4""#
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{}" fill="none" stroke="{color}" stroke-width="2"{dash}/>"#,
+            line.join(" ")
+        );
+    }
+    legend(&mut s, series);
+    s.push_str("</svg>\n");
+    s
 }
 
 /// One bar of [`bars`]: its label, value and 95% half-width.

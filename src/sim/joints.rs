@@ -131,7 +131,7 @@ impl Joint {
     }
 
     /// `q` clamped into the joint's range.
-    pub fn clamp(self, q: f64) -> f64 {
+    pub fn clamp_angle(self, q: f64) -> f64 {
         let (lo, hi) = self.limits();
         q.clamp(lo, hi)
     }

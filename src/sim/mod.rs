@@ -3,8 +3,23 @@
 //!
 //! - [`joints`]: the 15 controlled joints of Section 7.4.1.1 and their ranges.
 //! - [`dimensions`]: the NAO's published link lengths and masses.
+//! - [`actuator`]: each joint's command → delay → rate limit → servo → backlash chain.
+//! - [`kinematics`]: soles and centre of mass relative to the torso.
+//! - [`body`]: the LIPM/ZMP body over the stance foot, support switching, slip and falls.
+//! - [`world`]: world files and the bundled `sim` and `real` worlds.
+//! - [`robot`]: the robot: step it with joint targets, read its sensors.
+//! - [`nao_arm`], [`nao_walk_linear`]: the tasks of Sections 7.4.1.2 and 7.4.1.3.
+//! - [`plot_rollout`]: a joint's command and position over time in several worlds, as SVG.
 
+pub mod actuator;
+pub mod body;
 pub mod dimensions;
 pub mod joints;
+pub mod kinematics;
+pub mod nao_arm;
+pub mod nao_walk_linear;
+pub mod plot_rollout;
+pub mod robot;
+pub mod world;
 
 pub use joints::{Joint, NUM_JOINTS};

@@ -1,0 +1,135 @@
+//! The servo stage: a position controller driving a joint of reflected inertia J against
+//! viscous and Coulomb friction, its torque capped by the stiffness-scaled limit.
+//!
+//! # Formula
+//! J·q̈ = τ − b·q̇ − c·sgn(q̇), τ = clamp(k_p·(u − q) − k_d·q̇, −s·τ_max, s·τ_max),
+//! with target u, position q, gains k_p, k_d, viscous b and Coulomb c friction, stiffness
+//! s ∈ \[0, 1\] and torque limit τ_max (the J·q̈ = k_p·(q_cmd − q) − k_d·q̇ − friction).
+//! Integrated over a sub-step h implicitly in q and q̇ (so any h is stable):
+//! q̇' = (q̇ + (h/J)·k_p·(u − q)) / (1 + h·(k_d + b)/J + h²·k_p/J) when the torque is within its
+//! limit, q̇' = (q̇ + (h/J)·τ_lim) / (1 + h·b/J) when it is not; Coulomb friction then takes
+//! h·c/J off |q̇'| without reversing it (a joint at rest stays at rest while |τ| ≤ c); q' = q + h·q̇'.
+//! Off values: b = 0 and c = 0 (no friction); τ_max = ∞ is not allowed (every real servo has one).
+
+use serde::{Deserialize, Serialize};
+
+/// A servo's constants.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Servo {
+    /// k_p (N·m/rad).
+    pub kp: f64,
+    /// k_d (N·m·s/rad).
+    pub kd: f64,
+    /// J (kg·m²), the joint's inertia seen by the motor.
+    pub inertia: f64,
+    /// τ_max (N·m) at full stiffness.
+    pub max_torque: f64,
+    /// s ∈ \[0, 1\], the NAO's stiffness setting, scaling τ_max.
+    pub stiffness: f64,
+    /// b (N·m·s/rad), viscous friction. Off: 0.
+    pub viscous: f64,
+    /// c (N·m), Coulomb friction. Off: 0.
+    pub coulomb: f64,
+}
+
+impl Servo {
+    /// One sub-step of `h` seconds from position `q` and velocity `v` towards target `u`, with
+    /// the position gain scaled by `gain_factor` (heating). Returns (q', q̇', τ).
+    pub fn step(&self, q: f64, v: f64, u: f64, gain_factor: f64, h: f64) -> (f64, f64, f64) {
+        let kp = self.kp * gain_factor;
+        let hj = h / self.inertia;
+        let err = u - q;
+        let v_free = (v + hj * kp * err) / (1.0 + hj * (self.kd + self.viscous) + hj * h * kp);
+        let tau_free = kp * (err - h * v_free) - self.kd * v_free;
+        let limit = self.stiffness * self.max_torque;
+        let (v_new, tau) = if tau_free.abs() <= limit {
+            (v_free, tau_free)
+        } else {
+            let tau = limit.copysign(tau_free);
+            ((v + hj * tau) / (1.0 + hj * self.viscous), tau)
+        };
+        let slow = hj * self.coulomb;
+        let v_new = if v_new.abs() <= slow {
+            0.0
+        } else {
+            v_new - slow.copysign(v_new)
+        };
+        (q + h * v_new, v_new, tau)
+    }
+
+    /// The time constant k_d/k_p (s) the servo approaches as J → 0 without friction.
+    pub fn time_constant(&self) -> f64 {
+        self.kd / self.kp
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn first_order(tau: f64) -> Servo {
+        Servo {
+            kp: 1.0,
+            kd: tau,
+            inertia: 1e-12,
+            max_torque: 1e9,
+            stiffness: 1.0,
+            viscous: 0.0,
+            coulomb: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_first_order_servo_reaches_63_percent_at_its_time_constant() {
+        // J ≈ 0, k_p = 1, k_d = T = 0.05 s: T·q̇ = u − q, q(T) = 1 − e^{−1} = 0.632. The
+        // implicit step is backward Euler: q_n = 1 − (1 + h/T)^{−n}; with h = 1 ms and n = 50,
+        // 1 − 1.02^{−50} = 0.6285.
+        let servo = first_order(0.05);
+        let (mut q, mut v) = (0.0, 0.0);
+        for _ in 0..50 {
+            (q, v, _) = servo.step(q, v, 1.0, 1.0, 0.001);
+        }
+        assert!((q - (1.0 - 1.02f64.powi(-50))).abs() < 1e-6, "{q}");
+        assert!((q - (1.0 - (-1.0f64).exp())).abs() < 0.01, "{q}");
+        assert!((servo.time_constant() - 0.05).abs() < 1e-15);
+    }
+
+    #[test]
+    fn torque_limit_caps_acceleration_and_scales_with_stiffness() {
+        // From rest, a far target saturates: q̇' = h·s·τ_max/J = 0.001·0.5·2/0.01 = 0.1 rad/s.
+        let servo = Servo {
+            kp: 100.0,
+            kd: 1.0,
+            inertia: 0.01,
+            max_torque: 2.0,
+            stiffness: 0.5,
+            viscous: 0.0,
+            coulomb: 0.0,
+        };
+        let (q, v, tau) = servo.step(0.0, 0.0, 1.0, 1.0, 0.001);
+        assert!((v - 0.1).abs() < 1e-12 && (q - 1e-4).abs() < 1e-15 && tau == 1.0);
+    }
+
+    #[test]
+    fn coulomb_friction_holds_a_joint_below_its_breakaway_torque() {
+        // k_p·err = 10·0.01 = 0.1 N·m < c = 0.2 N·m: the joint does not move.
+        let servo = Servo {
+            kp: 10.0,
+            kd: 0.1,
+            inertia: 0.01,
+            max_torque: 5.0,
+            stiffness: 1.0,
+            viscous: 0.0,
+            coulomb: 0.2,
+        };
+        let (mut q, mut v) = (0.0, 0.0);
+        for _ in 0..100 {
+            (q, v, _) = servo.step(q, v, 0.01, 1.0, 0.001);
+        }
+        assert_eq!((q, v), (0.0, 0.0));
+        // A larger error breaks away.
+        let (q, _, _) = servo.step(0.0, 0.0, 0.1, 1.0, 0.001);
+        assert!(q > 0.0);
+    }
+}
