@@ -169,9 +169,10 @@ mod tests {
         let expect = -THIGH_LENGTH * (-0.4f64).sin() - TIBIA_LENGTH * 0.4f64.sin();
         assert!((p.sole[0][0] - expect).abs() < 1e-12);
         assert!((expect + 0.00113).abs() < 1e-5);
-        // Hip roll 0.1 moves the left foot outwards (+y).
+        // Hip roll 0.1 moves the left foot outwards (+y): a_z = −0.2029·cos 0.4 = −0.186884,
+        // y = 0.05 + 0.186884·sin 0.1 = 0.068657.
         q[Joint::LHipRoll.index()] = 0.1;
-        assert!(pose(&q, &UPRIGHT).sole[0][1] > HIP_OFFSET_Y + 0.02);
+        assert!((pose(&q, &UPRIGHT).sole[0][1] - 0.068657).abs() < 1e-5);
     }
 
     #[test]
