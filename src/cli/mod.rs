@@ -10,6 +10,7 @@ pub mod inspect;
 pub mod learn;
 pub mod learn_sec;
 pub mod model_error;
+pub mod plot_rollout;
 pub mod policies;
 pub mod truth;
 pub mod weights;
@@ -63,6 +64,8 @@ pub enum Command {
     /// Learn a policy online: batch policy gradient with the SEC or Monte Carlo gradient (Ch. 6).
     #[command(subcommand)]
     Learn(learn::LearnCommand),
+    /// Draw a NAO joint's command and position over time in sim and real, as SVG (Fig. 7.6).
+    PlotRollout(plot_rollout::PlotRolloutArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -297,6 +300,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::ModelError(args) => model_error::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Learn(command) => learn::run(command),
+        Command::PlotRollout(args) => plot_rollout::run(args),
     }
 }
 
