@@ -8,6 +8,8 @@
 //!   the independent and extra-data π_D).
 //! - [`bounds`]: `bounds-mountain-car` and `bounds-cliff-world`, Figs. 8.2a/b and 8.3a/b
 //!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
+//! - [`pps`]: `off-policy-pg` (Table 4.1, Fig. 4.1) and `pps` (Fig. 4.2), Chapter 4's
+//!   off-policy policy gradient and parallel policy search on Cart Pole.
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //!
@@ -20,6 +22,7 @@ pub mod gridworld;
 pub mod lds;
 pub mod nn;
 pub mod plan;
+pub mod pps;
 pub mod singlepath;
 pub mod summary;
 pub mod svg;
@@ -52,17 +55,23 @@ pub enum Experiment {
     BoundsMountainCar,
     /// Figs. 8.2b, 8.3b: bootstrap lower bounds in Cliff World, `lr` and `pr` models.
     BoundsCliffWorld,
+    /// Table 4.1, Fig. 4.1: off-policy REINFORCE with an optimised behavior policy.
+    OffPolicyPg,
+    /// Fig. 4.2: parallel policy search against TRPO on Cart Pole, L = 25.
+    Pps,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 6] = [
+    pub const ALL: [Experiment; 8] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
         Experiment::RisNn,
         Experiment::BoundsMountainCar,
         Experiment::BoundsCliffWorld,
+        Experiment::OffPolicyPg,
+        Experiment::Pps,
     ];
 
     /// The name on the command line.
@@ -74,6 +83,8 @@ impl Experiment {
             Experiment::RisNn => "ris-nn",
             Experiment::BoundsMountainCar => "bounds-mountain-car",
             Experiment::BoundsCliffWorld => "bounds-cliff-world",
+            Experiment::OffPolicyPg => "off-policy-pg",
+            Experiment::Pps => "pps",
         }
     }
 
@@ -93,6 +104,8 @@ impl Experiment {
             Experiment::RisNn => sizes = vec![100],
             Experiment::BoundsMountainCar => sizes = vec![10, 20, 50, 100, 200, 500],
             Experiment::BoundsCliffWorld => sizes = vec![10, 20, 50, 100],
+            Experiment::OffPolicyPg => sizes = vec![200],
+            Experiment::Pps => sizes = vec![50],
             _ => {}
         }
         let trials = match self {
@@ -101,6 +114,8 @@ impl Experiment {
             Experiment::RisNn => 20,
             Experiment::BoundsMountainCar => 100,
             Experiment::BoundsCliffWorld => 20,
+            Experiment::OffPolicyPg => 50,
+            Experiment::Pps => 25,
         };
         ExperimentConfig {
             sizes,
@@ -254,6 +269,8 @@ pub fn run(
         Experiment::BoundsCliffWorld => {
             bounds::run_cliff_world(&scale, config.truth_episodes, progress)
         }
+        Experiment::OffPolicyPg => pps::run_off_policy_pg(&scale, progress),
+        Experiment::Pps => pps::run_pps(&scale, pps::PPS_ITERATIONS, progress),
     }
 }
 

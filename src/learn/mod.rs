@@ -5,7 +5,17 @@
 //! - [`rollout`]: episodes of a policy in an environment, reproducibly in parallel.
 //! - [`reinforce`]: the Monte Carlo policy gradient with a constant baseline.
 //! - [`cem`]: the cross-entropy method over a policy's parameter vector.
+//! - [`batch`]: trajectories sampled online, kept as a ripe log (Chapter 4).
+//! - [`fisher`]: exact Fisher factors and KL divergences of the policy classes.
+//! - [`trust_region`]: TRPO's conjugate-gradient, KL-constrained step (Appendix F.2).
+//! - [`off_policy_pg`]: off-policy REINFORCE (eq. 4.2) and its step-size line search.
+//! - [`pps`]: parallel policy search (Algorithm 3) and its on-policy TRPO baseline.
 
+pub mod batch;
 pub mod cem;
+pub mod fisher;
+pub mod off_policy_pg;
+pub mod pps;
 pub mod reinforce;
 pub mod rollout;
+pub mod trust_region;
