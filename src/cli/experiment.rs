@@ -11,8 +11,9 @@ use ripe::experiments::{self, Experiment};
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
-    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a) or
-    /// bounds-cliff-world (Figs. 8.2b, 8.3b).
+    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a),
+    /// bounds-cliff-world (Figs. 8.2b, 8.3b), off-policy-pg (Table 4.1, Fig. 4.1) or pps
+    /// (Fig. 4.2).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 

@@ -93,7 +93,9 @@ impl Experiment {
     /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
     /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500;
     /// `bounds-cliff-world` 20 trials (the dissertation: 100, `--trials 100`) over m = 10 … 100,
-    /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples).
+    /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples);
+    /// `off-policy-pg` 50 runs of m = 200 (Table 4.1); `pps` 25 trials of m = 50 trajectories
+    /// per iteration (Fig. 4.2; the dissertation does not state m).
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {

@@ -15,7 +15,7 @@
 
 use std::fmt::Write as _;
 
-use rand::Rng;
+use rand::RngExt;
 
 use super::svg::{Plot, Series, render};
 use super::table::mean_and_ci;

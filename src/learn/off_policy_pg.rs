@@ -8,8 +8,9 @@
 //! it; without it the expectation is ∇ of Σ_H π_θ(H) = 1, i.e. zero). With π_b = π_θ, ρ_j = 1
 //! and ĝ is on-policy REINFORCE without a baseline.
 //!
-//! The line search: α = 10⁻⁴, then doubled while v(π_{θ + α ĝ}) keeps increasing; the step
-//! taken is the best α tried. v is a Monte Carlo estimate on fixed evaluation streams (common
+//! The line search: α = 10⁻⁴, then doubled until v(π_{θ + α ĝ}) decreases; the step taken is
+//! the largest α of the highest value tried. A tie continues the search: on fixed evaluation
+//! streams a tiny step often changes no action and so leaves v exactly unchanged. v is a Monte Carlo estimate on fixed evaluation streams (common
 //! random numbers), not learning data.
 
 use super::batch::{Batch, iteration_seed};
@@ -100,7 +101,7 @@ pub fn line_search<E: Environment, P: Policy + Clone>(
         let alpha = 2.0 * best.step_size;
         let v = value(alpha);
         best.evaluations += 1;
-        if !(v > best.value) {
+        if !(v >= best.value) {
             break;
         }
         best.step_size = alpha;

@@ -231,7 +231,7 @@ pub fn trust_region_step<P: TrustRegionPolicy>(
     }
     let g = surrogate_gradient(policy, batch);
     let grad_norm = dot(&g, &g).sqrt();
-    let mut report = StepReport {
+    let report = StepReport {
         grad_norm,
         ..StepReport::default()
     };
