@@ -386,3 +386,26 @@ pub fn run_off_policy_pg(
         files,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_pps_run_writes_its_figures_and_table() {
+        let scale = Scale {
+            sizes: vec![10],
+            trials: 2,
+            seed: 1,
+        };
+        let r = run_pps(&scale, 3, &mut |_| {}).unwrap();
+        let names: Vec<&str> = r.files.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            ["learning.csv", "fig4_2a.svg", "fig4_2b.svg", "fig4_2c.svg"]
+        );
+        // A header and 2 learners × 2 trials × 3 iterations.
+        assert_eq!(r.files[0].1.lines().count(), 1 + 12);
+        assert!(r.sections[0].contains("| 3 |"));
+    }
+}
