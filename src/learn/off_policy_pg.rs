@@ -101,7 +101,7 @@ pub fn line_search<E: Environment, P: Policy + Clone>(
         let alpha = 2.0 * best.step_size;
         let v = value(alpha);
         best.evaluations += 1;
-        if !(v >= best.value) {
+        if v.is_nan() || v < best.value {
             break;
         }
         best.step_size = alpha;

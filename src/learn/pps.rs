@@ -438,7 +438,7 @@ mod tests {
     }
 
     /// Over 8 seeds, 30 iterations of either learner raise the mean return of L = 25 Cart Pole
-    /// from the uniform policy's (about 22) by more than 1.5 in every run.
+    /// from the uniform policy's (about 19) by more than 1.5 in every run.
     #[test]
     fn both_learners_improve_cart_pole() {
         let env = CartPole::default();

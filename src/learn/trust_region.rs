@@ -47,13 +47,13 @@ impl TrustRegionOptions {
     /// # Errors
     /// A usage error for a KL bound that is not positive and finite, or a negative damping.
     pub fn validate(&self) -> Result<()> {
-        if !(self.max_kl.is_finite() && self.max_kl > 0.0) {
+        if self.max_kl.is_nan() || self.max_kl <= 0.0 || self.max_kl.is_infinite() {
             return Err(Error::usage(format!(
                 "the KL bound {} is not a positive number",
                 self.max_kl
             )));
         }
-        if !(self.cg_damping.is_finite() && self.cg_damping >= 0.0) {
+        if self.cg_damping.is_nan() || self.cg_damping < 0.0 || self.cg_damping.is_infinite() {
             return Err(Error::usage(format!(
                 "the conjugate-gradient damping {} is not a non-negative number",
                 self.cg_damping
@@ -113,19 +113,19 @@ pub fn conjugate_gradient(
         }
         apply(&p, &mut ap);
         let pap = dot(&p, &ap);
-        if !(pap > 0.0) {
+        if pap.is_nan() || pap <= 0.0 {
             break;
         }
         let alpha = rr / pap;
-        for i in 0..n {
-            x[i] += alpha * p[i];
-            r[i] -= alpha * ap[i];
-        }
+        x.iter_mut().zip(&p).for_each(|(xi, pi)| *xi += alpha * pi);
+        r.iter_mut()
+            .zip(&ap)
+            .for_each(|(ri, api)| *ri -= alpha * api);
         let next = dot(&r, &r);
         let beta = next / rr;
-        for i in 0..n {
-            p[i] = r[i] + beta * p[i];
-        }
+        p.iter_mut()
+            .zip(&r)
+            .for_each(|(pi, ri)| *pi = ri + beta * *pi);
         rr = next;
     }
     x
@@ -235,7 +235,7 @@ pub fn trust_region_step<P: TrustRegionPolicy>(
         grad_norm,
         ..StepReport::default()
     };
-    if !(grad_norm > 0.0 && grad_norm.is_finite()) {
+    if grad_norm.is_nan() || grad_norm <= 0.0 || grad_norm.is_infinite() {
         return Ok(report);
     }
     let fisher = BatchFisher::new(policy, batch.observations);
@@ -244,7 +244,7 @@ pub fn trust_region_step<P: TrustRegionPolicy>(
     let mut fx = vec![0.0; x.len()];
     fisher.apply(&x, options.cg_damping, &mut fx);
     let shs = dot(&x, &fx);
-    if !(shs > 0.0 && shs.is_finite()) {
+    if shs.is_nan() || shs <= 0.0 || shs.is_infinite() {
         return Ok(report);
     }
     let scale = (2.0 * options.max_kl / shs).sqrt();
@@ -298,15 +298,15 @@ mod tests {
         // F = [[2.1, 2, 1], [2, 5.1, −1], [1, −1, 2.1]]; 3 iterations solve a 3×3 system.
         let f = [2.1, 2.0, 1.0, 2.0, 5.1, -1.0, 1.0, -1.0, 2.1];
         let apply = |v: &[f64], out: &mut [f64]| {
-            for i in 0..3 {
-                out[i] = (0..3).map(|j| f[i * 3 + j] * v[j]).sum();
+            for (o, row) in out.iter_mut().zip(f.chunks_exact(3)) {
+                *o = dot(row, v);
             }
         };
         let b = [1.0, -2.0, 0.5];
         let x = conjugate_gradient(apply, &b, 10, 1e-24);
-        for i in 0..3 {
-            let fx: f64 = (0..3).map(|j| f[i * 3 + j] * x[j]).sum();
-            assert!((fx - b[i]).abs() < 1e-10, "row {i}: {fx} vs {}", b[i]);
+        for (i, (row, bi)) in f.chunks_exact(3).zip(b).enumerate() {
+            let fx = dot(row, &x);
+            assert!((fx - bi).abs() < 1e-10, "row {i}: {fx} vs {bi}");
         }
     }
 
