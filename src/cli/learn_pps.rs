@@ -111,6 +111,13 @@ fn put(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
     super::say(path.display())
 }
 
+/// Finishes the log at `path` and prints the path.
+fn finish_log(log: LogWriter, path: &Path) -> anyhow::Result<()> {
+    log.finish()
+        .with_context(|| format!("writing {}", path.display()))?;
+    super::say(path.display())
+}
+
 fn create_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
 }
@@ -134,9 +141,7 @@ pub fn run_pps(learner: Learner, args: PpsArgs) -> anyhow::Result<()> {
     let extra = [("ripe.learner".to_string(), learner.name().to_string())];
     let mut log = LogWriter::new(&log_path, &env.info(), args.horizon, &extra);
     let records = pps::learn(&env, learner, &mut target, &options, |b| log.write(b))?;
-    log.finish()
-        .with_context(|| format!("writing {}", log_path.display()))?;
-    super::say(log_path.display())?;
+    finish_log(log, &log_path)?;
     put(
         &args.out,
         "learning.csv",
@@ -206,9 +211,7 @@ pub fn run_off_policy_pg(args: OffPolicyPgArgs) -> anyhow::Result<()> {
         (args.iterations, &eval),
         |b| log.write(b),
     )?;
-    log.finish()
-        .with_context(|| format!("writing {}", log_path.display()))?;
-    super::say(log_path.display())?;
+    finish_log(log, &log_path)?;
     put(
         &args.out,
         "learning.csv",

@@ -375,35 +375,26 @@ mod tests {
                 assert!((batch.behavior_prob()[t] - p).abs() < 1e-15);
             }
             // The weights of the target step are π_θ / π_θb of that sampler…
-            let hand: Vec<f64> = (0..batch.episodes())
-                .map(|j| {
-                    (batch.offsets[j]..batch.offsets[j + 1])
-                        .map(|t| {
-                            let (s, a) = (&batch.observations[t], &batch.actions[t]);
-                            theta.prob(s, a) / sampler.prob(s, a)
-                        })
-                        .product()
-                })
-                .collect();
-            assert!(
-                (r.mean_weight / mean(&hand) - 1.0).abs() < 1e-12,
-                "iteration {k}"
-            );
-            // …and not of the behavior policy after its update (the next iteration's sampler).
-            if let Some(next) = records.get(k + 1) {
-                assert!(r.behavior_step.accepted);
-                let updated = with(&next.behavior_params);
-                let wrong: Vec<f64> = (0..batch.episodes())
+            let mean_weight_under = |b: &LinearSoftmaxPolicy| -> f64 {
+                let w: Vec<f64> = (0..batch.episodes())
                     .map(|j| {
                         (batch.offsets[j]..batch.offsets[j + 1])
                             .map(|t| {
                                 let (s, a) = (&batch.observations[t], &batch.actions[t]);
-                                theta.prob(s, a) / updated.prob(s, a)
+                                theta.prob(s, a) / b.prob(s, a)
                             })
-                            .product()
+                            .product::<f64>()
                     })
                     .collect();
-                assert!((r.mean_weight / mean(&wrong) - 1.0).abs() > 1e-6);
+                mean(&w)
+            };
+            let hand = mean_weight_under(&sampler);
+            assert!((r.mean_weight / hand - 1.0).abs() < 1e-12, "iteration {k}");
+            // …and not of the behavior policy after its update (the next iteration's sampler).
+            if let Some(next) = records.get(k + 1) {
+                assert!(r.behavior_step.accepted);
+                let wrong = mean_weight_under(&with(&next.behavior_params));
+                assert!((r.mean_weight / wrong - 1.0).abs() > 1e-6);
             }
         }
         // PPS moved the behavior policy away from the target.
