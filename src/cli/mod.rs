@@ -8,6 +8,7 @@ pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
 pub mod learn;
+pub mod learn_pps;
 pub mod learn_sec;
 pub mod model_error;
 pub mod plot_rollout;

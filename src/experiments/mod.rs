@@ -8,6 +8,8 @@
 //!   the independent and extra-data π_D).
 //! - [`bounds`]: `bounds-mountain-car` and `bounds-cliff-world`, Figs. 8.2a/b and 8.3a/b
 //!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
+//! - [`pps`]: `off-policy-pg` (Table 4.1, Fig. 4.1) and `pps` (Fig. 4.2), Chapter 4's
+//!   off-policy policy gradient and parallel policy search on Cart Pole.
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, `sec-cartpole`, Figs. 6.4–6.6 (Chapter 6's
@@ -23,6 +25,7 @@ pub mod lds;
 pub mod nn;
 pub mod plan;
 pub mod sec;
+pub mod pps;
 pub mod singlepath;
 pub mod summary;
 pub mod svg;
@@ -63,11 +66,15 @@ pub enum Experiment {
     SecLds,
     /// Fig. 6.4b: SEC with network π_φ in Cart Pole.
     SecCartpole,
+    /// Table 4.1, Fig. 4.1: off-policy REINFORCE with an optimised behavior policy.
+    OffPolicyPg,
+    /// Fig. 4.2: parallel policy search against TRPO on Cart Pole, L = 25.
+    Pps,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 10] = [
+    pub const ALL: [Experiment; 12] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -78,6 +85,8 @@ impl Experiment {
         Experiment::SecMountainCar,
         Experiment::SecLds,
         Experiment::SecCartpole,
+        Experiment::OffPolicyPg,
+        Experiment::Pps,
     ];
 
     /// The name on the command line.
@@ -93,6 +102,8 @@ impl Experiment {
             Experiment::SecMountainCar => "sec-mountain-car",
             Experiment::SecLds => "sec-lds",
             Experiment::SecCartpole => "sec-cartpole",
+            Experiment::OffPolicyPg => "off-policy-pg",
+            Experiment::Pps => "pps",
         }
     }
 
@@ -101,7 +112,9 @@ impl Experiment {
     /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
     /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500;
     /// `bounds-cliff-world` 20 trials (the dissertation: 100, `--trials 100`) over m = 10 … 100,
-    /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples).
+    /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples);
+    /// `off-policy-pg` 50 runs of m = 200 (Table 4.1); `pps` 25 trials of m = 50 trajectories
+    /// per iteration (Fig. 4.2; the dissertation does not state m).
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
@@ -116,6 +129,8 @@ impl Experiment {
             Experiment::SecMountainCar => sizes = vec![100, 200, 600, 800],
             Experiment::SecLds => sizes = vec![1000],
             Experiment::SecCartpole => sizes = vec![200],
+            Experiment::OffPolicyPg => sizes = vec![200],
+            Experiment::Pps => sizes = vec![50],
             _ => {}
         }
         let trials = match self {
@@ -128,6 +143,8 @@ impl Experiment {
             | Experiment::SecMountainCar
             | Experiment::SecLds
             | Experiment::SecCartpole => 25,
+            Experiment::OffPolicyPg => 50,
+            Experiment::Pps => 25,
         };
         ExperimentConfig {
             sizes,
@@ -294,6 +311,12 @@ pub fn run(
             };
             sec::run(experiment, &scale, &options, progress)
         }
+        Experiment::OffPolicyPg => pps::run_off_policy_pg(&scale, progress),
+        Experiment::Pps => pps::run_pps(
+            &scale,
+            config.iterations.unwrap_or(pps::PPS_ITERATIONS),
+            progress,
+        ),
     }
 }
 

@@ -1,6 +1,5 @@
 //! Policy search used to make the dissertation's evaluation and behavior policies: REINFORCE
-//! (Williams, 1992) and the cross-entropy method. The full learners of Chapters 3, 4 and 6
-//! come later and build on these pieces.
+//! (Williams, 1992) and the cross-entropy method, and the learners of Chapters 3, 4 and 6.
 //!
 //! - [`rollout`]: episodes of a policy in an environment, reproducibly in parallel.
 //! - [`reinforce`]: the Monte Carlo policy gradient with a constant baseline.
@@ -9,13 +8,23 @@
 //!   gradient with the Monte Carlo and the sampling error corrected gradient (Algorithms 1
 //!   and 4, Chapter 6).
 //! - [`adam`]: the Adam optimiser of the fitted behavior policies.
+//! - [`sampled`]: trajectories sampled online, kept as a ripe log (Chapter 4).
+//! - [`fisher`]: exact Fisher factors and KL divergences of the policy classes.
+//! - [`trust_region`]: TRPO's conjugate-gradient, KL-constrained step (Appendix F.2).
+//! - [`off_policy_pg`]: off-policy REINFORCE (eq. 4.2) and its step-size line search.
+//! - [`pps`]: parallel policy search (Algorithm 3) and its on-policy TRPO baseline.
 
 pub mod adam;
 pub mod batch;
 pub mod batch_pg;
 pub mod cem;
+pub mod fisher;
+pub mod off_policy_pg;
+pub mod pps;
 pub mod reinforce;
 pub mod rollout;
+pub mod sampled;
 pub mod sampling_error;
 pub mod sec;
 pub mod sec_network;
+pub mod trust_region;
