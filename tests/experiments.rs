@@ -17,6 +17,7 @@ fn run(
         trials,
         seed: 11,
         truth_episodes,
+        iterations: None,
     };
     experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
 }

@@ -11,8 +11,9 @@ use ripe::experiments::{self, Experiment};
 #[derive(Debug, Args)]
 pub struct ExperimentArgs {
     /// The experiment: ris-gridworld (Fig. 5.4), ris-singlepath (Fig. 5.5), ris-lds
-    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a) or
-    /// bounds-cliff-world (Figs. 8.2b, 8.3b).
+    /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a),
+    /// bounds-cliff-world (Figs. 8.2b, 8.3b), bpg-gridworld (Figs. 3.1, 3.2a), bpg-step-size
+    /// (Fig. 3.3), bpg-continuous (Fig. 3.4), dr-bpg (Fig. 3.5a) or rare-event (Fig. 3.5b).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -34,9 +35,13 @@ pub struct ExperimentArgs {
     #[arg(long, value_delimiter = ',', value_name = "M,...", hide = true)]
     pub sizes: Option<Vec<u64>>,
 
-    /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn).
+    /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn, bpg-continuous).
     #[arg(long, value_name = "N", hide = true)]
     pub truth_episodes: Option<u64>,
+
+    /// Iterations of the learners (bpg-*, dr-bpg, rare-event; default: the dissertation's).
+    #[arg(long, value_name = "N")]
+    pub iterations: Option<usize>,
 }
 
 /// Runs `ripe experiment`.
@@ -52,6 +57,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(n) = args.truth_episodes {
         config.truth_episodes = n;
     }
+    config.iterations = args.iterations.or(config.iterations);
     let start = std::time::Instant::now();
     let result = experiments::run(args.name, &config, &mut |line| eprintln!("{line}"))?;
     let written = experiments::write(&result, &args.out)

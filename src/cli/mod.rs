@@ -7,6 +7,8 @@ pub mod experiment;
 pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
+pub mod learn;
+pub mod learn_bpg;
 pub mod model_error;
 pub mod policies;
 pub mod truth;
@@ -58,6 +60,9 @@ pub enum Command {
     ModelError(model_error::ModelErrorArgs),
     /// Rerun an experiment (Figs. 5.4–5.8, 8.2–8.3): results per dataset size as CSV, SVG, summary.
     Experiment(experiment::ExperimentArgs),
+    /// Learn online, writing what was sampled as logs: behavior policy gradient (Ch. 3), …
+    #[command(subcommand)]
+    Learn(learn::LearnCommand),
 }
 
 /// Arguments every command that reads a log takes.
@@ -291,6 +296,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Policies(args) => policies::run(args),
         Command::ModelError(args) => model_error::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::Learn(command) => learn::run(command),
     }
 }
 

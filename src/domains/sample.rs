@@ -123,7 +123,7 @@ pub fn sample<E: Environment>(
 }
 
 /// A column of observations or actions being filled, with room for `rows` steps.
-fn column_for(space: &Space, rows: usize) -> Values {
+pub(crate) fn column_for(space: &Space, rows: usize) -> Values {
     match space {
         Space::Discrete { .. } => Values::Discrete(Vec::with_capacity(rows)),
         Space::Box { low, .. } => Values::Vector {
@@ -133,7 +133,8 @@ fn column_for(space: &Space, rows: usize) -> Values {
     }
 }
 
-fn push(column: &mut Values, point: &Point) {
+/// Appends `point` to `column`.
+pub(crate) fn push(column: &mut Values, point: &Point) {
     match (column, point) {
         (Values::Discrete(v), Point::Discrete(i)) => v.push(*i as i64),
         (Values::Vector { data, .. }, Point::Vector(x)) => data.extend_from_slice(x),

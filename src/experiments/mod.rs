@@ -8,6 +8,8 @@
 //!   the independent and extra-data π_D).
 //! - [`bounds`]: `bounds-mountain-car` and `bounds-cliff-world`, Figs. 8.2a/b and 8.3a/b
 //!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
+//! - [`bpg`], [`bpg_control`]: `bpg-gridworld`, `bpg-step-size`, `bpg-continuous`, `dr-bpg`
+//!   and `rare-event`, Figs. 3.1–3.5 (Chapter 3's behavior policy gradient against MC and ASE).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //!
@@ -16,6 +18,8 @@
 //! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
 
 pub mod bounds;
+pub mod bpg;
+pub mod bpg_control;
 pub mod gridworld;
 pub mod lds;
 pub mod nn;
@@ -52,17 +56,32 @@ pub enum Experiment {
     BoundsMountainCar,
     /// Figs. 8.2b, 8.3b: bootstrap lower bounds in Cliff World, `lr` and `pr` models.
     BoundsCliffWorld,
+    /// Figs. 3.1, 3.2a: BPG against MC in the grid world, π1 and π2.
+    BpgGridworld,
+    /// Fig. 3.3: BPG's step-size sensitivity.
+    BpgStepSize,
+    /// Fig. 3.4: BPG against MC in Cart Pole Swing Up and Acrobot.
+    BpgContinuous,
+    /// Fig. 3.5a: DR-BPG against ASE in the stochastic grid world.
+    DrBpg,
+    /// Fig. 3.5b: BPG's relative variance decrease against the rare event's probability.
+    RareEvent,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 6] = [
+    pub const ALL: [Experiment; 11] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
         Experiment::RisNn,
         Experiment::BoundsMountainCar,
         Experiment::BoundsCliffWorld,
+        Experiment::BpgGridworld,
+        Experiment::BpgStepSize,
+        Experiment::BpgContinuous,
+        Experiment::DrBpg,
+        Experiment::RareEvent,
     ];
 
     /// The name on the command line.
@@ -74,6 +93,11 @@ impl Experiment {
             Experiment::RisNn => "ris-nn",
             Experiment::BoundsMountainCar => "bounds-mountain-car",
             Experiment::BoundsCliffWorld => "bounds-cliff-world",
+            Experiment::BpgGridworld => "bpg-gridworld",
+            Experiment::BpgStepSize => "bpg-step-size",
+            Experiment::BpgContinuous => "bpg-continuous",
+            Experiment::DrBpg => "dr-bpg",
+            Experiment::RareEvent => "rare-event",
         }
     }
 
@@ -83,6 +107,9 @@ impl Experiment {
     /// `bounds-mountain-car` 100 trials (the dissertation: 400) over m = 10 … 500;
     /// `bounds-cliff-world` 20 trials (the dissertation: 100, `--trials 100`) over m = 10 … 100,
     /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples).
+    /// Chapter 3's experiments take one size, the trajectories per iteration (100; 500 for
+    /// `bpg-continuous`), and the dissertation's trials: 100, 5 for `bpg-step-size`, 300 for
+    /// `dr-bpg`; their iterations default to the dissertation's (1000, 250, 200, 500, 500).
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
@@ -93,6 +120,11 @@ impl Experiment {
             Experiment::RisNn => sizes = vec![100],
             Experiment::BoundsMountainCar => sizes = vec![10, 20, 50, 100, 200, 500],
             Experiment::BoundsCliffWorld => sizes = vec![10, 20, 50, 100],
+            Experiment::BpgContinuous => sizes = vec![500],
+            Experiment::BpgGridworld
+            | Experiment::BpgStepSize
+            | Experiment::DrBpg
+            | Experiment::RareEvent => sizes = vec![100],
             _ => {}
         }
         let trials = match self {
@@ -101,12 +133,16 @@ impl Experiment {
             Experiment::RisNn => 20,
             Experiment::BoundsMountainCar => 100,
             Experiment::BoundsCliffWorld => 20,
+            Experiment::BpgGridworld | Experiment::BpgContinuous | Experiment::RareEvent => 100,
+            Experiment::BpgStepSize => 5,
+            Experiment::DrBpg => 300,
         };
         ExperimentConfig {
             sizes,
             trials,
             seed: 0,
             truth_episodes: 1_000_000,
+            iterations: None,
         }
     }
 }
@@ -145,6 +181,8 @@ pub struct ExperimentConfig {
     pub seed: u64,
     /// Monte Carlo rollouts for the truth where it is not exact (the LDS).
     pub truth_episodes: u64,
+    /// Iterations of the learners (Chapter 3); `None`: the experiment's default.
+    pub iterations: Option<usize>,
 }
 
 impl ExperimentConfig {
@@ -254,6 +292,11 @@ pub fn run(
         Experiment::BoundsCliffWorld => {
             bounds::run_cliff_world(&scale, config.truth_episodes, progress)
         }
+        Experiment::BpgGridworld => bpg::gridworld(config, &scale, progress),
+        Experiment::BpgStepSize => bpg::step_size(config, &scale, progress),
+        Experiment::BpgContinuous => bpg_control::continuous(config, &scale, progress),
+        Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
+        Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
     }
 }
 

@@ -5,7 +5,9 @@
 //! - [`rollout`]: episodes of a policy in an environment, reproducibly in parallel.
 //! - [`reinforce`]: the Monte Carlo policy gradient with a constant baseline.
 //! - [`cem`]: the cross-entropy method over a policy's parameter vector.
+//! - [`bpg`]: behavior policy search by behavior policy gradient (Chapter 3).
 
+pub mod bpg;
 pub mod cem;
 pub mod reinforce;
 pub mod rollout;

@@ -15,6 +15,8 @@ pub struct Episode {
     pub actions: Vec<Point>,
     /// R_t.
     pub rewards: Vec<f64>,
+    /// True when the last step was a terminal transition (false when it stopped at L).
+    pub terminal: bool,
 }
 
 impl Episode {
@@ -47,6 +49,7 @@ pub fn rollout<E: Environment>(
             out.observations.push(obs.clone());
             out.actions.push(action.clone());
             out.rewards.push(tr.reward);
+            out.terminal = tr.terminal;
         },
     );
     out

@@ -1,0 +1,214 @@
+//! Chapter 3's experiments beyond the small grid world (Sections 3.5.2.3 and 3.5.3):
+//!
+//! - `bpg-continuous` (Fig. 3.4): Cart Pole Swing Up and Acrobot with their Gaussian MLP π_e
+//!   (Appendix F.1.2); BPG (IS, α = 5·10⁻⁵, 500 trajectories per iteration) against MC.
+//! - `dr-bpg` (Fig. 3.5a): the 10×10 stochastic grid world; DR-BPG against ASE (DR with
+//!   π_b = π_e), each with the model built once from the first 10 iterations ("Fixed") and
+//!   rebuilt from all data every iteration ("Update").
+
+use std::fmt::Write as _;
+
+use crate::domains::catalog::{Domain, DomainOptions, DomainTask, PolicyPair, truth, with_domain};
+use crate::domains::env::{Environment, TabularMdp};
+use crate::error::Result;
+use crate::learn::bpg::Objective;
+
+use super::bpg::{Panel, SeriesSpec, csv, figure, pair, run_series, shape};
+use super::trials::Scale;
+use super::{Experiment, ExperimentConfig, ExperimentResult};
+
+/// Step size of Fig. 3.4.
+pub const CONTINUOUS_STEP: f64 = 5e-5;
+
+/// Step size of DR-BPG (the dissertation does not give it).
+pub const DR_STEP: f64 = 1e-6;
+
+/// A panel run inside its domain: the domain's π_e, its truth, then each series.
+struct PanelTask<'a> {
+    name: &'static str,
+    series: Vec<SeriesSpec>,
+    scale: &'a Scale,
+    truth_episodes: u64,
+    salt: u64,
+    progress: &'a mut dyn FnMut(&str),
+}
+
+impl DomainTask for PanelTask<'_> {
+    type Output = (Panel, String);
+
+    fn run<E: Environment>(
+        self,
+        env: &E,
+        mdp: Option<&dyn TabularMdp>,
+        defaults: &dyn Fn() -> Result<PolicyPair>,
+    ) -> Result<(Panel, String)> {
+        let pair = defaults()?;
+        let t = truth(env, mdp, pair.eval.as_ref(), self.truth_episodes, 0x5EED)?;
+        let note = format!(
+            "{}: π_e {}; v(π_e) = {:?} ({}{})",
+            self.name,
+            pair.recipe,
+            t.value,
+            t.method,
+            t.std_error
+                .map_or(String::new(), |se| format!(", standard error {se:.3e}"))
+        );
+        let mut series = Vec::new();
+        for s in self.series {
+            let traces = run_series(
+                env,
+                pair.eval.as_ref(),
+                &s,
+                self.scale,
+                self.salt,
+                &mut *self.progress,
+            )?;
+            series.push((s, traces));
+        }
+        let panel = Panel {
+            name: self.name.into(),
+            truth: t.value,
+            series,
+        };
+        Ok((panel, note))
+    }
+}
+
+/// The final MSEs of a panel's series, for `summary.md`.
+fn final_table(panels: &[&Panel], claim: &str) -> String {
+    let mut s = String::from(
+        "## MSE of the running estimate at the last iteration\n\n| panel | series | MSE | ratio to the first α = 0 series |\n| --- | --- | --- | --- |\n",
+    );
+    for p in panels {
+        let last = |traces: &[super::bpg::Trace]| {
+            let e: Vec<f64> = traces
+                .iter()
+                .filter_map(|t| t.estimates.last())
+                .map(|x| (x - p.truth).powi(2))
+                .collect();
+            e.iter().sum::<f64>() / e.len().max(1) as f64
+        };
+        let baseline = p
+            .series
+            .iter()
+            .find(|(s, _)| s.options.step_size == 0.0)
+            .map_or(f64::NAN, |(_, t)| last(t));
+        for (spec, traces) in &p.series {
+            let mse = last(traces);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {mse:.4e} | {:.3} |",
+                p.name,
+                spec.label,
+                mse / baseline
+            );
+        }
+    }
+    let _ = writeln!(s, "\n{claim}");
+    s
+}
+
+/// `bpg-continuous`: Fig. 3.4.
+///
+/// # Errors
+/// Any error of the domains or of BPG.
+pub fn continuous(
+    config: &ExperimentConfig,
+    scale: &Scale,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ExperimentResult> {
+    let mut panels = Vec::new();
+    let mut notes = Vec::new();
+    for (salt, (domain, name)) in [
+        (Domain::CartpoleSwingup, "cartpole-swingup"),
+        (Domain::Acrobot, "acrobot"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let series = pair(Objective::Is, CONTINUOUS_STEP, shape(config, 200), ("BPG", "MC"));
+        let task = PanelTask {
+            name,
+            series,
+            scale,
+            truth_episodes: config.truth_episodes,
+            salt: salt as u64,
+            progress: &mut *progress,
+        };
+        let (panel, note) = with_domain(domain, &DomainOptions::default(), task)?;
+        notes.push(note);
+        panels.push(panel);
+    }
+    let o = panels[0].series[0].0.options;
+    notes.push(format!(
+        "BPG: {} iterations of {} episodes, α = {:e}, IS with the baseline; MC: α = 0",
+        o.iterations, o.batch, o.step_size
+    ));
+    let refs: Vec<&Panel> = panels.iter().collect();
+    let section = final_table(
+        &refs,
+        "The dissertation (Fig. 3.4): BPG lowers MSE faster than MC in both; the gap is large in Cart Pole Swing Up and much smaller in Acrobot.",
+    );
+    let files = vec![
+        ("bpg.csv".into(), csv(&panels)),
+        figure("fig3_4a.svg", "Fig. 3.4a: Cart Pole Swing Up", &[&panels[0]], false),
+        figure("fig3_4b.svg", "Fig. 3.4b: Acrobot", &[&panels[1]], false),
+    ];
+    Ok(super::bpg::result(
+        Experiment::BpgContinuous,
+        scale,
+        notes,
+        vec![section],
+        files,
+    ))
+}
+
+/// `dr-bpg`: Fig. 3.5a.
+///
+/// # Errors
+/// Any error of BPG.
+pub fn dr_bpg(
+    config: &ExperimentConfig,
+    scale: &Scale,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ExperimentResult> {
+    let mut series = Vec::new();
+    for (objective, what) in [(Objective::DrFixed, "Fixed"), (Objective::DrUpdate, "Update")] {
+        let labels = (format!("DR-BPG ({what})"), format!("ASE ({what})"));
+        let two = pair(objective, DR_STEP, shape(config, 500), (&labels.0, &labels.1));
+        series.extend(two);
+    }
+    let task = PanelTask {
+        name: "gridworld-stochastic",
+        series,
+        scale,
+        truth_episodes: config.truth_episodes,
+        salt: 0,
+        progress,
+    };
+    let (panel, note) = with_domain(Domain::GridworldStochastic, &DomainOptions::default(), task)?;
+    let o = panel.series[0].0.options;
+    let notes = vec![
+        "domain `gridworld-stochastic` (Section 3.5.3): 10×10, the intended move with probability 0.9".to_string(),
+        note,
+        format!(
+            "DR-BPG: {} iterations of {} episodes, α = {:e} (not given in the dissertation), with the baseline; the Fixed model is built from the first {} iterations, when the search starts; ASE: α = 0",
+            o.iterations, o.batch, o.step_size, o.model_iterations
+        ),
+    ];
+    let section = final_table(
+        &[&panel],
+        "The dissertation (Fig. 3.5a, 300 trials): with the fixed model DR-BPG has the lowest MSE (significant, p < 0.05); with the updated model it is competitive with ASE, not significantly lower.",
+    );
+    let files = vec![
+        ("bpg.csv".into(), csv(std::slice::from_ref(&panel))),
+        figure("fig3_5a.svg", "Fig. 3.5a: DR-BPG vs ASE, stochastic Grid World", &[&panel], false),
+    ];
+    Ok(super::bpg::result(
+        Experiment::DrBpg,
+        scale,
+        notes,
+        vec![section],
+        files,
+    ))
+}
