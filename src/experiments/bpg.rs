@@ -304,12 +304,10 @@ pub fn gridworld(
     let mut table = String::from(
         "## Final behavior policy (Section 3.5.2.1)\n\nMSE of IS with 100 trajectories of the final π_θ against on-policy MC with 100, from the exact one-episode variances (MSE = Var / 100 for both, an unbiased estimator), averaged over the trials.\n\n| π_e | Var(MC) | mean Var(final π_θ) ± 95% | MSE lower by | dissertation |\n| --- | --- | --- | --- | --- |\n",
     );
-    for (salt, (name, spec, claim)) in [
-        ("pi1", &pi1, "85.48% lower"),
-        ("pi2", &pi2, "31.02% lower"),
-    ]
-    .into_iter()
-    .enumerate()
+    for (salt, (name, spec, claim)) in
+        [("pi1", &pi1, "85.48% lower"), ("pi2", &pi2, "31.02% lower")]
+            .into_iter()
+            .enumerate()
     {
         let eval = spec.to_policy().map_err(Error::Internal)?;
         let eval_table = table_of(eval.as_ref())?;
@@ -340,8 +338,18 @@ pub fn gridworld(
     notes.extend(panels[0].series.iter().map(|(s, _)| describe(s)));
     let files = vec![
         ("bpg.csv".into(), csv(&panels)),
-        figure("fig3_1a.svg", "Fig. 3.1a: Grid World, π_e = π1", &[&panels[0]], false),
-        figure("fig3_1b.svg", "Fig. 3.1b: Grid World, π_e = π2", &[&panels[1]], false),
+        figure(
+            "fig3_1a.svg",
+            "Fig. 3.1a: Grid World, π_e = π1",
+            &[&panels[0]],
+            false,
+        ),
+        figure(
+            "fig3_1b.svg",
+            "Fig. 3.1b: Grid World, π_e = π2",
+            &[&panels[1]],
+            false,
+        ),
         figure(
             "fig3_2a.svg",
             "Fig. 3.2a: variance of IS(π_e, H, π_θ)",
@@ -349,7 +357,13 @@ pub fn gridworld(
             true,
         ),
     ];
-    Ok(result(Experiment::BpgGridworld, scale, notes, vec![table], files))
+    Ok(result(
+        Experiment::BpgGridworld,
+        scale,
+        notes,
+        vec![table],
+        files,
+    ))
 }
 
 /// The step sizes of `bpg-step-size`.
@@ -394,16 +408,29 @@ pub fn step_size(
             at(traces, last, |t| t.variances[last]).0
         );
     }
-    section.push_str("\nThe dissertation: BPG is robust to the step size, but diverges for the largest ones.\n");
+    section.push_str(
+        "\nThe dissertation: BPG is robust to the step size, but diverges for the largest ones.\n",
+    );
     let notes = vec![
         format!("π_e = π1 of `gridworld`: {recipe}"),
         describe(&panel.series[0].0),
     ];
     let files = vec![
         ("bpg.csv".into(), csv(std::slice::from_ref(&panel))),
-        figure("fig3_3.svg", "Fig. 3.3: step-size sensitivity (π1)", &[&panel], true),
+        figure(
+            "fig3_3.svg",
+            "Fig. 3.3: step-size sensitivity (π1)",
+            &[&panel],
+            true,
+        ),
     ];
-    Ok(result(Experiment::BpgStepSize, scale, notes, vec![section], files))
+    Ok(result(
+        Experiment::BpgStepSize,
+        scale,
+        notes,
+        vec![section],
+        files,
+    ))
 }
 
 /// The probabilities p of `rare-event`.
@@ -422,7 +449,8 @@ pub fn rare_event(
     let info = world.info();
     let (pi1, _, recipe) = gridworld_pi1_pi2(7)?;
     let pi1 = pi1.to_table().map_err(Error::Internal)?;
-    let mut csv = String::from("p,initial_variance,relative_decrease,relative_decrease_ci95,trials\n");
+    let mut csv =
+        String::from("p,initial_variance,relative_decrease,relative_decrease_ci95,trials\n");
     let mut points = Vec::new();
     for (salt, &p) in RARE_P.iter().enumerate() {
         let eval = world.with_start_action(&pi1, UP, p).map_err(Error::usage)?;
@@ -454,7 +482,8 @@ pub fn rare_event(
     }
     section.push_str("\nThe dissertation: the decrease is largest when the rewarding UP is rare (p near 0) and shrinks as p approaches 1.\n");
     let notes = vec![
-        "domain `gridworld-rare` (Section 3.5.4): UP in the start jumps to the goal with +50".to_string(),
+        "domain `gridworld-rare` (Section 3.5.4): UP in the start jumps to the goal with +50"
+            .to_string(),
         format!("π_e: π1 ({recipe}) with UP in the start taken with probability p"),
         format!(
             "BPG: {} iterations of {} episodes, α = 1e-5, IS with the baseline",
@@ -463,5 +492,11 @@ pub fn rare_event(
         ),
     ];
     let files = vec![("rare_event.csv".into(), csv), ("fig3_5b.svg".into(), svg)];
-    Ok(result(Experiment::RareEvent, scale, notes, vec![section], files))
+    Ok(result(
+        Experiment::RareEvent,
+        scale,
+        notes,
+        vec![section],
+        files,
+    ))
 }

@@ -126,7 +126,12 @@ pub fn continuous(
     .into_iter()
     .enumerate()
     {
-        let series = pair(Objective::Is, CONTINUOUS_STEP, shape(config, 200), ("BPG", "MC"));
+        let series = pair(
+            Objective::Is,
+            CONTINUOUS_STEP,
+            shape(config, 200),
+            ("BPG", "MC"),
+        );
         let task = PanelTask {
             name,
             series,
@@ -151,7 +156,12 @@ pub fn continuous(
     );
     let files = vec![
         ("bpg.csv".into(), csv(&panels)),
-        figure("fig3_4a.svg", "Fig. 3.4a: Cart Pole Swing Up", &[&panels[0]], false),
+        figure(
+            "fig3_4a.svg",
+            "Fig. 3.4a: Cart Pole Swing Up",
+            &[&panels[0]],
+            false,
+        ),
         figure("fig3_4b.svg", "Fig. 3.4b: Acrobot", &[&panels[1]], false),
     ];
     Ok(super::bpg::result(
@@ -173,9 +183,17 @@ pub fn dr_bpg(
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
     let mut series = Vec::new();
-    for (objective, what) in [(Objective::DrFixed, "Fixed"), (Objective::DrUpdate, "Update")] {
+    for (objective, what) in [
+        (Objective::DrFixed, "Fixed"),
+        (Objective::DrUpdate, "Update"),
+    ] {
         let labels = (format!("DR-BPG ({what})"), format!("ASE ({what})"));
-        let two = pair(objective, DR_STEP, shape(config, 500), (&labels.0, &labels.1));
+        let two = pair(
+            objective,
+            DR_STEP,
+            shape(config, 500),
+            (&labels.0, &labels.1),
+        );
         series.extend(two);
     }
     let task = PanelTask {
@@ -202,7 +220,12 @@ pub fn dr_bpg(
     );
     let files = vec![
         ("bpg.csv".into(), csv(std::slice::from_ref(&panel))),
-        figure("fig3_5a.svg", "Fig. 3.5a: DR-BPG vs ASE, stochastic Grid World", &[&panel], false),
+        figure(
+            "fig3_5a.svg",
+            "Fig. 3.5a: DR-BPG vs ASE, stochastic Grid World",
+            &[&panel],
+            false,
+        ),
     ];
     Ok(super::bpg::result(
         Experiment::DrBpg,

@@ -43,7 +43,9 @@ impl Collected {
             .par_iter()
             .map(|e| {
                 let pairs = e.observations.iter().zip(&e.actions);
-                pairs.map(|(o, a)| (behavior.prob(o, a), eval.prob(o, a))).unzip()
+                pairs
+                    .map(|(o, a)| (behavior.prob(o, a), eval.prob(o, a)))
+                    .unzip()
             })
             .collect();
         let rows: usize = episodes.iter().map(|e| e.rewards.len()).sum();

@@ -169,7 +169,8 @@ struct Model {
 impl Model {
     fn new<E: Environment>(env: &E, eval: &dyn Policy) -> Result<Self> {
         let info = env.info();
-        let (Space::Discrete { n: ns }, Space::Discrete { n: na }) = (&info.observation, &info.action)
+        let (Space::Discrete { n: ns }, Space::Discrete { n: na }) =
+            (&info.observation, &info.action)
         else {
             return Err(Error::usage(format!(
                 "DR-BPG needs a tabular domain; {} has real observations or actions",
@@ -188,9 +189,11 @@ impl Model {
     }
 
     fn add(&mut self, batch: &Collected, horizon: usize) {
-        let (Some(Values::Discrete(s)), Some(Values::Discrete(a)), Some(terminal)) =
-            (&batch.steps.state, &batch.steps.action, &batch.steps.terminal)
-        else {
+        let (Some(Values::Discrete(s)), Some(Values::Discrete(a)), Some(terminal)) = (
+            &batch.steps.state,
+            &batch.steps.action,
+            &batch.steps.terminal,
+        ) else {
             return;
         };
         for i in 0..batch.episodes() {
@@ -270,7 +273,9 @@ pub fn initial_behavior(eval: &dyn Policy) -> Result<Box<dyn Policy>> {
                 .iter()
                 .map(|row| row.iter().map(|p| p.ln()).collect())
                 .collect();
-            Ok(Box::new(SoftmaxPolicy::new(&theta, 1.0).map_err(Error::usage)?))
+            Ok(Box::new(
+                SoftmaxPolicy::new(&theta, 1.0).map_err(Error::usage)?,
+            ))
         }
         spec => spec.to_policy().map_err(Error::usage),
     }
@@ -338,7 +343,10 @@ pub fn bpg<E: Environment>(
                     match running {
                         Running::Is(is) => {
                             let t = EpisodeTerms::is(rho, rewards, gamma);
-                            is.add(*t.rho.last().unwrap_or(&1.0), t.terms.last().copied().unwrap_or(0.0));
+                            is.add(
+                                *t.rho.last().unwrap_or(&1.0),
+                                t.terms.last().copied().unwrap_or(0.0),
+                            );
                             t
                         }
                         Running::Dr(pdis) => {

@@ -88,7 +88,10 @@ impl DomainTask for BpgRun {
         let path = |name: &str| dir.join(name);
         let o = &self.options;
         let extra = vec![
-            (metadata::TRUE_VALUE.to_string(), format!("{:?}", truth.value)),
+            (
+                metadata::TRUE_VALUE.to_string(),
+                format!("{:?}", truth.value),
+            ),
             ("ripe.bpg.objective".into(), o.objective.name().into()),
             ("ripe.bpg.batch".into(), o.batch.to_string()),
             ("ripe.bpg.step_size".into(), format!("{:?}", o.step_size)),

@@ -185,7 +185,10 @@ fn check_against_finite_differences(objective: Objective) {
     // Unbiased whatever π_θ: E[X] = v(π_e) by dynamic programming.
     let v = exact_value(&TwoStep, &eval().to_spec().to_table().unwrap(), GAMMA, 2);
     let mean: f64 = all.iter().map(|(p, x, _)| p * x).sum();
-    assert!((mean - v).abs() < 1e-12, "{objective:?}: E[X] = {mean}, v = {v}");
+    assert!(
+        (mean - v).abs() < 1e-12,
+        "{objective:?}: E[X] = {mean}, v = {v}"
+    );
     let (grad, _) = expected_gradient(&THETA, objective);
     let h = 1e-5;
     for j in 0..6 {
@@ -209,7 +212,10 @@ fn is_gradient_matches_finite_differences_of_the_exact_variance() {
     check_against_finite_differences(Objective::Is);
     // The enumerated variance is the dynamic program's.
     let (b, e) = (policy(&THETA), eval());
-    let (bt, et) = (b.to_spec().to_table().unwrap(), e.to_spec().to_table().unwrap());
+    let (bt, et) = (
+        b.to_spec().to_table().unwrap(),
+        e.to_spec().to_table().unwrap(),
+    );
     let enumerated = second_moment(&THETA, Objective::Is);
     assert!((is_second_moment(&TwoStep, &bt, &et, GAMMA, 2) - enumerated).abs() < 1e-12);
     let v = exact_value(&TwoStep, &et, GAMMA, 2);
@@ -275,10 +281,19 @@ fn run_with_log<E: Environment>(
     (last.unwrap(), dir)
 }
 
-fn estimate_log(dir: &tempfile::TempDir, kind: crate::estimators::EstimatorKind, eval: Option<TabularPolicy>) -> f64 {
+fn estimate_log(
+    dir: &tempfile::TempDir,
+    kind: crate::estimators::EstimatorKind,
+    eval: Option<TabularPolicy>,
+) -> f64 {
     use crate::estimate::{EstimateOptions, estimate};
     use crate::io::{ColumnMap, LogSet, Needs};
-    let log = LogSet::open(&[dir.path().join("log.parquet")], ColumnMap::new(), Needs::default()).unwrap();
+    let log = LogSet::open(
+        &[dir.path().join("log.parquet")],
+        ColumnMap::new(),
+        Needs::default(),
+    )
+    .unwrap();
     let options = EstimateOptions {
         estimators: vec![kind],
         eval_policy: eval,
@@ -297,7 +312,10 @@ fn ripe_estimate_on_the_log_reproduces_the_running_estimate() {
     use crate::estimators::EstimatorKind;
     let world = Gridworld::new(0.0).unwrap();
     let eval = world.toward_goal(1.0).to_policy().unwrap();
-    for (objective, kind) in [(Objective::Is, EstimatorKind::Is), (Objective::Pdis, EstimatorKind::Pdis)] {
+    for (objective, kind) in [
+        (Objective::Is, EstimatorKind::Is),
+        (Objective::Pdis, EstimatorKind::Pdis),
+    ] {
         let options = BpgOptions {
             objective,
             iterations: 4,
@@ -306,10 +324,17 @@ fn ripe_estimate_on_the_log_reproduces_the_running_estimate() {
             ..BpgOptions::gridworld()
         };
         let (last, dir) = run_with_log(&world, eval.as_ref(), &options);
-        assert!(last.adapted && last.params != eval.params(), "θ moved, so π_b changed");
+        assert!(
+            last.adapted && last.params != eval.params(),
+            "θ moved, so π_b changed"
+        );
         assert_eq!(last.episodes, 120);
         let from_log = estimate_log(&dir, kind, None);
-        assert!(close(from_log, last.estimate), "{objective:?}: log {from_log}, BPG {}", last.estimate);
+        assert!(
+            close(from_log, last.estimate),
+            "{objective:?}: log {from_log}, BPG {}",
+            last.estimate
+        );
     }
     // DR with the model rebuilt from all data is `ripe estimate`'s DR on the whole log.
     let stochastic = Gridworld::stochastic();
@@ -324,7 +349,11 @@ fn ripe_estimate_on_the_log_reproduces_the_running_estimate() {
     let (last, dir) = run_with_log(&stochastic, eval.as_ref(), &options);
     let table = eval.to_spec().to_table().unwrap();
     let from_log = estimate_log(&dir, EstimatorKind::Dr, Some(table));
-    assert!(close(from_log, last.estimate), "DR: log {from_log}, BPG {}", last.estimate);
+    assert!(
+        close(from_log, last.estimate),
+        "DR: log {from_log}, BPG {}",
+        last.estimate
+    );
 }
 
 #[test]
