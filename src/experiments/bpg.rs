@@ -446,7 +446,6 @@ pub fn rare_event(
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
     let world = Gridworld::rare_event();
-    let info = world.info();
     let (pi1, _, recipe) = gridworld_pi1_pi2(7)?;
     let pi1 = pi1.to_table().map_err(Error::Internal)?;
     let mut csv =

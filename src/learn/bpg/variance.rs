@@ -10,7 +10,8 @@
 //! m1(s,t) = Σ_a π_e(a|s)²/π_b(a|s) Σ_{s'} P(s'|s,a) [r m0' + γ m1'],
 //! m2(s,t) = Σ_a π_e(a|s)²/π_b(a|s) Σ_{s'} P(s'|s,a) [r² m0' + 2γ r m1' + γ² m2'],
 //! with primes at (s', t+1) and r the outcome's reward; E_b[ρ² g²] = Σ_s d_0(s) m2(s, 0).
-//! An action with π_e > 0 = π_b makes the variance infinite.
+//! The sums run over the actions π_b takes: where π_b(a|s) = 0 < π_e(a|s) IS is unbiased (and
+//! m2 − v² its variance) only if every return through that action is 0.
 //!
 //! Hand-computed (the test below): one state, two actions that end the episode with rewards 1
 //! and 0, π_e = (½, ½), π_b = (¼, ¾): E_b[ρ² g²] = ¼ · 2² · 1 = 1, v = ½, Var = ¾.
@@ -35,10 +36,10 @@ pub fn is_second_moment(
                 let mut m = (0.0, 0.0, 0.0);
                 for a in 0..na {
                     let (e, b) = (eval.prob(s, a), behavior.prob(s, a));
-                    if e == 0.0 {
+                    if e == 0.0 || b == 0.0 {
                         continue;
                     }
-                    let w = if b > 0.0 { e * e / b } else { f64::INFINITY };
+                    let w = e * e / b;
                     for o in &outcomes[s * na + a] {
                         let (m0, m1, m2) = if o.terminal {
                             (1.0, 0.0, 0.0)
