@@ -14,7 +14,8 @@ pub struct ExperimentArgs {
     /// (Fig. 5.6), ris-nn (Figs. 5.7–5.8), bounds-mountain-car (Figs. 8.2a, 8.3a),
     /// bounds-cliff-world (Figs. 8.2b, 8.3b), sec-gridworld (Fig. 6.6), sec-mountain-car
     /// (Fig. 6.5), sec-lds (Fig. 6.4a), sec-cartpole (Fig. 6.4b), off-policy-pg (Table 4.1,
-    /// Fig. 4.1) or pps (Fig. 4.2).
+    /// Fig. 4.1), pps (Fig. 4.2), bpg-gridworld (Figs. 3.1, 3.2a), bpg-step-size (Fig. 3.3),
+    /// bpg-continuous (Fig. 3.4), dr-bpg (Fig. 3.5a) or rare-event (Fig. 3.5b).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -36,12 +37,13 @@ pub struct ExperimentArgs {
     #[arg(long, value_delimiter = ',', value_name = "M,...", hide = true)]
     pub sizes: Option<Vec<u64>>,
 
-    /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn).
+    /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn, bpg-continuous).
     #[arg(long, value_name = "N", hide = true)]
     pub truth_episodes: Option<u64>,
 
-    /// Learning iterations of sec-gridworld (default 100), sec-mountain-car (1000), sec-lds
-    /// (200) and sec-cartpole (250).
+    /// Learning iterations of the learners' experiments (default: bpg-* and rare-event the
+    /// dissertation's, sec-gridworld 100, sec-mountain-car 1000, sec-lds 200, sec-cartpole 250,
+    /// pps 350).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 }
@@ -59,7 +61,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     if let Some(n) = args.truth_episodes {
         config.truth_episodes = n;
     }
-    config.iterations = args.iterations;
+    config.iterations = args.iterations.or(config.iterations);
     let start = std::time::Instant::now();
     let result = experiments::run(args.name, &config, &mut |line| eprintln!("{line}"))?;
     let written = experiments::write(&result, &args.out)

@@ -8,6 +8,7 @@ pub mod fit_behavior;
 pub mod generate;
 pub mod inspect;
 pub mod learn;
+pub mod learn_bpg;
 pub mod learn_pps;
 pub mod learn_sec;
 pub mod model_error;
@@ -62,7 +63,8 @@ pub enum Command {
     ModelError(model_error::ModelErrorArgs),
     /// Rerun an experiment (Figs. 5.4–5.8, 8.2–8.3): results per dataset size as CSV, SVG, summary.
     Experiment(experiment::ExperimentArgs),
-    /// Learn a policy online: batch policy gradient with the SEC or Monte Carlo gradient (Ch. 6).
+    /// Learn online, writing what was sampled as logs: behavior policy gradient (Ch. 3),
+    /// off-policy policy gradient and parallel policy search (Ch. 4), SEC (Ch. 6).
     #[command(subcommand)]
     Learn(learn::LearnCommand),
     /// Draw a NAO joint's command and position over time in sim and real, as SVG (Fig. 7.6).

@@ -10,6 +10,8 @@
 //!   (Chapter 8's bootstrap lower bounds, their mean valid value and error rate).
 //! - [`pps`]: `off-policy-pg` (Table 4.1, Fig. 4.1) and `pps` (Fig. 4.2), Chapter 4's
 //!   off-policy policy gradient and parallel policy search on Cart Pole.
+//! - [`bpg`], [`bpg_control`]: `bpg-gridworld`, `bpg-step-size`, `bpg-continuous`, `dr-bpg`
+//!   and `rare-event`, Figs. 3.1–3.5 (Chapter 3's behavior policy gradient against MC and ASE).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
 //! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, `sec-cartpole`, Figs. 6.4–6.6 (Chapter 6's
@@ -20,6 +22,8 @@
 //! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
 
 pub mod bounds;
+pub mod bpg;
+pub mod bpg_control;
 pub mod gridworld;
 pub mod lds;
 pub mod nn;
@@ -70,11 +74,21 @@ pub enum Experiment {
     OffPolicyPg,
     /// Fig. 4.2: parallel policy search against TRPO on Cart Pole, L = 25.
     Pps,
+    /// Figs. 3.1, 3.2a: BPG against MC in the grid world, π1 and π2.
+    BpgGridworld,
+    /// Fig. 3.3: BPG's step-size sensitivity.
+    BpgStepSize,
+    /// Fig. 3.4: BPG against MC in Cart Pole Swing Up and Acrobot.
+    BpgContinuous,
+    /// Fig. 3.5a: DR-BPG against ASE in the stochastic grid world.
+    DrBpg,
+    /// Fig. 3.5b: BPG's relative variance decrease against the rare event's probability.
+    RareEvent,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 12] = [
+    pub const ALL: [Experiment; 17] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -87,6 +101,11 @@ impl Experiment {
         Experiment::SecCartpole,
         Experiment::OffPolicyPg,
         Experiment::Pps,
+        Experiment::BpgGridworld,
+        Experiment::BpgStepSize,
+        Experiment::BpgContinuous,
+        Experiment::DrBpg,
+        Experiment::RareEvent,
     ];
 
     /// The name on the command line.
@@ -104,6 +123,11 @@ impl Experiment {
             Experiment::SecCartpole => "sec-cartpole",
             Experiment::OffPolicyPg => "off-policy-pg",
             Experiment::Pps => "pps",
+            Experiment::BpgGridworld => "bpg-gridworld",
+            Experiment::BpgStepSize => "bpg-step-size",
+            Experiment::BpgContinuous => "bpg-continuous",
+            Experiment::DrBpg => "dr-bpg",
+            Experiment::RareEvent => "rare-event",
         }
     }
 
@@ -115,6 +139,9 @@ impl Experiment {
     /// a few minutes on 2 cores (each trial runs 4 model-based bootstraps of 2000 resamples);
     /// `off-policy-pg` 50 runs of m = 200 (Table 4.1); `pps` 25 trials of m = 50 trajectories
     /// per iteration (Fig. 4.2; the dissertation does not state m).
+    /// Chapter 3's experiments take one size, the trajectories per iteration (100; 500 for
+    /// `bpg-continuous`), and the dissertation's trials: 100, 5 for `bpg-step-size`, 300 for
+    /// `dr-bpg`; their iterations default to the dissertation's (1000, 250, 200, 500, 500).
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
@@ -131,6 +158,11 @@ impl Experiment {
             Experiment::SecCartpole => sizes = vec![200],
             Experiment::OffPolicyPg => sizes = vec![200],
             Experiment::Pps => sizes = vec![50],
+            Experiment::BpgContinuous => sizes = vec![500],
+            Experiment::BpgGridworld
+            | Experiment::BpgStepSize
+            | Experiment::DrBpg
+            | Experiment::RareEvent => sizes = vec![100],
             _ => {}
         }
         let trials = match self {
@@ -145,6 +177,9 @@ impl Experiment {
             | Experiment::SecCartpole => 25,
             Experiment::OffPolicyPg => 50,
             Experiment::Pps => 25,
+            Experiment::BpgGridworld | Experiment::BpgContinuous | Experiment::RareEvent => 100,
+            Experiment::BpgStepSize => 5,
+            Experiment::DrBpg => 300,
         };
         ExperimentConfig {
             sizes,
@@ -190,7 +225,7 @@ pub struct ExperimentConfig {
     pub seed: u64,
     /// Monte Carlo rollouts for the truth where it is not exact (the LDS).
     pub truth_episodes: u64,
-    /// Learning iterations of the `sec-*` experiments (`None`: each one's default).
+    /// Learning iterations of the learners' experiments (`None`: each one's default).
     pub iterations: Option<usize>,
 }
 
@@ -317,6 +352,11 @@ pub fn run(
             config.iterations.unwrap_or(pps::PPS_ITERATIONS),
             progress,
         ),
+        Experiment::BpgGridworld => bpg::gridworld(config, &scale, progress),
+        Experiment::BpgStepSize => bpg::step_size(config, &scale, progress),
+        Experiment::BpgContinuous => bpg_control::continuous(config, &scale, progress),
+        Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
+        Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
     }
 }
 

@@ -14,9 +14,12 @@
 //! - [`off_policy_pg`]: off-policy REINFORCE (eq. 4.2) and its step-size line search.
 //! - [`pps`]: parallel policy search (Algorithm 3) and its on-policy TRPO baseline.
 
+//! - [`bpg`]: behavior policy search by behavior policy gradient (Chapter 3).
+
 pub mod adam;
 pub mod batch;
 pub mod batch_pg;
+pub mod bpg;
 pub mod cem;
 pub mod fisher;
 pub mod off_policy_pg;
