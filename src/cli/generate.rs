@@ -10,18 +10,59 @@ use ripe::domains::catalog::{self, Domain, DomainOptions, PolicyOverrides};
 use ripe::domains::generate::GenerateOptions;
 use ripe::io::write::{Codec, WriteOptions};
 use ripe::policy::load_policy;
+use ripe::sim::walk_params::WalkParams;
+use ripe::sim::walk_rollouts::generate_walk_log;
+use ripe::sim::world::World;
+
+/// What `ripe generate` makes: a log of one of the catalog's domains, or rollouts of the NAO
+/// walk engine (`nao-walk`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A domain of the catalog.
+    Domain(Domain),
+    /// Walk-engine rollouts of the NAO simulator (Section 7.4.1.4).
+    NaoWalk,
+}
+
+/// Every target: the catalog's domains, then `nao-walk`.
+const TARGETS: [Target; Domain::ALL.len() + 1] = {
+    let mut all = [Target::NaoWalk; Domain::ALL.len() + 1];
+    let mut i = 0;
+    while i < Domain::ALL.len() {
+        all[i] = Target::Domain(Domain::ALL[i]);
+        i += 1;
+    }
+    all
+};
+
+impl clap::ValueEnum for Target {
+    fn value_variants<'a>() -> &'a [Self] {
+        &TARGETS
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        match self {
+            Target::Domain(d) => d.to_possible_value(),
+            Target::NaoWalk => Some(
+                clap::builder::PossibleValue::new("nao-walk")
+                    .help("NAO walk-engine rollouts in --world with --policy (Section 7.4.1.4)"),
+            ),
+        }
+    }
+}
 
 /// Arguments of `ripe generate`.
 #[derive(Debug, Args)]
 #[command(
     after_help = "Domains: gridworld, gridworld-pg, gridworld-stochastic, gridworld-rare, singlepath, \
 mountain-car, lds, cliff-world, cartpole, cartpole-swingup, acrobot. `ripe generate --list` shows each with its \
-source in the dissertation, spaces, horizon, discount and constants."
+source in the dissertation, spaces, horizon, discount and constants. `ripe generate nao-walk --world \
+real --policy theta.json` writes walk-engine rollouts of the bundled NAO simulator."
 )]
 pub struct GenerateArgs {
     /// The domain.
     #[arg(value_enum, required_unless_present = "list")]
-    pub domain: Option<Domain>,
+    pub domain: Option<Target>,
 
     /// List the domains with their defaults and exit.
     #[arg(long)]
@@ -79,6 +120,15 @@ pub struct GenerateArgs {
     #[arg(long, default_value_t = 1 << 20, value_name = "ROWS")]
     pub row_group_size: usize,
 
+    /// nao-walk: the world, `sim`, `real` or a world file.
+    #[arg(long, default_value = "sim", value_name = "WORLD")]
+    pub world: String,
+
+    /// nao-walk: the walk-engine policy file (schemas/walk_engine.schema.json); Table 7.1's
+    /// initial parameters unless given.
+    #[arg(long, value_name = "FILE")]
+    pub policy: Option<PathBuf>,
+
     /// Output Parquet file; the policies are written beside it.
     #[arg(short, long, value_name = "OUT", required_unless_present = "list")]
     pub output: Option<PathBuf>,
@@ -102,8 +152,17 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     if args.list {
         return list();
     }
-    let (Some(domain), Some(output)) = (args.domain, args.output.as_ref()) else {
+    let (Some(target), Some(output)) = (args.domain, args.output.as_ref()) else {
         anyhow::bail!(ripe::Error::usage("a domain and -o OUT are required"));
+    };
+    let write = WriteOptions {
+        codec: args.compression,
+        row_group_size: args.row_group_size,
+        metadata: Vec::new(),
+    };
+    let domain = match target {
+        Target::Domain(d) => d,
+        Target::NaoWalk => return nao_walk(&args, &write, output),
     };
     let load = |p: &Option<PathBuf>, flag: &str| {
         p.as_ref()
@@ -119,11 +178,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         seed: args.seed,
         horizon: None,
         eval_prob_column: !args.no_eval_prob,
-        write: WriteOptions {
-            codec: args.compression,
-            row_group_size: args.row_group_size,
-            metadata: Vec::new(),
-        },
+        write,
     };
     let summary = catalog::generate_domain(
         domain,
@@ -149,6 +204,33 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             .behavior_value
             .map(|v| v.to_string())
             .unwrap_or_else(|| "not computed".into())
+    ))
+}
+
+/// `ripe generate nao-walk`.
+fn nao_walk(
+    args: &GenerateArgs,
+    write: &WriteOptions,
+    output: &std::path::Path,
+) -> anyhow::Result<()> {
+    let world = World::named_or_read(&args.world)
+        .with_context(|| format!("reading --world {}", args.world))?;
+    let params = match &args.policy {
+        Some(p) => {
+            WalkParams::load(p).with_context(|| format!("reading --policy {}", p.display()))?
+        }
+        None => WalkParams::default(),
+    };
+    let s = generate_walk_log(&world, &params, args.episodes, args.seed, write, output)?;
+    super::say(format!(
+        "wrote {} episodes ({} steps) to {}\nworld {}: mean velocity {:.4} m/s, {} of {} fell",
+        s.episodes.len(),
+        s.steps,
+        s.log.display(),
+        world.name,
+        s.mean_velocity,
+        s.falls,
+        s.episodes.len()
     ))
 }
 

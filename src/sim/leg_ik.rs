@@ -116,8 +116,7 @@ pub fn inverse(side: Side, psi: f64, sole: Vec3) -> LegAngles {
     let d = x.hypot(r).min(l1 + l2);
     let cos_knee = ((d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
     let knee_pitch = cos_knee.acos();
-    let hip_pitch =
-        (-x).atan2(r) - (l2 * knee_pitch.sin()).atan2(l1 + l2 * knee_pitch.cos());
+    let hip_pitch = (-x).atan2(r) - (l2 * knee_pitch.sin()).atan2(l1 + l2 * knee_pitch.cos());
     let leg = mul(
         &mul(&yaw_pitch, &rot_x(hip_roll)),
         &rot_y(hip_pitch + knee_pitch),

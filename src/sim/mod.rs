@@ -10,8 +10,11 @@
 //! - [`robot`]: the robot: step it with joint targets, read its sensors.
 //! - [`nao_arm`], [`nao_walk_linear`]: the tasks of Sections 7.4.1.2 and 7.4.1.3.
 //! - [`plot_rollout`]: a joint's command and position over time in several worlds, as SVG.
-//! - [`walk_params`], [`walk_engine`], [`leg_ik`]: the UNSW-style walk engine of Section 7.4.1.4
-//!   driven by the 15 parameters of Table 7.1, and the legs' kinematics it steers with.
+//! - [`walk_params`], [`walk_command`], [`walk_engine`], [`leg_ik`]: the UNSW-style walk
+//!   engine of Section 7.4.1.4 driven by the 15 parameters of Table 7.1, and the legs'
+//!   kinematics it steers with.
+//! - [`nao_walk_engine`], [`walk_rollouts`]: the walk-engine task (v = average forward
+//!   velocity) and `ripe generate nao-walk`'s logs.
 
 pub mod actuator;
 pub mod body;
@@ -27,5 +30,8 @@ pub mod world;
 pub use joints::{Joint, NUM_JOINTS};
 
 pub mod leg_ik;
+pub mod nao_walk_engine;
+pub mod walk_command;
 pub mod walk_engine;
 pub mod walk_params;
+pub mod walk_rollouts;

@@ -10,7 +10,8 @@
 //!   switches at its end.
 //! - **Command limits.** The requested command is clipped to the ellipsoid with semi-axes
 //!   (max forward, max left, max turn) ([`clip_to_ellipsoid`]); at each step the command in
-//!   effect moves toward it by at most the three max changes ([`rate_limit`]).
+//!   effect moves toward it by at most the three max changes ([`rate_limit`]); both in
+//!   [`super::walk_command`].
 //! - **Foot placement.** As in Hengst (2014), the support foot moves back under the hip at the
 //!   commanded speed (linearly in the step's phase) while the swing foot moves forward to mirror
 //!   it (along a piecewise parabola), so a step covers forward·T. Sideways and turning steps
@@ -35,6 +36,7 @@ use std::f64::consts::{FRAC_PI_2, SQRT_2};
 
 use super::joints::{Joint, NUM_JOINTS};
 use super::leg_ik::{self, Side, Vec3};
+use super::walk_command::{WalkCommand, clip_to_ellipsoid, rate_limit};
 use super::walk_params::WalkParams;
 
 /// The control cycle (s): the NAO's 10 ms.
@@ -52,83 +54,6 @@ pub const GYRO_FILTER: f64 = 0.5;
 
 /// Shoulder roll that holds the arms clear of the body (rad; outward on both sides).
 pub const ARM_ROLL: f64 = 0.1;
-
-/// A walk command: forward and sideways speed (m/s) and turn rate (rad/s, positive to the left).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct WalkCommand {
-    /// Forward speed (m/s).
-    pub forward: f64,
-    /// Speed to the left (m/s).
-    pub left: f64,
-    /// Turn rate to the left (rad/s).
-    pub turn: f64,
-}
-
-impl WalkCommand {
-    /// Walking straight ahead at `speed` m/s.
-    pub fn forward(speed: f64) -> WalkCommand {
-        WalkCommand {
-            forward: speed,
-            ..WalkCommand::default()
-        }
-    }
-
-    fn to_array(self) -> [f64; 3] {
-        [self.forward, self.left, self.turn]
-    }
-
-    fn from_array([forward, left, turn]: [f64; 3]) -> WalkCommand {
-        WalkCommand {
-            forward,
-            left,
-            turn,
-        }
-    }
-
-    fn is_zero(self) -> bool {
-        self.to_array().iter().all(|c| *c == 0.0)
-    }
-}
-
-/// `c` scaled toward zero onto the command ellipsoid when it lies outside it.
-///
-/// # Formula
-/// e = (f/F)² + (l/L)² + (t/Θ)² with F, L, Θ = max forward, max left, max turn;
-/// c / √e when e > 1, else c (Table 7.1's three maxima as the ellipsoid's semi-axes).
-pub fn clip_to_ellipsoid(c: WalkCommand, p: &WalkParams) -> WalkCommand {
-    let axes = [p.max_forward, p.max_left, p.max_turn];
-    let v = c.to_array();
-    let e: f64 = v.iter().zip(&axes).map(|(x, a)| (x / a).powi(2)).sum();
-    if e > 1.0 {
-        WalkCommand::from_array(v.map(|x| x / e.sqrt()))
-    } else {
-        c
-    }
-}
-
-/// The command one step after `current` on the way to `target`: the furthest point of the
-/// segment between them that changes no component by more than its max change.
-///
-/// Moving along the segment keeps the command inside the (convex) ellipsoid when both ends are.
-///
-/// # Formula
-/// λ = min(1, min_i Δ_i / |target_i − current_i|) with Δ = (max forward change, max left change,
-/// max turn change); next = current + λ·(target − current).
-pub fn rate_limit(current: WalkCommand, target: WalkCommand, p: &WalkParams) -> WalkCommand {
-    let limits = [p.max_forward_change, p.max_left_change, p.max_turn_change];
-    let (c, t) = (current.to_array(), target.to_array());
-    let lambda = (0..3)
-        .map(|i| {
-            let gap = (t[i] - c[i]).abs();
-            if gap > limits[i] {
-                limits[i] / gap
-            } else {
-                1.0
-            }
-        })
-        .fold(1.0, f64::min);
-    WalkCommand::from_array([0, 1, 2].map(|i| c[i] + lambda * (t[i] - c[i])))
-}
 
 /// The swing foot's peak lift (m) for a step with command `c`.
 ///
@@ -420,40 +345,10 @@ fn index(side: Side) -> usize {
 mod tests {
     use super::*;
 
-    const P: WalkParams = initial();
+    use crate::sim::walk_command::tests::{close, cmd};
+    use crate::sim::walk_params::INITIAL;
 
-    const fn initial() -> WalkParams {
-        WalkParams {
-            com_offset: 0.01,
-            base_walk_period: 0.23,
-            walk_hip_height: 0.23,
-            max_forward: 0.3,
-            max_left: 0.2,
-            max_turn: 0.87,
-            max_forward_change: 0.15,
-            max_left_change: 0.2,
-            max_turn_change: 0.8,
-            base_leg_lift: 0.012,
-            arm_swing: 6.0,
-            pendulum_height: 300.0,
-            forward_extra_foot_height: 0.01,
-            left_extra_foot_height: 0.02,
-            start_lift_divisor: 3.5,
-        }
-    }
-
-    fn cmd(forward: f64, left: f64, turn: f64) -> WalkCommand {
-        WalkCommand {
-            forward,
-            left,
-            turn,
-        }
-    }
-
-    fn close(a: WalkCommand, b: WalkCommand) -> bool {
-        let (a, b) = (a.to_array(), b.to_array());
-        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12)
-    }
+    const P: WalkParams = INITIAL;
 
     /// Ticks until the engine has begun `n` steps (the step in progress counts).
     fn run_steps(engine: &mut WalkEngine, target: WalkCommand, n: usize) {
@@ -466,35 +361,6 @@ mod tests {
                 begun += 1;
             }
         }
-    }
-
-    #[test]
-    fn initial_parameters_are_table_7_1() {
-        assert_eq!(P, WalkParams::default());
-    }
-
-    #[test]
-    fn ellipsoid_clip_scales_outside_commands_onto_the_surface() {
-        // Inside: (0.15/0.3)² = 0.25 ≤ 1, unchanged.
-        assert_eq!(clip_to_ellipsoid(cmd(0.15, 0.0, 0.0), &P), cmd(0.15, 0.0, 0.0));
-        // (0.6/0.3)² = 4 → halved.
-        assert!(close(clip_to_ellipsoid(cmd(0.6, 0.0, 0.0), &P), cmd(0.3, 0.0, 0.0)));
-        // (0.3/0.3)² + (0.2/0.2)² = 2 → divided by √2: (0.212132, 0.141421, 0).
-        let c = clip_to_ellipsoid(cmd(0.3, 0.2, 0.0), &P);
-        assert!(close(c, cmd(0.21213203435596423, 0.1414213562373095, 0.0)));
-        let c = clip_to_ellipsoid(cmd(-1.0, 0.5, -3.0), &P);
-        let e = (c.forward / 0.3).powi(2) + (c.left / 0.2).powi(2) + (c.turn / 0.87).powi(2);
-        assert!((e - 1.0).abs() < 1e-12 && c.forward < 0.0 && c.turn < 0.0);
-    }
-
-    #[test]
-    fn rate_limit_takes_the_largest_allowed_step_along_the_segment() {
-        // 0 → (0.3, 0, 0): λ = 0.15/0.3 = 0.5.
-        assert!(close(rate_limit(cmd(0.0, 0.0, 0.0), cmd(0.3, 0.0, 0.0), &P), cmd(0.15, 0.0, 0.0)));
-        // 0 → (0.3, 0.2, 0.8): λ = min(0.15/0.3, 0.2/0.2, 0.8/0.8) = 0.5 → (0.15, 0.1, 0.4).
-        assert!(close(rate_limit(cmd(0.0, 0.0, 0.0), cmd(0.3, 0.2, 0.8), &P), cmd(0.15, 0.1, 0.4)));
-        // Within every limit: straight to the target.
-        assert!(close(rate_limit(cmd(0.2, 0.0, 0.0), cmd(0.3, 0.1, 0.0), &P), cmd(0.3, 0.1, 0.0)));
     }
 
     #[test]
@@ -533,7 +399,10 @@ mod tests {
         };
         let first = peak(&mut e);
         // Phase on the 10 ms grid comes within 0.005/0.23 of ½: profile ≥ 1 − 4·0.0217² > 0.998.
-        assert!(first <= 0.017 / 3.5 + 1e-12 && first > 0.998 * 0.017 / 3.5, "{first}");
+        assert!(
+            first <= 0.017 / 3.5 + 1e-12 && first > 0.998 * 0.017 / 3.5,
+            "{first}"
+        );
         peak(&mut e);
         let third = peak(&mut e);
         assert!(third <= 0.022 + 1e-12 && third > 0.998 * 0.022, "{third}");
@@ -571,12 +440,18 @@ mod tests {
         // 0.01 m behind each hip (the centre-of-mass offset), 0.23 m below it.
         for (sole, y) in e.soles().iter().zip([0.05, -0.05]) {
             let expected = [-0.01, y, -0.085 - 0.23];
-            assert!(sole.iter().zip(&expected).all(|(a, b)| (a - b).abs() < 1e-15));
+            assert!(
+                sole.iter()
+                    .zip(&expected)
+                    .all(|(a, b)| (a - b).abs() < 1e-15)
+            );
         }
         // The legs mirror each other and the yaw-pitch is zero.
         assert_eq!(stand[Joint::LHipYawPitch.index()], 0.0);
         assert!((stand[Joint::LHipRoll.index()] + stand[Joint::RHipRoll.index()]).abs() < 1e-12);
-        assert!((stand[Joint::LKneePitch.index()] - stand[Joint::RKneePitch.index()]).abs() < 1e-12);
+        assert!(
+            (stand[Joint::LKneePitch.index()] - stand[Joint::RKneePitch.index()]).abs() < 1e-12
+        );
     }
 
     #[test]
@@ -587,7 +462,10 @@ mod tests {
             e.tick(WalkCommand::default(), [0.0; 2]);
         }
         assert!(!e.is_walking());
-        assert_eq!(e.tick(WalkCommand::default(), [0.0; 2]), WalkEngine::standing_pose(P));
+        assert_eq!(
+            e.tick(WalkCommand::default(), [0.0; 2]),
+            WalkEngine::standing_pose(P)
+        );
     }
 
     #[test]

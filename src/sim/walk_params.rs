@@ -39,21 +39,109 @@ pub struct ParamSpec {
 /// can reach: at most 0.245 m of the 0.248 m straight leg) and are wide enough that CMA-ES is not
 /// hemmed in around π_0.
 pub const TABLE_7_1: [ParamSpec; NUM_PARAMS] = [
-    spec("Center of Mass Offset", "com_offset", "m", 0.01, -0.03, 0.05, 0.002),
-    spec("Base Walk Period", "base_walk_period", "s", 0.23, 0.08, 0.6, 0.02),
-    spec("Walk Hip Height", "walk_hip_height", "m", 0.23, 0.19, 0.245, 0.005),
+    spec(
+        "Center of Mass Offset",
+        "com_offset",
+        "m",
+        0.01,
+        -0.03,
+        0.05,
+        0.002,
+    ),
+    spec(
+        "Base Walk Period",
+        "base_walk_period",
+        "s",
+        0.23,
+        0.08,
+        0.6,
+        0.02,
+    ),
+    spec(
+        "Walk Hip Height",
+        "walk_hip_height",
+        "m",
+        0.23,
+        0.19,
+        0.245,
+        0.005,
+    ),
     spec("Max Forward", "max_forward", "m/s", 0.3, 0.01, 0.8, 0.03),
     spec("Max Left Step", "max_left", "m/s", 0.2, 0.01, 0.5, 0.02),
     spec("Max Turn", "max_turn", "rad/s", 0.87, 0.01, 2.0, 0.08),
-    spec("Max Forward Change", "max_forward_change", "m/s per step", 0.15, 0.005, 0.8, 0.015),
-    spec("Max Left Change", "max_left_change", "m/s per step", 0.2, 0.005, 0.5, 0.02),
-    spec("Max Turn Change", "max_turn_change", "rad/s per step", 0.8, 0.01, 2.0, 0.08),
-    spec("Base Leg Lift", "base_leg_lift", "m", 0.012, 0.0, 0.05, 0.002),
+    spec(
+        "Max Forward Change",
+        "max_forward_change",
+        "m/s per step",
+        0.15,
+        0.005,
+        0.8,
+        0.015,
+    ),
+    spec(
+        "Max Left Change",
+        "max_left_change",
+        "m/s per step",
+        0.2,
+        0.005,
+        0.5,
+        0.02,
+    ),
+    spec(
+        "Max Turn Change",
+        "max_turn_change",
+        "rad/s per step",
+        0.8,
+        0.01,
+        2.0,
+        0.08,
+    ),
+    spec(
+        "Base Leg Lift",
+        "base_leg_lift",
+        "m",
+        0.012,
+        0.0,
+        0.05,
+        0.002,
+    ),
     spec("Arm Swing", "arm_swing", "rad/m", 6.0, 0.0, 20.0, 0.6),
-    spec("Pendulum Height", "pendulum_height", "mm", 300.0, 50.0, 2000.0, 30.0),
-    spec("Forward Extra Foot Height", "forward_extra_foot_height", "m", 0.01, 0.0, 0.05, 0.002),
-    spec("Left Extra Foot Height", "left_extra_foot_height", "m", 0.02, 0.0, 0.06, 0.002),
-    spec("Start Lift Divisor", "start_lift_divisor", "1", 3.5, 1.0, 10.0, 0.35),
+    spec(
+        "Pendulum Height",
+        "pendulum_height",
+        "mm",
+        300.0,
+        50.0,
+        2000.0,
+        30.0,
+    ),
+    spec(
+        "Forward Extra Foot Height",
+        "forward_extra_foot_height",
+        "m",
+        0.01,
+        0.0,
+        0.05,
+        0.002,
+    ),
+    spec(
+        "Left Extra Foot Height",
+        "left_extra_foot_height",
+        "m",
+        0.02,
+        0.0,
+        0.06,
+        0.002,
+    ),
+    spec(
+        "Start Lift Divisor",
+        "start_lift_divisor",
+        "1",
+        3.5,
+        1.0,
+        10.0,
+        0.35,
+    ),
 ];
 
 const fn spec(
@@ -112,14 +200,21 @@ pub struct WalkParams {
     pub start_lift_divisor: f64,
 }
 
+/// π_0: the initial values of Table 7.1.
+pub const INITIAL: WalkParams = {
+    let mut v = [0.0; NUM_PARAMS];
+    let mut i = 0;
+    while i < NUM_PARAMS {
+        v[i] = TABLE_7_1[i].initial;
+        i += 1;
+    }
+    WalkParams::from_array(v)
+};
+
 impl Default for WalkParams {
-    /// π_0: the initial values of Table 7.1.
+    /// π_0: [`INITIAL`].
     fn default() -> Self {
-        let mut v = [0.0; NUM_PARAMS];
-        for (x, s) in v.iter_mut().zip(&TABLE_7_1) {
-            *x = s.initial;
-        }
-        WalkParams::from_array(v)
+        INITIAL
     }
 }
 
@@ -233,7 +328,7 @@ impl WalkParams {
         crate::io::write::write_text_atomic(path, &(text + "\n"))
     }
 
-    fn from_array(v: [f64; NUM_PARAMS]) -> WalkParams {
+    const fn from_array(v: [f64; NUM_PARAMS]) -> WalkParams {
         WalkParams {
             com_offset: v[0],
             base_walk_period: v[1],
