@@ -308,7 +308,7 @@ impl WalkEngine {
         q[Joint::LShoulderRoll.index()] = ARM_ROLL;
         q[Joint::RShoulderRoll.index()] = -ARM_ROLL;
         for (j, v) in Joint::ALL.into_iter().zip(q.iter_mut()) {
-            *v = Joint::clamp(j, *v);
+            *v = j.clamp_angle(*v);
         }
         q
     }
