@@ -190,8 +190,10 @@ mod tests {
 
     #[test]
     fn a_much_shorter_period_falls_in_real() {
-        let mut fast = WalkParams::default();
-        fast.base_walk_period = 0.1;
+        let fast = WalkParams {
+            base_walk_period: 0.1,
+            ..WalkParams::default()
+        };
         let o = outcome("real", &fast, FULL_SPEED, 2);
         assert!(o.fell, "{o:?}");
     }

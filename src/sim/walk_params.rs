@@ -418,8 +418,10 @@ mod tests {
         assert_eq!(pi0.unwrap(), WalkParams::default());
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("theta.json");
-        let mut p = WalkParams::default();
-        p.base_walk_period = 0.2;
+        let p = WalkParams {
+            base_walk_period: 0.2,
+            ..WalkParams::default()
+        };
         p.save(&path).unwrap();
         assert_eq!(WalkParams::load(&path).unwrap(), p);
         // Reordered names, a foreign kind and a bad value are data errors naming the file.

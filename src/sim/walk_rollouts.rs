@@ -328,7 +328,7 @@ mod tests {
         assert_eq!(file.metadata.horizon, Some(750));
         assert_eq!(file.metadata.domain.as_deref(), Some(DOMAIN));
         // Rewards are the pelvis' travel: each episode's return is its distance.
-        let mut returns = vec![0.0; 3];
+        let mut returns = [0.0; 3];
         crate::io::for_each_batch(&log, &ScanOptions::new(Needs::default()), |_, steps, _| {
             for (e, r) in steps.episode.iter().zip(&steps.reward) {
                 returns[*e as usize] += r;
