@@ -215,12 +215,13 @@ mod tests {
         let g = batch.returns();
         let mut hand = vec![0.0; target.num_params()];
         let mut score = vec![0.0; target.num_params()];
-        for j in 0..batch.episodes() {
-            for t in batch.offsets[j]..batch.offsets[j + 1] {
+        assert_eq!(g.len(), batch.episodes());
+        for (gj, span) in g.iter().zip(batch.offsets.windows(2)) {
+            for t in span[0]..span[1] {
                 target.grad_log_prob(&batch.observations[t], &batch.actions[t], &mut score);
                 hand.iter_mut()
                     .zip(&score)
-                    .for_each(|(h, s)| *h += g[j] * s / 10.0);
+                    .for_each(|(h, s)| *h += gj * s / 10.0);
             }
         }
         let grad = off_policy_gradient(&target, &batch);

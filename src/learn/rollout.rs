@@ -32,6 +32,7 @@ impl Episode {
             observations: states.iter().map(|&s| Point::Discrete(s)).collect(),
             actions: actions.iter().map(|&a| Point::Discrete(a)).collect(),
             rewards: rewards.to_vec(),
+            terminal: false,
         }
     }
 

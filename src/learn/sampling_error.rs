@@ -93,6 +93,7 @@ mod tests {
             observations: [0, 0, 0, 1].map(Point::Discrete).to_vec(),
             actions: [0, 0, 1, 1].map(Point::Discrete).to_vec(),
             rewards: vec![0.0; 4],
+            terminal: false,
         };
         let batch = Batch::new(vec![e], 1.0).unwrap();
         let got = sampling_error(&policy, &batch, 2).unwrap().unwrap();
@@ -113,6 +114,7 @@ mod tests {
             observations: vec![Point::Discrete(0); 4],
             actions: [0, 1, 1, 1].map(Point::Discrete).to_vec(),
             rewards: vec![0.0; 4],
+            terminal: false,
         };
         let got = sampling_error(&policy, &Batch::new(vec![e], 1.0).unwrap(), 2)
             .unwrap()

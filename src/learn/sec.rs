@@ -306,6 +306,7 @@ mod tests {
             observations: vec![Point::Vector(vec![0.0])],
             actions: vec![Point::Discrete(0)],
             rewards: vec![0.0],
+            terminal: false,
         };
         let batch = Batch::new(vec![e], 1.0).unwrap();
         let policy = SoftmaxPolicy::new(&[vec![0.0, 0.0]], 1.0).unwrap();

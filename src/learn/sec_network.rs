@@ -113,6 +113,7 @@ mod tests {
             observations: vec![s; 8],
             actions: vec![Point::Discrete(1); 8],
             rewards: vec![1.0; 8],
+            terminal: false,
         };
         Batch::new(vec![e], 1.0).unwrap()
     }

@@ -19,7 +19,7 @@ pub enum Driver {
     /// The standing pose, with this joint target (rad) held on the plotted joint.
     Constant(f64),
     /// The linear walk policy of Section 7.4.1.3 on (gyro x, gyro y, t).
-    Walk(LinearWalkPolicy),
+    Walk(Box<LinearWalkPolicy>),
 }
 
 impl Driver {
