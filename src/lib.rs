@@ -22,6 +22,7 @@
 //! - [`experiments`]: the dissertation's experiments (Chs. 5 and 8) as CSV, SVG and a summary.
 //! - [`progress`]: progress bars, and stopping long runs on Ctrl-C.
 //! - [`learn`]: REINFORCE and the cross-entropy method, which make the domains' policies.
+//! - [`grounding`]: GAT's forward and inverse models and the grounded simulator (Ch. 7).
 //! - [`domains`]: environments and policies that generate logs with known ground truth.
 //! - `polars` (feature `polars`): polars `DataFrame`s / `LazyFrame`s in and out.
 //!
@@ -42,6 +43,7 @@ pub mod error;
 pub mod estimate;
 pub mod estimators;
 pub mod experiments;
+pub mod grounding;
 pub mod inspect;
 pub mod io;
 pub mod learn;

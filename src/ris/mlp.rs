@@ -9,12 +9,13 @@
 //! the thread count.
 
 use rand::SeedableRng;
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::domains::env::EnvRng;
 use crate::error::{Error, Result};
 use crate::io::{Episodes, ValuesRef};
+pub use crate::learn::adam::{LossPoint, MlpTraining};
+use crate::learn::adam::{Split, Trainable, held_out, mean_over_rows, train as train_adam};
 use crate::policies::Policy;
 use crate::policies::gaussian_mlp::GaussianMlpPolicy;
 use crate::policies::mlp::{Activation, Mlp};
@@ -36,53 +37,6 @@ impl std::fmt::Display for MlpArchitecture {
             layers => write!(f, "mlp:{layers}x{}", self.width),
         }
     }
-}
-
-/// How to train.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct MlpTraining {
-    /// The most full-batch gradient steps.
-    pub max_steps: usize,
-    /// Adam's step size.
-    pub learning_rate: f64,
-    /// The share of episodes held out for validation (0 < share < 1).
-    pub validation: f64,
-    /// Stop after this many steps without a lower validation loss; the best step's network
-    /// is kept.
-    pub patience: usize,
-    /// Seeds the initial weights and the split.
-    pub seed: u64,
-    /// Record the losses every this many steps (and at the last).
-    pub record_every: usize,
-    /// Keep the network of the lowest validation loss and stop after `patience` steps
-    /// without a new one; `false`: take all `max_steps` and keep the last network (to follow
-    /// an estimate along the steps, Fig. 5.8).
-    pub early_stopping: bool,
-}
-
-impl Default for MlpTraining {
-    fn default() -> Self {
-        MlpTraining {
-            max_steps: 2000,
-            learning_rate: 0.01,
-            validation: 0.2,
-            patience: 100,
-            seed: 0,
-            record_every: 10,
-            early_stopping: true,
-        }
-    }
-}
-
-/// One point of the loss curves: mean negative log-likelihood per step.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct LossPoint {
-    /// Gradient steps taken.
-    pub step: usize,
-    /// On the training split.
-    pub train: f64,
-    /// On the validation split.
-    pub validation: f64,
 }
 
 /// A trained π_D.
@@ -177,19 +131,6 @@ impl MlpData {
     }
 }
 
-/// Whether episode `ordinal` is held out (a fixed, seeded share of the episodes).
-fn held_out(seed: u64, ordinal: u64, share: f64) -> bool {
-    let mut z =
-        (seed ^ 0x6d6c_705f_7370_6c74).wrapping_add(ordinal.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    ((z >> 11) as f64) / ((1u64 << 53) as f64) < share
-}
-
-/// Steps per chunk of a gradient sum (fixed, so sums do not depend on the thread count).
-const CHUNK: usize = 512;
-
 /// Mean −ln π(A|S) over `rows` of `data`, and its gradient with respect to the policy's
 /// parameters (the network's, then λ = ln σ) into `grad` when given: one forward and one
 /// backward pass a step, with ∂/∂μ = −(a − μ)/σ² and ∂/∂λ_j = 1 − z_j².
@@ -206,46 +147,61 @@ fn loss(
     let constant =
         log_std.iter().sum::<f64>() + 0.5 * da as f64 * (2.0 * std::f64::consts::PI).ln();
     let (n_net, n) = (net.params().len(), policy.num_params());
-    let want_grad = grad.is_some();
-    let parts: Vec<(f64, Vec<f64>)> = rows
-        .par_chunks(CHUNK)
-        .map(|chunk| {
-            let mut acts = vec![0.0; net.activations_len()];
-            let mut deltas = vec![0.0; net.deltas_len()];
-            let mut g_out = vec![0.0; da];
-            let mut step = vec![0.0; if want_grad { n_net } else { 0 }];
-            let mut g = vec![0.0; if want_grad { n } else { 0 }];
-            let mut nll = 0.0;
-            for &i in chunk {
-                let s = &data.states[i * ds..(i + 1) * ds];
-                let a = &data.actions[i * da..(i + 1) * da];
-                let mu = net.forward_into(s, &mut acts);
-                let mut half_z2 = 0.0;
-                for j in 0..da {
-                    let r = a[j] - mu[j];
-                    half_z2 += 0.5 * r * r * inv_var[j];
-                    g_out[j] = -r * inv_var[j];
-                    if want_grad {
-                        g[n_net + j] += 1.0 - r * r * inv_var[j];
-                    }
-                }
-                nll += half_z2 + constant;
-                if want_grad {
-                    net.backward(&acts, &g_out, &mut step, &mut deltas);
-                    g[..n_net].iter_mut().zip(&step).for_each(|(g, s)| *g += s);
+    mean_over_rows(rows, n, grad, |chunk, mut g| {
+        let want_grad = g.is_some();
+        let mut acts = vec![0.0; net.activations_len()];
+        let mut deltas = vec![0.0; net.deltas_len()];
+        let mut g_out = vec![0.0; da];
+        let mut step = vec![0.0; if want_grad { n_net } else { 0 }];
+        let mut nll = 0.0;
+        for &i in chunk {
+            let s = &data.states[i * ds..(i + 1) * ds];
+            let a = &data.actions[i * da..(i + 1) * da];
+            let mu = net.forward_into(s, &mut acts);
+            let mut half_z2 = 0.0;
+            for j in 0..da {
+                let r = a[j] - mu[j];
+                half_z2 += 0.5 * r * r * inv_var[j];
+                g_out[j] = -r * inv_var[j];
+                if let Some(g) = g.as_deref_mut() {
+                    g[n_net + j] += 1.0 - r * r * inv_var[j];
                 }
             }
-            (nll, g)
-        })
-        .collect();
-    let scale = 1.0 / rows.len().max(1) as f64;
-    if let Some(grad) = grad {
-        grad.fill(0.0);
-        for (_, g) in &parts {
-            grad.iter_mut().zip(g).for_each(|(a, b)| *a += b * scale);
+            nll += half_z2 + constant;
+            if let Some(g) = g.as_deref_mut() {
+                net.backward(&acts, &g_out, &mut step, &mut deltas);
+                g[..n_net].iter_mut().zip(&step).for_each(|(g, s)| *g += s);
+            }
         }
+        nll
+    })
+}
+
+/// The negative log-likelihood of a π_D on the two splits of a log, for Adam.
+struct Nll<'a> {
+    policy: GaussianMlpPolicy,
+    data: &'a MlpData,
+    dims: (usize, usize),
+    train: Vec<usize>,
+    validation: Vec<usize>,
+}
+
+impl Trainable for Nll<'_> {
+    fn params(&self) -> Vec<f64> {
+        self.policy.params()
     }
-    parts.iter().map(|(l, _)| l).sum::<f64>() * scale
+
+    fn set_params(&mut self, params: &[f64]) {
+        self.policy.set_params(params);
+    }
+
+    fn loss(&self, split: Split, grad: Option<&mut [f64]>) -> f64 {
+        let rows = match split {
+            Split::Train => &self.train,
+            Split::Validation => &self.validation,
+        };
+        loss(&self.policy, rows, self.data, self.dims, grad)
+    }
 }
 
 /// Fits π_D of `architecture` on `data` (Section 5.5.2.4): Adam on the mean negative
@@ -307,75 +263,27 @@ pub fn fit_mlp(
             0.5 * var.max(1e-12).ln()
         })
         .collect();
-    let mut policy = GaussianMlpPolicy::new(net, &log_std, true).map_err(Error::Internal)?;
-    let n = policy.num_params();
-    let (mut m1, mut m2, mut grad) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (beta1, beta2, eps): (f64, f64, f64) = (0.9, 0.999, 1e-8);
-    let mut params = policy.params();
-    let mut best = (f64::INFINITY, 0, params.clone());
-    let mut curve = Vec::new();
-    let mut steps = 0;
-    while steps < training.max_steps {
-        let train_loss = loss(&policy, &train, data, (ds, da), Some(&mut grad));
-        let val_loss = loss(&policy, &validation, data, (ds, da), None);
-        if steps % training.record_every.max(1) == 0 {
-            curve.push(LossPoint {
-                step: steps,
-                train: train_loss,
-                validation: val_loss,
-            });
-        }
-        if val_loss < best.0 {
-            best = (val_loss, steps, params.clone());
-        } else if training.early_stopping && steps - best.1 >= training.patience {
-            break;
-        }
-        // Adam (Kingma & Ba, 2015).
-        steps += 1;
-        let (c1, c2) = (
-            1.0 - beta1.powi(steps as i32),
-            1.0 - beta2.powi(steps as i32),
-        );
-        for (((p, g), m), v) in params.iter_mut().zip(&grad).zip(&mut m1).zip(&mut m2) {
-            *m = beta1 * *m + (1.0 - beta1) * g;
-            *v = beta2 * *v + (1.0 - beta2) * g * g;
-            *p -= training.learning_rate * (*m / c1) / ((*v / c2).sqrt() + eps);
-        }
-        if params.iter().any(|p| !p.is_finite()) {
-            params = policy.params();
-            break;
-        }
-        policy.set_params(&params);
-    }
-    let last = (
-        loss(&policy, &train, data, (ds, da), None),
-        loss(&policy, &validation, data, (ds, da), None),
-    );
-    if curve.last().is_none_or(|p| p.step != steps) && last.0.is_finite() {
-        curve.push(LossPoint {
-            step: steps,
-            train: last.0,
-            validation: last.1,
-        });
-        if last.1 < best.0 {
-            best = (last.1, steps, params.clone());
-        }
-    }
-    if training.early_stopping {
-        policy.set_params(&best.2);
-    } else {
-        best = (last.1, steps, params);
-    }
+    let policy = GaussianMlpPolicy::new(net, &log_std, true).map_err(Error::Internal)?;
+    let split = (train.len(), validation.len());
+    let mut nll = Nll {
+        policy,
+        data,
+        dims: (ds, da),
+        train,
+        validation,
+    };
+    let run = train_adam(&mut nll, training);
+    let policy = nll.policy;
     let all: Vec<usize> = (0..data.len()).collect();
     let log_likelihood = -loss(&policy, &all, data, (ds, da), None) * data.len() as f64;
     Ok(MlpFit {
         policy,
         architecture,
-        best_step: best.1,
-        best_validation: best.0,
-        steps,
-        curve,
-        split: (train.len(), validation.len()),
+        best_step: run.best_step,
+        best_validation: run.best_validation,
+        steps: run.steps,
+        curve: run.curve,
+        split,
         log_likelihood,
     })
 }

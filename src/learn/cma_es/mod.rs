@@ -419,6 +419,7 @@ mod tests {
         let result = minimize(&options, |x, _| f(x)).unwrap();
         assert_eq!(result.stop, StopReason::Target, "{:?}", result.best);
         assert!(result.best_value <= 1e-10);
+        println!("n = {n}, seed {seed}: {} evaluations", result.evaluations);
         result.evaluations
     }
 
@@ -436,6 +437,7 @@ mod tests {
             ("rosenbrock", rosenbrock, 5, 9_000),
         ] {
             for seed in 0..3 {
+                print!("{name} ");
                 let used = evaluations_to_target(f, n, seed);
                 assert!(used <= budget, "{name} n = {n} seed {seed}: {used} evaluations");
             }

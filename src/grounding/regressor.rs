@@ -1,0 +1,538 @@
+//! The regressions GAT's models are made of, and the choice among them on held-out episodes:
+//! least squares (a linear map with an intercept) and MLPs trained by Adam with early stopping
+//! ([`crate::learn::adam`]), with targets optionally encoded as sine and cosine.
+//!
+//! # Formula
+//! - Linear: ŷ = Wᵀ (1, u), W the minimum-norm least-squares solution W = V Σ⁺ Uᵀ Y of the
+//!   design X = U Σ Vᵀ (faer's thin SVD; singular values below 10⁻¹² σ_max are treated as 0,
+//!   so exactly collinear inputs, such as x_t = a_{t−1} in a simulator whose joints follow
+//!   their commands at once, still give the exact predictions).
+//! - MLP: tanh layers on inputs standardised by the training rows' mean and deviation, trained
+//!   on the mean of ½‖ŷ − y‖² over standardised targets.
+//! - Sine–cosine targets (Section 7.4.1.1): the model predicts (sin y_j, cos y_j) for each
+//!   target angle y_j and the prediction is atan2(ŝ_j, ĉ_j).
+//!
+//! Model selection: the episodes are split by [`crate::learn::adam::held_out`]; each candidate
+//! is fitted on the training episodes (the MLP stops early on the held-out ones) and scored by
+//! the mean squared error of its decoded predictions on the held-out episodes; the lowest wins.
+
+use faer::Mat;
+use rand::SeedableRng;
+use serde::Serialize;
+
+use super::history::Samples;
+use crate::domains::env::EnvRng;
+use crate::error::{Error, Result};
+use crate::learn::adam::{MlpTraining, Split, Trainable, held_out, mean_over_rows, train};
+use crate::policies::mlp::{Activation, Mlp};
+use crate::ris::mlp::MlpArchitecture;
+
+/// Relative size below which a singular value of the design counts as 0.
+const RCOND: f64 = 1e-12;
+
+/// How targets are represented to the regression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Encoding {
+    /// y itself.
+    #[default]
+    Raw,
+    /// (sin y, cos y), decoded by atan2 (angles in (−π, π\]).
+    SinCos,
+}
+
+impl Encoding {
+    fn width(self, dim: usize) -> usize {
+        match self {
+            Encoding::Raw => dim,
+            Encoding::SinCos => 2 * dim,
+        }
+    }
+
+    fn encode(self, y: &[f64], out: &mut Vec<f64>) {
+        match self {
+            Encoding::Raw => out.extend_from_slice(y),
+            Encoding::SinCos => y.iter().for_each(|v| out.extend([v.sin(), v.cos()])),
+        }
+    }
+
+    fn decode(self, z: &[f64], out: &mut [f64]) {
+        match self {
+            Encoding::Raw => out.copy_from_slice(z),
+            Encoding::SinCos => out
+                .iter_mut()
+                .zip(z.chunks_exact(2))
+                .for_each(|(o, sc)| *o = sc[0].atan2(sc[1])),
+        }
+    }
+}
+
+/// A candidate model class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelSpec {
+    /// Least squares.
+    Linear,
+    /// An MLP of this architecture.
+    Mlp(MlpArchitecture),
+}
+
+impl std::fmt::Display for ModelSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ModelSpec::Linear => f.write_str("linear"),
+            ModelSpec::Mlp(a) => write!(f, "{a}"),
+        }
+    }
+}
+
+/// A fitted regression u ↦ ŷ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Regressor {
+    encoding: Encoding,
+    inputs: usize,
+    targets: usize,
+    kind: Kind,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Kind {
+    /// W, (1 + inputs) × width row-major.
+    Linear(Vec<f64>),
+    /// The network on standardised inputs, and the scalings of inputs and outputs.
+    Mlp {
+        net: Mlp,
+        input_shift: Vec<f64>,
+        input_scale: Vec<f64>,
+        output_shift: Vec<f64>,
+        output_scale: Vec<f64>,
+    },
+}
+
+impl Regressor {
+    /// Input length.
+    pub fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    /// Target length.
+    pub fn targets(&self) -> usize {
+        self.targets
+    }
+
+    /// The linear map's coefficients W ((1 + inputs) rows: the intercept, then one per input;
+    /// one column per encoded target), for a linear regressor.
+    pub fn coefficients(&self) -> Option<&[f64]> {
+        match &self.kind {
+            Kind::Linear(w) => Some(w),
+            Kind::Mlp { .. } => None,
+        }
+    }
+
+    /// ŷ(u) into `out` (`u.len() == inputs()`, `out.len() == targets()`).
+    pub fn predict(&self, u: &[f64], out: &mut [f64]) {
+        let width = self.encoding.width(self.targets);
+        let mut z = vec![0.0; width];
+        match &self.kind {
+            Kind::Linear(w) => {
+                z.copy_from_slice(&w[..width]);
+                for (row, &x) in w[width..].chunks_exact(width).zip(u) {
+                    z.iter_mut().zip(row).for_each(|(a, b)| *a += x * b);
+                }
+            }
+            Kind::Mlp {
+                net,
+                input_shift,
+                input_scale,
+                output_shift,
+                output_scale,
+            } => {
+                let x: Vec<f64> = u
+                    .iter()
+                    .zip(input_shift.iter().zip(input_scale))
+                    .map(|(v, (m, s))| (v - m) / s)
+                    .collect();
+                net.forward(&x, &mut z);
+                z.iter_mut()
+                    .zip(output_shift.iter().zip(output_scale))
+                    .for_each(|(v, (m, s))| *v = *v * s + m);
+            }
+        }
+        self.encoding.decode(&z, out);
+    }
+
+    /// The mean squared error per target coordinate of the decoded predictions on `rows`.
+    pub fn mse(&self, samples: &Samples, rows: &[usize]) -> f64 {
+        let mut pred = vec![0.0; self.targets];
+        let mut total = 0.0;
+        for &i in rows {
+            let (u, y) = samples.row(i);
+            self.predict(u, &mut pred);
+            total += pred.iter().zip(y).map(|(p, t)| (p - t).powi(2)).sum::<f64>();
+        }
+        total / (rows.len() * self.targets).max(1) as f64
+    }
+}
+
+/// The score of one candidate in model selection.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CandidateScore {
+    /// The model class.
+    pub spec: ModelSpec,
+    /// Mean squared error on the training episodes.
+    pub train_mse: f64,
+    /// Mean squared error on the held-out episodes.
+    pub validation_mse: f64,
+}
+
+/// The chosen model and every candidate's score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Selected {
+    /// The candidate of the lowest validation error, fitted on the training episodes.
+    pub model: Regressor,
+    /// Its class.
+    pub spec: ModelSpec,
+    /// All candidates, in the order given.
+    pub scores: Vec<CandidateScore>,
+}
+
+/// Fits each of `candidates` to `samples` and keeps the best on the held-out episodes
+/// (module docs); `training` sets the split (its `validation` share and `seed`) and the MLPs'
+/// training.
+///
+/// # Errors
+/// A usage error for no candidate, a split that leaves a side empty, or bad MLP settings.
+pub fn select(
+    samples: &Samples,
+    candidates: &[ModelSpec],
+    encoding: Encoding,
+    training: &MlpTraining,
+) -> Result<Selected> {
+    if candidates.is_empty() {
+        return Err(Error::usage("model selection needs at least one candidate"));
+    }
+    if !(training.validation > 0.0 && training.validation < 1.0) {
+        return Err(Error::usage(
+            "the validation share must lie strictly between 0 and 1",
+        ));
+    }
+    let (train_rows, validation_rows): (Vec<usize>, Vec<usize>) = (0..samples.len())
+        .partition(|&i| !held_out(training.seed, samples.episode[i], training.validation));
+    if train_rows.is_empty() || validation_rows.is_empty() {
+        return Err(Error::usage(format!(
+            "{} rows are too few to hold out {:.0}% of the episodes for validation",
+            samples.len(),
+            training.validation * 100.0
+        )));
+    }
+    let mut best: Option<(f64, Regressor, ModelSpec)> = None;
+    let mut scores = Vec::new();
+    for &spec in candidates {
+        let model = match spec {
+            ModelSpec::Linear => fit_linear(samples, &train_rows, encoding)?,
+            ModelSpec::Mlp(arch) => {
+                fit_mlp(samples, (&train_rows, &validation_rows), arch, encoding, training)?
+            }
+        };
+        let score = CandidateScore {
+            spec,
+            train_mse: model.mse(samples, &train_rows),
+            validation_mse: model.mse(samples, &validation_rows),
+        };
+        if best.as_ref().is_none_or(|b| score.validation_mse < b.0) {
+            best = Some((score.validation_mse, model, spec));
+        }
+        scores.push(score);
+    }
+    let (_, model, spec) = best.ok_or_else(|| Error::Internal("no candidate kept".into()))?;
+    Ok(Selected {
+        model,
+        spec,
+        scores,
+    })
+}
+
+/// Least squares on `rows` (module docs).
+///
+/// # Errors
+/// A usage error for no rows; an internal error if the SVD fails.
+pub fn fit_linear(samples: &Samples, rows: &[usize], encoding: Encoding) -> Result<Regressor> {
+    if rows.is_empty() {
+        return Err(Error::usage("least squares needs at least one row"));
+    }
+    let (p, dt) = (samples.inputs_dim, samples.targets_dim);
+    let width = encoding.width(dt);
+    let x = Mat::from_fn(rows.len(), p + 1, |r, c| {
+        if c == 0 {
+            1.0
+        } else {
+            samples.row(rows[r]).0[c - 1]
+        }
+    });
+    let mut encoded = Vec::with_capacity(rows.len() * width);
+    for &i in rows {
+        encoding.encode(samples.row(i).1, &mut encoded);
+    }
+    let svd = x
+        .thin_svd()
+        .map_err(|e| Error::Internal(format!("least-squares SVD: {e:?}")))?;
+    let (u, s, v) = (svd.U(), svd.S(), svd.V());
+    let k = s.dim();
+    let top = (0..k).map(|i| s[i]).fold(0.0, f64::max);
+    let mut w = vec![0.0; (p + 1) * width];
+    for i in (0..k).filter(|&i| s[i] > RCOND * top) {
+        for c in 0..width {
+            // (Uᵀ Y)_{i,c} / σ_i, spread along v_i.
+            let uy: f64 = (0..rows.len()).map(|r| u[(r, i)] * encoded[r * width + c]).sum();
+            let coef = uy / s[i];
+            for f in 0..=p {
+                w[f * width + c] += v[(f, i)] * coef;
+            }
+        }
+    }
+    Ok(Regressor {
+        encoding,
+        inputs: p,
+        targets: dt,
+        kind: Kind::Linear(w),
+    })
+}
+
+/// Mean and deviation of each column of `rows` (deviation 1 where a column is constant).
+fn scaling(rows: &[usize], dim: usize, value: impl Fn(usize, usize) -> f64) -> (Vec<f64>, Vec<f64>) {
+    let n = rows.len() as f64;
+    let mean: Vec<f64> = (0..dim)
+        .map(|c| rows.iter().map(|&r| value(r, c)).sum::<f64>() / n)
+        .collect();
+    let scale = (0..dim)
+        .map(|c| {
+            let var = rows.iter().map(|&r| (value(r, c) - mean[c]).powi(2)).sum::<f64>() / n;
+            if var > 1e-24 { var.sqrt() } else { 1.0 }
+        })
+        .collect();
+    (mean, scale)
+}
+
+/// An MLP regression on standardised data, for [`train`].
+struct MlpProblem<'a> {
+    net: Mlp,
+    inputs: Vec<f64>,
+    targets: Vec<f64>,
+    dims: (usize, usize),
+    splits: (&'a [usize], &'a [usize]),
+}
+
+impl Trainable for MlpProblem<'_> {
+    fn params(&self) -> Vec<f64> {
+        self.net.params().to_vec()
+    }
+
+    fn set_params(&mut self, params: &[f64]) {
+        self.net.set_params(params);
+    }
+
+    fn loss(&self, split: Split, grad: Option<&mut [f64]>) -> f64 {
+        let rows = match split {
+            Split::Train => self.splits.0,
+            Split::Validation => self.splits.1,
+        };
+        let (di, dt) = self.dims;
+        let net = &self.net;
+        mean_over_rows(rows, net.params().len(), grad, |chunk, mut g| {
+            let mut acts = vec![0.0; net.activations_len()];
+            let mut deltas = vec![0.0; net.deltas_len()];
+            let mut step = vec![0.0; if g.is_some() { net.params().len() } else { 0 }];
+            let mut residual = vec![0.0; dt];
+            let mut total = 0.0;
+            for &i in chunk {
+                let y = net.forward_into(&self.inputs[i * di..(i + 1) * di], &mut acts);
+                residual
+                    .iter_mut()
+                    .zip(y.iter().zip(&self.targets[i * dt..(i + 1) * dt]))
+                    .for_each(|(r, (p, t))| *r = p - t);
+                total += 0.5 * residual.iter().map(|r| r * r).sum::<f64>();
+                if let Some(g) = g.as_deref_mut() {
+                    net.backward(&acts, &residual, &mut step, &mut deltas);
+                    g.iter_mut().zip(&step).for_each(|(a, b)| *a += b);
+                }
+            }
+            total
+        })
+    }
+}
+
+/// An MLP of `arch` trained on the first split of `splits`, stopping early on the second.
+///
+/// # Errors
+/// A usage error for bad settings or an architecture without units.
+pub fn fit_mlp(
+    samples: &Samples,
+    splits: (&[usize], &[usize]),
+    arch: MlpArchitecture,
+    encoding: Encoding,
+    training: &MlpTraining,
+) -> Result<Regressor> {
+    if training.max_steps == 0 || !(training.learning_rate > 0.0) {
+        return Err(Error::usage(
+            "an MLP fit needs at least one step and a positive step size",
+        ));
+    }
+    if arch.hidden_layers > 0 && arch.width == 0 {
+        return Err(Error::usage("hidden layers need at least one unit"));
+    }
+    let (p, dt) = (samples.inputs_dim, samples.targets_dim);
+    let width = encoding.width(dt);
+    let mut encoded = Vec::with_capacity(samples.len() * width);
+    for i in 0..samples.len() {
+        encoding.encode(samples.row(i).1, &mut encoded);
+    }
+    let (input_shift, input_scale) =
+        scaling(splits.0, p, |r, c| samples.inputs[r * p + c]);
+    let (output_shift, output_scale) = scaling(splits.0, width, |r, c| encoded[r * width + c]);
+    let inputs: Vec<f64> = samples
+        .inputs
+        .chunks_exact(p)
+        .flat_map(|row| {
+            row.iter()
+                .zip(input_shift.iter().zip(&input_scale))
+                .map(|(v, (m, s))| (v - m) / s)
+        })
+        .collect();
+    let targets: Vec<f64> = encoded
+        .chunks_exact(width)
+        .flat_map(|row| {
+            row.iter()
+                .zip(output_shift.iter().zip(&output_scale))
+                .map(|(v, (m, s))| (v - m) / s)
+        })
+        .collect();
+    let mut sizes = vec![p];
+    sizes.extend(std::iter::repeat_n(arch.width, arch.hidden_layers));
+    sizes.push(width);
+    let mut rng = EnvRng::seed_from_u64(training.seed);
+    let net = Mlp::glorot(&sizes, Activation::Tanh, &mut rng).map_err(Error::usage)?;
+    let mut problem = MlpProblem {
+        net,
+        inputs,
+        targets,
+        dims: (p, width),
+        splits,
+    };
+    train(&mut problem, training);
+    Ok(Regressor {
+        encoding,
+        inputs: p,
+        targets: dt,
+        kind: Kind::Mlp {
+            net: problem.net,
+            input_shift,
+            input_scale,
+            output_shift,
+            output_scale,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domains::noise::standard_normal;
+
+    /// y = B u + c on u ~ N(0, I₃), 2 targets, 40 episodes of 25 rows; `noise` σ added.
+    fn linear_samples(noise: f64, seed: u64) -> (Samples, [[f64; 4]; 2]) {
+        // Rows: intercept, then coefficients of u₁, u₂, u₃.
+        let coef = [[0.5, 1.0, -2.0, 0.25], [-1.0, 0.0, 3.0, 0.5]];
+        let mut rng = EnvRng::seed_from_u64(seed);
+        let mut s = Samples {
+            inputs_dim: 3,
+            targets_dim: 2,
+            ..Samples::default()
+        };
+        for e in 0..40 {
+            for _ in 0..25 {
+                let u: Vec<f64> = (0..3).map(|_| standard_normal(&mut rng)).collect();
+                for c in &coef {
+                    let y = c[0] + c[1] * u[0] + c[2] * u[1] + c[3] * u[2];
+                    s.targets.push(y + noise * standard_normal(&mut rng));
+                }
+                s.inputs.extend(u);
+                s.episode.push(e);
+            }
+        }
+        (s, coef)
+    }
+
+    #[test]
+    fn least_squares_recovers_known_coefficients_on_noise_free_data() {
+        let (s, coef) = linear_samples(0.0, 1);
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let fit = fit_linear(&s, &rows, Encoding::Raw).unwrap();
+        let w = fit.coefficients().unwrap();
+        for (t, c) in coef.iter().enumerate() {
+            for (f, &truth) in c.iter().enumerate() {
+                assert!((w[f * 2 + t] - truth).abs() < 1e-12, "W[{f}][{t}] = {}", w[f * 2 + t]);
+            }
+        }
+        assert!(fit.mse(&s, &rows) < 1e-24);
+    }
+
+    #[test]
+    fn least_squares_handles_duplicated_inputs() {
+        // u₃ = u₁ exactly: the minimum-norm solution splits u₁'s coefficient over both and
+        // still predicts exactly.
+        let (mut s, _) = linear_samples(0.0, 2);
+        for r in 0..s.len() {
+            s.inputs[r * 3 + 2] = s.inputs[r * 3];
+        }
+        for r in 0..s.len() {
+            let u = &s.inputs[r * 3..r * 3 + 3];
+            s.targets[r * 2] = 1.0 + 2.0 * u[0] - u[1];
+        }
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let fit = fit_linear(&s, &rows, Encoding::Raw).unwrap();
+        let w = fit.coefficients().unwrap();
+        assert!((w[2] - 1.0).abs() < 1e-10 && (w[3 * 2] - 1.0).abs() < 1e-10, "{w:?}");
+        let mut y = [0.0; 2];
+        fit.predict(&[0.3, -0.2, 0.3], &mut y);
+        assert!((y[0] - (1.0 + 0.6 + 0.2)).abs() < 1e-10);
+    }
+
+    #[test]
+    fn sine_cosine_targets_decode_to_the_angle() {
+        let mut out = Vec::new();
+        Encoding::SinCos.encode(&[0.3, -2.0], &mut out);
+        let mut back = [0.0; 2];
+        Encoding::SinCos.decode(&out, &mut back);
+        assert!((back[0] - 0.3).abs() < 1e-15 && (back[1] + 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn selection_prefers_the_mlp_on_a_nonlinear_target_and_reports_every_candidate() {
+        // y = tanh(2 u₁) u₂ + 0.05 Z: no linear map fits it.
+        let (mut s, _) = linear_samples(0.0, 3);
+        s.targets_dim = 1;
+        let mut rng = EnvRng::seed_from_u64(4);
+        s.targets = (0..s.len())
+            .map(|r| {
+                let u = &s.inputs[r * 3..r * 3 + 3];
+                (2.0 * u[0]).tanh() * u[1] + 0.05 * standard_normal(&mut rng)
+            })
+            .collect();
+        let training = MlpTraining {
+            max_steps: 600,
+            learning_rate: 0.02,
+            ..MlpTraining::default()
+        };
+        let mlp = ModelSpec::Mlp(MlpArchitecture {
+            hidden_layers: 1,
+            width: 16,
+        });
+        let chosen = select(&s, &[ModelSpec::Linear, mlp], Encoding::Raw, &training).unwrap();
+        assert_eq!(chosen.spec, mlp, "{:?}", chosen.scores);
+        assert_eq!(chosen.scores.len(), 2);
+        let (lin, net) = (chosen.scores[0].validation_mse, chosen.scores[1].validation_mse);
+        // Noise variance 0.0025: the MLP gets within a few times of it, the line does not.
+        assert!(net < 0.05 && lin > 0.3, "linear {lin}, mlp {net}");
+        assert!(select(&s, &[], Encoding::Raw, &training).is_err());
+    }
+}
