@@ -79,8 +79,7 @@ impl Environment for Joints {
 
     fn reset(&self, rng: &mut EnvRng) -> JointState {
         let mut x = [0.0; JOINTS];
-        x.iter_mut()
-            .for_each(|v| *v = 0.1 * standard_normal(rng));
+        x.iter_mut().for_each(|v| *v = 0.1 * standard_normal(rng));
         JointState {
             x,
             previous: x,
@@ -97,7 +96,11 @@ impl Environment for Joints {
 
     fn step(&self, s: &mut JointState, action: &Point, rng: &mut EnvRng) -> Transition {
         let a = action.as_vector().expect("vector commands");
-        let used = if self.delay { s.previous } else { [a[0], a[1], a[2]] };
+        let used = if self.delay {
+            s.previous
+        } else {
+            [a[0], a[1], a[2]]
+        };
         for j in 0..JOINTS {
             let mut change = self.lag * (self.gain[j] * used[j] - s.x[j]);
             if let Some(v) = self.saturation {
@@ -154,8 +157,13 @@ fn constant(c: f64) -> GaussianLinearPolicy {
             row
         })
         .collect();
-    GaussianLinearPolicy::new(FeatureMap::identity(JOINTS + 2), &rows, &[1e-9f64.ln(); JOINTS], false)
-        .unwrap()
+    GaussianLinearPolicy::new(
+        FeatureMap::identity(JOINTS + 2),
+        &rows,
+        &[1e-9f64.ln(); JOINTS],
+        false,
+    )
+    .unwrap()
 }
 
 /// Grounding fitted from 50 real and 50 simulator episodes of the sinusoid (Section 7.4.1.2).
@@ -189,7 +197,9 @@ fn grounded_trajectories_match_the_real_world_far_better_than_the_plain_simulato
             plain_err += rms(&s, &r) / 10.0;
             grounded_err += rms(&g, &r) / 10.0;
         }
-        println!("{name}: RMS position error vs real: plain sim {plain_err:.4} rad, grounded {grounded_err:.4} rad");
+        println!(
+            "{name}: RMS position error vs real: plain sim {plain_err:.4} rad, grounded {grounded_err:.4} rad"
+        );
         assert!(
             grounded_err < bound * plain_err,
             "{name}: grounded {grounded_err} vs plain {plain_err}"
@@ -224,7 +234,10 @@ fn one_step_predictions_match_held_out_real_transitions() {
     let (plain, grounded) = ((plain / n).sqrt(), (grounded / n).sqrt());
     println!("one-step RMS error vs real: plain {plain:.5} rad, grounded {grounded:.5} rad");
     // Real's own noise is 10⁻³ per step: the grounded error is near it.
-    assert!(grounded < 2e-3 && plain > 0.05, "plain {plain}, grounded {grounded}");
+    assert!(
+        grounded < 2e-3 && plain > 0.05,
+        "plain {plain}, grounded {grounded}"
+    );
 }
 
 #[test]
@@ -239,7 +252,14 @@ fn alpha_zero_is_the_plain_simulator_bit_for_bit() {
         assert_eq!(bits(&plain.0), bits(&zero.0));
         assert_eq!(bits(&plain.1), bits(&zero.1));
     }
-    assert!(Grounded::new(Joints::sim(), ground(&Joints::real(), &GroundingOptions::default()), 1.5).is_err());
+    assert!(
+        Grounded::new(
+            Joints::sim(),
+            ground(&Joints::real(), &GroundingOptions::default()),
+            1.5
+        )
+        .is_err()
+    );
 }
 
 #[test]
@@ -277,7 +297,10 @@ fn linear_models_recover_the_known_dynamics() {
                 0.0
             };
             let got = w[f * JOINTS + j];
-            assert!((got - truth).abs() < 1e-9, "joint {j}, input {f}: {got} vs {truth}");
+            assert!(
+                (got - truth).abs() < 1e-9,
+                "joint {j}, input {f}: {got} vs {truth}"
+            );
         }
     }
 }
@@ -295,7 +318,7 @@ fn model_selection_picks_the_mlp_for_a_speed_limit_and_reports_errors() {
     });
     let options = GroundingOptions {
         candidates: vec![ModelSpec::Linear, mlp],
-        encoding: Encoding::SinCos,
+        encoding: Encoding::Raw,
         training: MlpTraining {
             max_steps: 400,
             learning_rate: 0.02,
@@ -306,13 +329,17 @@ fn model_selection_picks_the_mlp_for_a_speed_limit_and_reports_errors() {
     let grounding = ground(&real, &options);
     let scores = &grounding.forward_scores;
     println!("forward model validation MSE: {scores:?}");
-    println!("inverse model validation MSE: {:?}", grounding.inverse_scores);
+    println!(
+        "inverse model validation MSE: {:?}",
+        grounding.inverse_scores
+    );
     assert_eq!(scores.len(), 2);
     assert!(
         scores[1].validation_mse < 0.5 * scores[0].validation_mse,
         "{scores:?}"
     );
-    // The simulator's inverse is linear: the line wins there.
+    // The simulator's inverse is linear in raw angles: the line wins there. (With sine–cosine
+    // targets it would not: sin a and cos a are not linear in the inputs.)
     let inv = &grounding.inverse_scores;
     assert!(inv[0].validation_mse <= inv[1].validation_mse, "{inv:?}");
 }

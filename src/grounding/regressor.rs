@@ -168,7 +168,11 @@ impl Regressor {
         for &i in rows {
             let (u, y) = samples.row(i);
             self.predict(u, &mut pred);
-            total += pred.iter().zip(y).map(|(p, t)| (p - t).powi(2)).sum::<f64>();
+            total += pred
+                .iter()
+                .zip(y)
+                .map(|(p, t)| (p - t).powi(2))
+                .sum::<f64>();
         }
         total / (rows.len() * self.targets).max(1) as f64
     }
@@ -230,9 +234,13 @@ pub fn select(
     for &spec in candidates {
         let model = match spec {
             ModelSpec::Linear => fit_linear(samples, &train_rows, encoding)?,
-            ModelSpec::Mlp(arch) => {
-                fit_mlp(samples, (&train_rows, &validation_rows), arch, encoding, training)?
-            }
+            ModelSpec::Mlp(arch) => fit_mlp(
+                samples,
+                (&train_rows, &validation_rows),
+                arch,
+                encoding,
+                training,
+            )?,
         };
         let score = CandidateScore {
             spec,
@@ -283,7 +291,9 @@ pub fn fit_linear(samples: &Samples, rows: &[usize], encoding: Encoding) -> Resu
     for i in (0..k).filter(|&i| s[i] > RCOND * top) {
         for c in 0..width {
             // (Uᵀ Y)_{i,c} / σ_i, spread along v_i.
-            let uy: f64 = (0..rows.len()).map(|r| u[(r, i)] * encoded[r * width + c]).sum();
+            let uy: f64 = (0..rows.len())
+                .map(|r| u[(r, i)] * encoded[r * width + c])
+                .sum();
             let coef = uy / s[i];
             for f in 0..=p {
                 w[f * width + c] += v[(f, i)] * coef;
@@ -299,14 +309,22 @@ pub fn fit_linear(samples: &Samples, rows: &[usize], encoding: Encoding) -> Resu
 }
 
 /// Mean and deviation of each column of `rows` (deviation 1 where a column is constant).
-fn scaling(rows: &[usize], dim: usize, value: impl Fn(usize, usize) -> f64) -> (Vec<f64>, Vec<f64>) {
+fn scaling(
+    rows: &[usize],
+    dim: usize,
+    value: impl Fn(usize, usize) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
     let n = rows.len() as f64;
     let mean: Vec<f64> = (0..dim)
         .map(|c| rows.iter().map(|&r| value(r, c)).sum::<f64>() / n)
         .collect();
     let scale = (0..dim)
         .map(|c| {
-            let var = rows.iter().map(|&r| (value(r, c) - mean[c]).powi(2)).sum::<f64>() / n;
+            let var = rows
+                .iter()
+                .map(|&r| (value(r, c) - mean[c]).powi(2))
+                .sum::<f64>()
+                / n;
             if var > 1e-24 { var.sqrt() } else { 1.0 }
         })
         .collect();
@@ -386,8 +404,7 @@ pub fn fit_mlp(
     for i in 0..samples.len() {
         encoding.encode(samples.row(i).1, &mut encoded);
     }
-    let (input_shift, input_scale) =
-        scaling(splits.0, p, |r, c| samples.inputs[r * p + c]);
+    let (input_shift, input_scale) = scaling(splits.0, p, |r, c| samples.inputs[r * p + c]);
     let (output_shift, output_scale) = scaling(splits.0, width, |r, c| encoded[r * width + c]);
     let inputs: Vec<f64> = samples
         .inputs
@@ -470,7 +487,11 @@ mod tests {
         let w = fit.coefficients().unwrap();
         for (t, c) in coef.iter().enumerate() {
             for (f, &truth) in c.iter().enumerate() {
-                assert!((w[f * 2 + t] - truth).abs() < 1e-12, "W[{f}][{t}] = {}", w[f * 2 + t]);
+                assert!(
+                    (w[f * 2 + t] - truth).abs() < 1e-12,
+                    "W[{f}][{t}] = {}",
+                    w[f * 2 + t]
+                );
             }
         }
         assert!(fit.mse(&s, &rows) < 1e-24);
@@ -491,7 +512,10 @@ mod tests {
         let rows: Vec<usize> = (0..s.len()).collect();
         let fit = fit_linear(&s, &rows, Encoding::Raw).unwrap();
         let w = fit.coefficients().unwrap();
-        assert!((w[2] - 1.0).abs() < 1e-10 && (w[3 * 2] - 1.0).abs() < 1e-10, "{w:?}");
+        assert!(
+            (w[2] - 1.0).abs() < 1e-10 && (w[3 * 2] - 1.0).abs() < 1e-10,
+            "{w:?}"
+        );
         let mut y = [0.0; 2];
         fit.predict(&[0.3, -0.2, 0.3], &mut y);
         assert!((y[0] - (1.0 + 0.6 + 0.2)).abs() < 1e-10);
@@ -530,7 +554,10 @@ mod tests {
         let chosen = select(&s, &[ModelSpec::Linear, mlp], Encoding::Raw, &training).unwrap();
         assert_eq!(chosen.spec, mlp, "{:?}", chosen.scores);
         assert_eq!(chosen.scores.len(), 2);
-        let (lin, net) = (chosen.scores[0].validation_mse, chosen.scores[1].validation_mse);
+        let (lin, net) = (
+            chosen.scores[0].validation_mse,
+            chosen.scores[1].validation_mse,
+        );
         // Noise variance 0.0025: the MLP gets within a few times of it, the line does not.
         assert!(net < 0.05 && lin > 0.3, "linear {lin}, mlp {net}");
         assert!(select(&s, &[], Encoding::Raw, &training).is_err());

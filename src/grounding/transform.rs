@@ -203,7 +203,8 @@ impl<E: JointEnvironment> Environment for Grounded<E> {
     fn info(&self) -> EnvInfo {
         let mut info = self.env.info();
         info.name = format!("{}+gat", info.name);
-        info.constants.push(("gat_alpha".into(), self.alpha.to_string()));
+        info.constants
+            .push(("gat_alpha".into(), self.alpha.to_string()));
         info
     }
 
@@ -270,7 +271,9 @@ impl<E: JointEnvironment> NoiseEnvelope<E> {
     /// A usage error for σ < 0 or not finite.
     pub fn new(env: E, std: f64) -> Result<Self> {
         if !(std >= 0.0 && std.is_finite()) {
-            return Err(Error::usage(format!("noise σ = {std} must be ≥ 0 and finite")));
+            return Err(Error::usage(format!(
+                "noise σ = {std} must be ≥ 0 and finite"
+            )));
         }
         Ok(NoiseEnvelope { env, std })
     }
@@ -282,7 +285,8 @@ impl<E: JointEnvironment> Environment for NoiseEnvelope<E> {
     fn info(&self) -> EnvInfo {
         let mut info = self.env.info();
         info.name = format!("{}+noise", info.name);
-        info.constants.push(("noise_std".into(), self.std.to_string()));
+        info.constants
+            .push(("noise_std".into(), self.std.to_string()));
         info
     }
 

@@ -81,7 +81,11 @@ impl Bounds {
 
     /// T(x) into `out`, coordinate by coordinate (module docs).
     pub fn transform(&self, x: &[f64], out: &mut [f64]) {
-        for ((o, &v), (&l, &u)) in out.iter_mut().zip(x).zip(self.lower.iter().zip(&self.upper)) {
+        for ((o, &v), (&l, &u)) in out
+            .iter_mut()
+            .zip(x)
+            .zip(self.lower.iter().zip(&self.upper))
+        {
             *o = transform_one(v, l, u);
         }
     }

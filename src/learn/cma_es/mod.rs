@@ -109,9 +109,7 @@ impl CmaEsOptions {
             1 => vec![self.sigma[0]; n],
             len if len == n => self.sigma.clone(),
             len => {
-                return Err(Error::usage(format!(
-                    "{len} deviations for {n} parameters"
-                )));
+                return Err(Error::usage(format!("{len} deviations for {n} parameters")));
             }
         };
         if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
@@ -120,10 +118,14 @@ impl CmaEsOptions {
             ));
         }
         if self.bounds.as_ref().is_some_and(|b| b.len() != n) {
-            return Err(Error::usage(format!("bounds for another number of parameters than {n}")));
+            return Err(Error::usage(format!(
+                "bounds for another number of parameters than {n}"
+            )));
         }
         if self.population.is_some_and(|l| l < 2) {
-            return Err(Error::usage("CMA-ES needs at least two candidates a generation"));
+            return Err(Error::usage(
+                "CMA-ES needs at least two candidates a generation",
+            ));
         }
         Ok(scale)
     }
@@ -230,7 +232,12 @@ pub fn minimize_with(
 ) -> Result<CmaEsResult> {
     let scale = options.check()?;
     let n = scale.len();
-    let start: Vec<f64> = options.mean.iter().zip(&scale).map(|(m, s)| m / s).collect();
+    let start: Vec<f64> = options
+        .mean
+        .iter()
+        .zip(&scale)
+        .map(|(m, s)| m / s)
+        .collect();
     let to_box = |u: &[f64]| -> Vec<f64> {
         let x: Vec<f64> = u.iter().zip(&scale).map(|(v, s)| v * s).collect();
         match &options.bounds {
@@ -432,14 +439,17 @@ mod tests {
             ("sphere", sphere as fn(&[f64]) -> f64, 2, 800),
             ("sphere", sphere, 10, 3_500),
             ("ellipsoid", ellipsoid, 2, 1_200),
-            ("ellipsoid", ellipsoid, 10, 12_000),
+            ("ellipsoid", ellipsoid, 10, 9_000),
             ("rosenbrock", rosenbrock, 2, 2_500),
-            ("rosenbrock", rosenbrock, 5, 9_000),
+            ("rosenbrock", rosenbrock, 5, 5_000),
         ] {
             for seed in 0..3 {
                 print!("{name} ");
                 let used = evaluations_to_target(f, n, seed);
-                assert!(used <= budget, "{name} n = {n} seed {seed}: {used} evaluations");
+                assert!(
+                    used <= budget,
+                    "{name} n = {n} seed {seed}: {used} evaluations"
+                );
             }
         }
     }
@@ -461,7 +471,11 @@ mod tests {
         })
         .unwrap();
         assert_eq!(*seen.lock().unwrap() as u64, result.evaluations);
-        assert!((result.best_value - 4.0).abs() < 1e-8, "{}", result.best_value);
+        assert!(
+            (result.best_value - 4.0).abs() < 1e-8,
+            "{}",
+            result.best_value
+        );
         assert!(result.best.iter().all(|v| (v - 1.0).abs() < 1e-8));
         assert!(bounds.contains(&result.mean));
     }
@@ -491,7 +505,14 @@ mod tests {
         let bits = |r: &CmaEsResult| r.best.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&one), bits(&two));
         // Another seed, another run.
-        let other = minimize(&CmaEsOptions { seed: 10, ..options.clone() }, noisy).unwrap();
+        let other = minimize(
+            &CmaEsOptions {
+                seed: 10,
+                ..options.clone()
+            },
+            noisy,
+        )
+        .unwrap();
         assert_ne!(other.best, one.best);
     }
 
@@ -550,7 +571,14 @@ mod tests {
         assert_eq!(last.population, first << result.restarts);
         assert_eq!(last.restart, result.restarts);
         // Without restarts the first run's stop is the answer.
-        let single = minimize(&CmaEsOptions { restarts: 0, ..options.clone() }, rastrigin).unwrap();
+        let single = minimize(
+            &CmaEsOptions {
+                restarts: 0,
+                ..options.clone()
+            },
+            rastrigin,
+        )
+        .unwrap();
         assert_eq!(single.restarts, 0);
         assert!(result.best_value <= single.best_value);
     }
@@ -559,19 +587,26 @@ mod tests {
     fn the_hook_sees_every_generation_and_can_stop() {
         let options = CmaEsOptions::new(vec![1.0; 3], vec![1.0]);
         let mut seen = Vec::new();
-        let result = minimize_with(&options, |x, _| sphere(x), |g| {
-            seen.push(g.generation);
-            if g.generation == 4 {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
-        })
+        let result = minimize_with(
+            &options,
+            |x, _| sphere(x),
+            |g| {
+                seen.push(g.generation);
+                if g.generation == 4 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+        )
         .unwrap();
         assert_eq!(seen, vec![0, 1, 2, 3, 4]);
         assert_eq!(result.stop, StopReason::Hook);
         assert_eq!(result.history.len(), 5);
-        assert_eq!(result.evaluations, 5 * StrategyParameters::default_lambda(3) as u64);
+        assert_eq!(
+            result.evaluations,
+            5 * StrategyParameters::default_lambda(3) as u64
+        );
         let h = &result.history[2];
         assert!((sphere(&h.best) - h.best_value).abs() < 1e-15);
         assert!(h.mean_value >= h.best_value);

@@ -83,7 +83,8 @@ impl StrategyParameters {
         let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
         let c_c = (4.0 + mu_eff / nf) / (nf + 4.0 + 2.0 * mu_eff / nf);
         let c_1 = 2.0 / ((nf + 1.3).powi(2) + mu_eff);
-        let c_mu = (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((nf + 2.0).powi(2) + mu_eff));
+        let c_mu =
+            (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((nf + 2.0).powi(2) + mu_eff));
         let chi_n = nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf));
         Ok(StrategyParameters {
             lambda,
@@ -406,7 +407,12 @@ mod tests {
             let values: Vec<f64> = pop
                 .points
                 .iter()
-                .map(|x| x.iter().enumerate().map(|(i, v)| (i + 1) as f64 * v * v).sum())
+                .map(|x| {
+                    x.iter()
+                        .enumerate()
+                        .map(|(i, v)| (i + 1) as f64 * v * v)
+                        .sum()
+                })
                 .collect();
             s.tell(&pop, &values).unwrap();
         }
