@@ -101,12 +101,12 @@ impl Environment for Joints {
         } else {
             [a[0], a[1], a[2]]
         };
-        for j in 0..JOINTS {
-            let mut change = self.lag * (self.gain[j] * used[j] - s.x[j]);
+        for ((x, &u), &k) in s.x.iter_mut().zip(&used).zip(&self.gain) {
+            let mut change = self.lag * (k * u - *x);
             if let Some(v) = self.saturation {
                 change = v * (change / v).tanh();
             }
-            s.x[j] += change + self.noise * standard_normal(rng);
+            *x += change + self.noise * standard_normal(rng);
         }
         s.previous.copy_from_slice(a);
         s.t += 1;

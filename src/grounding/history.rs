@@ -54,7 +54,7 @@ impl JointLog {
     /// A usage error for lengths that do not fit J, no transition, or a non-finite value.
     pub fn push(&mut self, positions: &[f64], commands: &[f64]) -> Result<()> {
         let j = self.joints;
-        if j == 0 || commands.is_empty() || commands.len() % j != 0 {
+        if j == 0 || commands.is_empty() || !commands.len().is_multiple_of(j) {
             return Err(Error::usage(format!(
                 "an episode of {} command values does not fit {j} joints",
                 commands.len()

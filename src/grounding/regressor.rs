@@ -390,7 +390,7 @@ pub fn fit_mlp(
     encoding: Encoding,
     training: &MlpTraining,
 ) -> Result<Regressor> {
-    if training.max_steps == 0 || !(training.learning_rate > 0.0) {
+    if training.max_steps == 0 || training.learning_rate.is_nan() || training.learning_rate <= 0.0 {
         return Err(Error::usage(
             "an MLP fit needs at least one step and a positive step size",
         ));

@@ -43,7 +43,9 @@ impl Bounds {
                 upper.len()
             )));
         }
-        if let Some(i) = (0..lower.len()).find(|&i| !(lower[i] < upper[i])) {
+        if let Some(i) = (0..lower.len())
+            .find(|&i| lower[i].is_nan() || upper[i].is_nan() || lower[i] >= upper[i])
+        {
             return Err(Error::usage(format!(
                 "bound {i}: the lower bound {} is not below the upper bound {}",
                 lower[i], upper[i]
