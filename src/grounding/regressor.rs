@@ -308,19 +308,18 @@ pub fn fit_linear(samples: &Samples, rows: &[usize], encoding: Encoding) -> Resu
     })
 }
 
-/// Mean and deviation of each column of `rows` (deviation 1 where a column is constant).
-fn scaling(
-    rows: &[usize],
-    dim: usize,
-    value: impl Fn(usize, usize) -> f64,
-) -> (Vec<f64>, Vec<f64>) {
-    let n = rows.len() as f64;
+/// Row-major `data` (`dim` columns) standardised column by column with the mean and the
+/// deviation over the rows `fit_rows` (deviation 1 where a column is constant there): the
+/// standardised data, the means and the deviations.
+fn standardise(data: &[f64], dim: usize, fit_rows: &[usize]) -> [Vec<f64>; 3] {
+    let n = fit_rows.len() as f64;
+    let value = |r: usize, c: usize| data[r * dim + c];
     let mean: Vec<f64> = (0..dim)
-        .map(|c| rows.iter().map(|&r| value(r, c)).sum::<f64>() / n)
+        .map(|c| fit_rows.iter().map(|&r| value(r, c)).sum::<f64>() / n)
         .collect();
-    let scale = (0..dim)
+    let scale: Vec<f64> = (0..dim)
         .map(|c| {
-            let var = rows
+            let var = fit_rows
                 .iter()
                 .map(|&r| (value(r, c) - mean[c]).powi(2))
                 .sum::<f64>()
@@ -328,7 +327,15 @@ fn scaling(
             if var > 1e-24 { var.sqrt() } else { 1.0 }
         })
         .collect();
-    (mean, scale)
+    let scaled = data
+        .chunks_exact(dim)
+        .flat_map(|row| {
+            row.iter()
+                .zip(mean.iter().zip(&scale))
+                .map(|(v, (m, s))| (v - m) / s)
+        })
+        .collect();
+    [scaled, mean, scale]
 }
 
 /// An MLP regression on standardised data, for [`train`].
@@ -404,25 +411,8 @@ pub fn fit_mlp(
     for i in 0..samples.len() {
         encoding.encode(samples.row(i).1, &mut encoded);
     }
-    let (input_shift, input_scale) = scaling(splits.0, p, |r, c| samples.inputs[r * p + c]);
-    let (output_shift, output_scale) = scaling(splits.0, width, |r, c| encoded[r * width + c]);
-    let inputs: Vec<f64> = samples
-        .inputs
-        .chunks_exact(p)
-        .flat_map(|row| {
-            row.iter()
-                .zip(input_shift.iter().zip(&input_scale))
-                .map(|(v, (m, s))| (v - m) / s)
-        })
-        .collect();
-    let targets: Vec<f64> = encoded
-        .chunks_exact(width)
-        .flat_map(|row| {
-            row.iter()
-                .zip(output_shift.iter().zip(&output_scale))
-                .map(|(v, (m, s))| (v - m) / s)
-        })
-        .collect();
+    let [inputs, input_shift, input_scale] = standardise(&samples.inputs, p, splits.0);
+    let [targets, output_shift, output_scale] = standardise(&encoded, width, splits.0);
     let mut sizes = vec![p];
     sizes.extend(std::iter::repeat_n(arch.width, arch.hidden_layers));
     sizes.push(width);
