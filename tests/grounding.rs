@@ -365,3 +365,68 @@ fn the_noise_envelope_perturbs_the_commands_reproducibly() {
     let log: JointLog = record_log(&noisy, &policy, HORIZON, 4, (0, 3)).unwrap();
     assert_eq!(log.transitions(), 3 * HORIZON);
 }
+
+/// Constant commands c (one per joint).
+fn commands(c: &[f64]) -> GaussianLinearPolicy {
+    let rows: Vec<Vec<f64>> = c
+        .iter()
+        .map(|&b| {
+            let mut row = vec![0.0; JOINTS + 3];
+            row[0] = b;
+            row
+        })
+        .collect();
+    GaussianLinearPolicy::new(
+        FeatureMap::identity(JOINTS + 2),
+        &rows,
+        &[1e-9f64.ln(); JOINTS],
+        false,
+    )
+    .unwrap()
+}
+
+/// The mean of ‖x_t − 0.4‖² over the last 20 of 60 steps under constant commands c.
+fn hold_cost<E: JointEnvironment>(env: &E, c: &[f64], seed: u64) -> f64 {
+    let (x, _) = record(env, &commands(c), 60, seed, 0);
+    x[40 * JOINTS..]
+        .iter()
+        .map(|v| (v - 0.4).powi(2))
+        .sum::<f64>()
+        / 21.0
+}
+
+#[test]
+fn cma_es_in_the_grounded_simulator_finds_commands_that_work_in_real() {
+    // Fit, wrap, optimise: the API of Algorithm 5's loop. Holding the joints at 0.4 needs
+    // c = 0.4 in the simulator but c = 0.4 / K in real (K = 0.8, 0.9, 1.15).
+    use ripe::learn::cma_es::{CmaEsOptions, minimize};
+    let real = Joints::real();
+    let grounded = Grounded::new(
+        Joints::sim(),
+        ground(&real, &GroundingOptions::default()),
+        1.0,
+    )
+    .unwrap();
+    let options = CmaEsOptions {
+        max_generations: 60,
+        seed: 8,
+        ..CmaEsOptions::new(vec![0.0; JOINTS], vec![0.2])
+    };
+    let plain = minimize(&options, |c, e| hold_cost(&Joints::sim(), c, e.seed)).unwrap();
+    let ground = minimize(&options, |c, e| hold_cost(&grounded, c, e.seed)).unwrap();
+    let (plain_real, ground_real) = (
+        hold_cost(&real, &plain.best, 1),
+        hold_cost(&real, &ground.best, 1),
+    );
+    println!(
+        "commands from the plain sim {:?}: real cost {plain_real:.2e}; from the grounded sim {:?}: real cost {ground_real:.2e}",
+        plain.best, ground.best
+    );
+    assert!(
+        ground_real < 0.05 * plain_real,
+        "{ground_real} vs {plain_real}"
+    );
+    for (c, k) in ground.best.iter().zip(real.gain) {
+        assert!((c - 0.4 / k).abs() < 0.02, "{:?}", ground.best);
+    }
+}

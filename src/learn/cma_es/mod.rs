@@ -213,6 +213,20 @@ pub struct CmaEsResult {
 ///
 /// # Errors
 /// As [`minimize_with`].
+///
+/// # Example
+/// ```
+/// use ripe::learn::cma_es::{CmaEsOptions, minimize};
+///
+/// // min (x − 1)² + (y + 2)² from (0, 0): f ≤ 10⁻¹² puts both within 10⁻⁶ of (1, −2).
+/// let options = CmaEsOptions {
+///     target: Some(1e-12),
+///     ..CmaEsOptions::new(vec![0.0, 0.0], vec![1.0])
+/// };
+/// let result = minimize(&options, |x, _| (x[0] - 1.0).powi(2) + (x[1] + 2.0).powi(2))?;
+/// assert!((result.best[0] - 1.0).abs() < 1e-6 && (result.best[1] + 2.0).abs() < 1e-6);
+/// # Ok::<(), ripe::Error>(())
+/// ```
 pub fn minimize(
     options: &CmaEsOptions,
     objective: impl Fn(&[f64], Evaluation) -> f64 + Sync,
