@@ -187,7 +187,11 @@ impl Buffers {
         Buffers {
             m,
             draws: Vec::with_capacity(n),
-            tally: if block.is_some() { vec![0; n] } else { Vec::new() },
+            tally: if block.is_some() {
+                vec![0; n]
+            } else {
+                Vec::new()
+            },
             counts: block.map_or_else(Vec::new, |rows| vec![0.0; rows * n]),
         }
     }

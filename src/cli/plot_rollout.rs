@@ -54,9 +54,9 @@ pub fn run(args: PlotRolloutArgs) -> anyhow::Result<()> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading --policy {}", path.display()))?;
-            Driver::Walk(Box::new(serde_json::from_str(&text).with_context(|| {
-                format!("--policy {}: not a linear walk policy", path.display())
-            })?))
+            Driver::Walk(Box::new(serde_json::from_str(&text).with_context(
+                || format!("--policy {}: not a linear walk policy", path.display()),
+            )?))
         }
         None => Driver::Constant(args.command.to_radians()),
     };

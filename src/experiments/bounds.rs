@@ -382,15 +382,11 @@ fn run_spec(
             error_series,
         ),
     ];
-    Ok(ExperimentResult {
-        experiment: spec.experiment,
-        scale: scale.clone(),
-        rows: Vec::new(),
-        figures: Vec::new(),
-        comparisons: Vec::new(),
-        settings: std::collections::BTreeMap::new(),
+    Ok(ExperimentResult::of_files(
+        spec.experiment,
+        scale,
         notes,
-        sections: vec![table],
+        vec![table],
         files,
-    })
+    ))
 }

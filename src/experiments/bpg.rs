@@ -253,27 +253,6 @@ fn table_of(policy: &dyn Policy) -> Result<TabularPolicy> {
     policy.to_spec().to_table().map_err(Error::Internal)
 }
 
-/// The result of a Chapter 3 experiment with its files and sections.
-pub(super) fn result(
-    experiment: Experiment,
-    scale: &Scale,
-    notes: Vec<String>,
-    sections: Vec<String>,
-    files: Vec<(String, String)>,
-) -> ExperimentResult {
-    ExperimentResult {
-        experiment,
-        scale: scale.clone(),
-        rows: Vec::new(),
-        figures: Vec::new(),
-        comparisons: Vec::new(),
-        settings: std::collections::BTreeMap::new(),
-        notes,
-        sections,
-        files,
-    }
-}
-
 /// The BPG settings behind a run, for the notes.
 fn describe(spec: &SeriesSpec) -> String {
     let o = &spec.options;
@@ -357,7 +336,7 @@ pub fn gridworld(
             true,
         ),
     ];
-    Ok(result(
+    Ok(ExperimentResult::of_files(
         Experiment::BpgGridworld,
         scale,
         notes,
@@ -424,7 +403,7 @@ pub fn step_size(
             true,
         ),
     ];
-    Ok(result(
+    Ok(ExperimentResult::of_files(
         Experiment::BpgStepSize,
         scale,
         notes,
@@ -491,7 +470,7 @@ pub fn rare_event(
         ),
     ];
     let files = vec![("rare_event.csv".into(), csv), ("fig3_5b.svg".into(), svg)];
-    Ok(result(
+    Ok(ExperimentResult::of_files(
         Experiment::RareEvent,
         scale,
         notes,

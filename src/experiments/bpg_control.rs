@@ -164,7 +164,7 @@ pub fn continuous(
         ),
         figure("fig3_4b.svg", "Fig. 3.4b: Acrobot", &[&panels[1]], false),
     ];
-    Ok(super::bpg::result(
+    Ok(ExperimentResult::of_files(
         Experiment::BpgContinuous,
         scale,
         notes,
@@ -227,7 +227,7 @@ pub fn dr_bpg(
             false,
         ),
     ];
-    Ok(super::bpg::result(
+    Ok(ExperimentResult::of_files(
         Experiment::DrBpg,
         scale,
         notes,

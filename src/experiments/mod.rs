@@ -28,8 +28,8 @@ pub mod gridworld;
 pub mod lds;
 pub mod nn;
 pub mod plan;
-pub mod sec;
 pub mod pps;
+pub mod sec;
 pub mod singlepath;
 pub mod summary;
 pub mod svg;
@@ -315,6 +315,30 @@ pub struct ExperimentResult {
     pub sections: Vec<String>,
     /// Further files, (name, contents).
     pub files: Vec<(String, String)>,
+}
+
+impl ExperimentResult {
+    /// A result with no per-size rows, only its notes, markdown sections and files (the
+    /// learners' experiments, and the bounds, write their own tables).
+    pub fn of_files(
+        experiment: Experiment,
+        scale: &Scale,
+        notes: Vec<String>,
+        sections: Vec<String>,
+        files: Vec<(String, String)>,
+    ) -> ExperimentResult {
+        ExperimentResult {
+            experiment,
+            scale: scale.clone(),
+            rows: Vec::new(),
+            figures: Vec::new(),
+            comparisons: Vec::new(),
+            settings: BTreeMap::new(),
+            notes,
+            sections,
+            files,
+        }
+    }
 }
 
 /// Runs `experiment` at `config`, calling `progress` once per setting and dataset size.

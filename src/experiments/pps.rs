@@ -25,13 +25,13 @@ use crate::domains::cartpole::CartPole;
 use crate::domains::env::Environment;
 use crate::domains::sample::episode_rng;
 use crate::error::{Error, Result};
-use crate::learn::sampled::SampledBatch;
 use crate::learn::off_policy_pg::{
     Evaluation, Source, line_search, off_policy_gradient, reinforce_with_line_search,
 };
 use crate::learn::pps::{
     Learner, PpsOptions, evaluate, initial_policy, learn, optimize_behavior, records_csv,
 };
+use crate::learn::sampled::SampledBatch;
 use crate::learn::trust_region::TrustRegionOptions;
 use crate::policies::Policy;
 use crate::policies::linear_softmax::LinearSoftmaxPolicy;
@@ -82,26 +82,6 @@ fn plot(title: &str, series: Vec<Series>) -> String {
         series,
         linear_y: true,
     })
-}
-
-fn result(
-    experiment: Experiment,
-    scale: &Scale,
-    notes: Vec<String>,
-    sections: Vec<String>,
-    files: Vec<(String, String)>,
-) -> ExperimentResult {
-    ExperimentResult {
-        experiment,
-        scale: scale.clone(),
-        rows: Vec::new(),
-        figures: Vec::new(),
-        comparisons: Vec::new(),
-        settings: std::collections::BTreeMap::new(),
-        notes,
-        sections,
-        files,
-    }
 }
 
 /// `ripe experiment pps`: Fig. 4.2 with m = `scale.sizes[0]` trajectories per iteration.
@@ -224,7 +204,13 @@ pub fn run_pps(
             "v(π_θ) per iteration: {EVAL_EPISODES} Monte Carlo episodes on fixed streams (not learning data)"
         ),
     ];
-    Ok(result(Experiment::Pps, scale, notes, vec![table], files))
+    Ok(ExperimentResult::of_files(
+        Experiment::Pps,
+        scale,
+        notes,
+        vec![table],
+        files,
+    ))
 }
 
 /// A random linear softmax like `like`, weights uniform on ±[`RANDOM_WEIGHT`].
@@ -378,7 +364,7 @@ pub fn run_off_policy_pg(
             "line search: α = 1e-4 doubled while v rises, v by {LINE_SEARCH_EPISODES} Monte Carlo episodes on fixed streams"
         ),
     ];
-    Ok(result(
+    Ok(ExperimentResult::of_files(
         Experiment::OffPolicyPg,
         scale,
         notes,

@@ -13,8 +13,8 @@
 //! streams a tiny step often changes no action and so leaves v exactly unchanged. v is a Monte Carlo estimate on fixed evaluation streams (common
 //! random numbers), not learning data.
 
-use super::sampled::{SampledBatch, iteration_seed};
 use super::pps::evaluate;
+use super::sampled::{SampledBatch, iteration_seed};
 use crate::domains::env::Environment;
 use crate::error::{Error, Result};
 use crate::policies::Policy;

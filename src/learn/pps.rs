@@ -15,9 +15,9 @@
 //! TRPO is the same loop with θ_b = θ throughout: ρ_j = 1 and only the target step.
 //! Both use [`super::trust_region::trust_region_step`] (N = all steps of the batch).
 
-use super::sampled::{SampledBatch, iteration_seed};
 use super::fisher::TrustRegionPolicy;
 use super::rollout::rollouts;
+use super::sampled::{SampledBatch, iteration_seed};
 use super::trust_region::{StepReport, SurrogateBatch, TrustRegionOptions, trust_region_step};
 use std::fmt::Write as _;
 

@@ -42,7 +42,7 @@ pub struct TorsoMass {
 }
 
 /// Joint indices of one leg: hip roll, hip pitch, knee, ankle pitch, ankle roll.
-const LEGS: [[Joint; 5]; 2] = [
+pub(crate) const LEGS: [[Joint; 5]; 2] = [
     [
         Joint::LHipRoll,
         Joint::LHipPitch,

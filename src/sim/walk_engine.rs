@@ -295,7 +295,7 @@ impl WalkEngine {
             let leg = leg_ik::inverse(side, psi, soles[index(side)]);
             let supporting = !self.walking || side == self.support;
             let feedback = if supporting { GYRO_GAIN } else { 0.0 };
-            let [roll, pitch, knee, ankle_pitch, ankle_roll] = leg_joints(side);
+            let [roll, pitch, knee, ankle_pitch, ankle_roll] = super::kinematics::LEGS[index(side)];
             q[roll.index()] = leg.hip_roll;
             q[pitch.index()] = leg.hip_pitch;
             q[knee.index()] = leg.knee_pitch;
@@ -311,26 +311,6 @@ impl WalkEngine {
             *v = j.clamp_angle(*v);
         }
         q
-    }
-}
-
-/// Hip roll, hip pitch, knee, ankle pitch and ankle roll of `side`.
-fn leg_joints(side: Side) -> [Joint; 5] {
-    match side {
-        Side::Left => [
-            Joint::LHipRoll,
-            Joint::LHipPitch,
-            Joint::LKneePitch,
-            Joint::LAnklePitch,
-            Joint::LAnkleRoll,
-        ],
-        Side::Right => [
-            Joint::RHipRoll,
-            Joint::RHipPitch,
-            Joint::RKneePitch,
-            Joint::RAnklePitch,
-            Joint::RAnkleRoll,
-        ],
     }
 }
 
