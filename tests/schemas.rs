@@ -11,6 +11,7 @@ use common::Rows;
 use ripe::estimate::{EstimateOptions, estimate};
 use ripe::io::{ColumnMap, LogSet, Needs};
 use ripe::policy::PolicySpec;
+use ripe::sim::walk_params::WalkParams;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -115,16 +116,31 @@ fn bundled_policy_files_are_valid_and_of_documented_kinds() {
             "linear_softmax",
             "gaussian_linear",
             "gaussian_mlp",
+            "softmax_mlp",
             "gaussian_controller"
         ]
     );
     // Every policy file shipped in sample_data/ and sample_data/policies/ loads and is of a
     // documented kind; the grid world's are 16-state tables.
-    let mut seen = 0;
+    let walk_schema: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("schemas/walk_engine.schema.json")).unwrap(),
+    )
+    .unwrap();
+    let walk_kind = &walk_schema["properties"]["kind"]["const"];
+    assert_eq!(walk_kind, "walk_engine");
+    let (mut seen, mut walk_files) = (0, 0);
     for folder in ["sample_data", "sample_data/policies"] {
         for entry in std::fs::read_dir(root().join(folder)).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|x| x == "json") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let file: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if &file["kind"] == walk_kind {
+                    // The walk engine's parameters θ (schemas/walk_engine.schema.json).
+                    WalkParams::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                    walk_files += 1;
+                    continue;
+                }
                 let spec = PolicySpec::read(&path).unwrap();
                 assert!(kinds.contains(&spec.kind()), "{}", path.display());
                 spec.to_policy()
@@ -146,4 +162,6 @@ fn bundled_policy_files_are_valid_and_of_documented_kinds() {
     }
     // Two grid-world logs and ten more domains' logs, two policies each; 24 library files.
     assert_eq!(seen, 2 * 12 + 24);
+    // π0 of the NAO walk engine (Table 7.1).
+    assert_eq!(walk_files, 1);
 }

@@ -7,10 +7,11 @@ use anyhow::Context;
 use clap::Args;
 use ripe::domains::cartpole::CartPole;
 use ripe::domains::env::Environment;
+use ripe::io::write::LogWriter;
 use ripe::io::write::write_text_atomic;
 use ripe::learn::off_policy_pg::{self, Evaluation, Source};
 use ripe::learn::pps::{self, Learner, PpsOptions};
-use ripe::learn::sampled::{LogWriter, SampledBatch, iteration_seed};
+use ripe::learn::sampled::{SampledBatch, iteration_seed};
 use ripe::learn::trust_region::TrustRegionOptions;
 use ripe::policies::Policy;
 use ripe::policies::linear_softmax::LinearSoftmaxPolicy;
@@ -140,7 +141,7 @@ pub fn run_pps(learner: Learner, args: PpsArgs) -> anyhow::Result<()> {
     let log_path = args.out.join("log.parquet");
     let extra = [("ripe.learner".to_string(), learner.name().to_string())];
     let mut log = LogWriter::new(&log_path, &env.info(), args.horizon, &extra);
-    let records = pps::learn(&env, learner, &mut target, &options, |b| log.write(b))?;
+    let records = pps::learn(&env, learner, &mut target, &options, |b| log.write(&b.log))?;
     finish_log(log, &log_path)?;
     put(
         &args.out,
@@ -193,7 +194,7 @@ pub fn run_off_policy_pg(args: OffPolicyPgArgs) -> anyhow::Result<()> {
                 seed,
                 (0, args.episodes),
             )?;
-            log.write(&batch)?;
+            log.write(&batch.log)?;
             Some(batch)
         }
     };
@@ -209,7 +210,7 @@ pub fn run_off_policy_pg(args: OffPolicyPgArgs) -> anyhow::Result<()> {
         &mut target,
         source,
         (args.iterations, &eval),
-        |b| log.write(b),
+        |b| log.write(&b.log),
     )?;
     finish_log(log, &log_path)?;
     put(

@@ -162,11 +162,7 @@ fn to_log<E: Environment>(env: &E, name: &str, parts: &[Steps]) -> Result<LogSet
         .iter()
         .map(|p| steps_to_batch(p.clone()))
         .collect::<Result<Vec<_>>>()?;
-    let meta = [
-        (metadata::GAMMA.to_string(), info.gamma.to_string()),
-        (metadata::HORIZON.to_string(), info.horizon.to_string()),
-        (metadata::DOMAIN.to_string(), info.name.clone()),
-    ];
+    let meta = metadata::domain_entries(&info, info.horizon);
     LogSet::from_batches(name, batches, &meta, ColumnMap::new(), Needs::default())
 }
 

@@ -3,6 +3,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
+use crate::domains::env::EnvInfo;
 use crate::error::{Error, Location, Result};
 
 /// Key of the discount factor γ.
@@ -13,6 +14,15 @@ pub const HORIZON: &str = "ripe.horizon";
 pub const TRUE_VALUE: &str = "ripe.true_value";
 /// Key of the domain name.
 pub const DOMAIN: &str = "ripe.domain";
+
+/// γ, L = `horizon` and the domain's name of `info`, as a log's metadata entries.
+pub fn domain_entries(info: &EnvInfo, horizon: usize) -> [(String, String); 3] {
+    [
+        (GAMMA.to_string(), info.gamma.to_string()),
+        (HORIZON.to_string(), horizon.to_string()),
+        (DOMAIN.to_string(), info.name.clone()),
+    ]
+}
 
 /// The `ripe.*` metadata of one file (absent keys are `None`).
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -335,6 +335,71 @@ fn ipc_error(e: arrow_schema::ArrowError) -> Error {
     }
 }
 
+/// A ripe log written chunk by chunk under a temporary name and renamed into place by
+/// [`LogWriter::finish`], with γ, L and the domain's name in its metadata (the learners' logs of
+/// every iteration's episodes, which `ripe estimate` reads back).
+pub struct LogWriter {
+    dest: PathBuf,
+    options: WriteOptions,
+    sink: Option<ParquetSink>,
+}
+
+impl LogWriter {
+    /// A writer of `dest` for episodes of `info`'s domain of at most `horizon` steps, with the
+    /// extra metadata `extra`.
+    pub fn new(
+        dest: &Path,
+        info: &crate::domains::env::EnvInfo,
+        horizon: usize,
+        extra: &[(String, String)],
+    ) -> Self {
+        let mut options = WriteOptions::default();
+        options
+            .metadata
+            .extend(crate::io::metadata::domain_entries(info, horizon));
+        options.metadata.extend(extra.iter().cloned());
+        LogWriter {
+            dest: dest.to_path_buf(),
+            options,
+            sink: None,
+        }
+    }
+
+    /// Appends `steps` (nothing for an empty chunk).
+    ///
+    /// # Errors
+    /// An I/O error when the file cannot be created or written.
+    pub fn write(&mut self, steps: &crate::io::Steps) -> Result<()> {
+        if steps.is_empty() {
+            return Ok(());
+        }
+        let sink = match &mut self.sink {
+            Some(sink) => sink,
+            None => {
+                let schema = std::sync::Arc::new(trajectory_schema(steps));
+                self.sink
+                    .insert(ParquetSink::create(&self.dest, schema, &self.options)?)
+            }
+        };
+        sink.write(&steps_to_batch(steps.clone())?)
+    }
+
+    /// Completes the file.
+    ///
+    /// # Errors
+    /// A usage error when no steps were written (there is no log to leave); an I/O error when
+    /// the file cannot be completed.
+    pub fn finish(self) -> Result<()> {
+        match self.sink {
+            Some(sink) => sink.finish(),
+            None => Err(Error::usage(format!(
+                "no steps to write to {}",
+                self.dest.display()
+            ))),
+        }
+    }
+}
+
 /// Writes `text` to `dest` atomically (temporary file, then rename).
 ///
 /// # Errors

@@ -13,14 +13,10 @@
 
 use rand::Rng;
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
-
-use crate::domains::env::{EnvInfo, Environment, Point};
+use crate::domains::env::{Environment, Point};
 use crate::domains::sample::{SampleOptions, episode_rng, sample};
 use crate::error::{Error, Result};
-use crate::io::write::{ParquetSink, WriteOptions, steps_to_batch, trajectory_schema};
-use crate::io::{Steps, Values, metadata};
+use crate::io::{Steps, Values};
 use crate::policies::Policy;
 
 /// A sampled batch: the log and its steps as points.
@@ -172,61 +168,6 @@ impl SampledBatch {
             .zip(per_episode)
             .flat_map(|(r, &v)| std::iter::repeat_n(v, r.len()))
             .collect()
-    }
-}
-
-/// Every batch of a run as one Parquet log (written atomically when finished), with γ, L and
-/// the domain's name in its metadata.
-pub struct LogWriter {
-    dest: PathBuf,
-    options: WriteOptions,
-    sink: Option<ParquetSink>,
-}
-
-impl LogWriter {
-    /// A writer of `dest` for episodes of `info`'s domain of at most `horizon` steps, with
-    /// the extra metadata `extra`.
-    pub fn new(dest: &Path, info: &EnvInfo, horizon: usize, extra: &[(String, String)]) -> Self {
-        let mut options = WriteOptions::default();
-        options.metadata.extend([
-            (metadata::GAMMA.to_string(), info.gamma.to_string()),
-            (metadata::HORIZON.to_string(), horizon.to_string()),
-            (metadata::DOMAIN.to_string(), info.name.clone()),
-        ]);
-        options.metadata.extend(extra.iter().cloned());
-        LogWriter {
-            dest: dest.to_path_buf(),
-            options,
-            sink: None,
-        }
-    }
-
-    /// Appends `batch`'s steps.
-    ///
-    /// # Errors
-    /// An I/O error when writing fails.
-    pub fn write(&mut self, batch: &SampledBatch) -> Result<()> {
-        if batch.log.is_empty() {
-            return Ok(());
-        }
-        if self.sink.is_none() {
-            let schema = Arc::new(trajectory_schema(&batch.log));
-            self.sink = Some(ParquetSink::create(&self.dest, schema, &self.options)?);
-        }
-        match self.sink.as_mut() {
-            Some(sink) => sink.write(&steps_to_batch(batch.log.clone())?),
-            None => Err(Error::Internal("the log writer did not start".into())),
-        }
-    }
-
-    /// Finishes the file.
-    ///
-    /// # Errors
-    /// An internal error when no steps were written; an I/O error when finishing fails.
-    pub fn finish(self) -> Result<()> {
-        self.sink
-            .ok_or_else(|| Error::Internal("no steps were sampled".into()))?
-            .finish()
     }
 }
 

@@ -3,17 +3,11 @@
 //! weights ρ_t; and the writer of the ripe log that holds every iteration's rows, so that
 //! `ripe estimate` on it reproduces BPG's running estimate.
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
-
 use rayon::prelude::*;
 
 use crate::domains::env::EnvInfo;
 use crate::domains::sample::{column_for, push};
-use crate::error::Result;
 use crate::io::Steps;
-use crate::io::metadata;
-use crate::io::write::{ParquetSink, WriteOptions, steps_to_batch, trajectory_schema};
 use crate::learn::rollout::Episode;
 use crate::policies::Policy;
 use crate::weights::StepWeights;
@@ -93,56 +87,5 @@ impl Collected {
     /// Rows of episode `i`.
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
         self.offsets[i]..self.offsets[i + 1]
-    }
-}
-
-/// A ripe log of every iteration's rows, written under a temporary name and renamed into place
-/// by [`LogWriter::finish`]; its metadata holds γ, L, the domain and `extra`.
-pub struct LogWriter {
-    path: PathBuf,
-    options: WriteOptions,
-    sink: Option<ParquetSink>,
-}
-
-impl LogWriter {
-    /// A writer of `path` for episodes of the domain `info` describes.
-    pub fn new(path: &Path, info: &EnvInfo, extra: Vec<(String, String)>) -> Self {
-        let mut options = WriteOptions::default();
-        options.metadata.extend([
-            (metadata::GAMMA.to_string(), info.gamma.to_string()),
-            (metadata::HORIZON.to_string(), info.horizon.to_string()),
-            (metadata::DOMAIN.to_string(), info.name.clone()),
-        ]);
-        options.metadata.extend(extra);
-        LogWriter {
-            path: path.to_path_buf(),
-            options,
-            sink: None,
-        }
-    }
-
-    /// Appends `steps`.
-    ///
-    /// # Errors
-    /// An I/O error when the file cannot be created or written.
-    pub fn write(&mut self, steps: &Steps) -> Result<()> {
-        if self.sink.is_none() {
-            let schema = Arc::new(trajectory_schema(steps));
-            self.sink = Some(ParquetSink::create(&self.path, schema, &self.options)?);
-        }
-        match &mut self.sink {
-            Some(sink) => sink.write(&steps_to_batch(steps.clone())?),
-            None => Err(crate::error::Error::Internal(
-                "the log's sink was just created".into(),
-            )),
-        }
-    }
-
-    /// Completes the file (nothing is written if no rows were).
-    ///
-    /// # Errors
-    /// An I/O error when the file cannot be completed.
-    pub fn finish(self) -> Result<()> {
-        self.sink.map_or(Ok(()), ParquetSink::finish)
     }
 }

@@ -7,13 +7,13 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::collect::LogWriter;
 use super::{BpgOptions, bpg};
 use crate::domains::catalog::{Domain, DomainOptions, DomainTask, PolicyPair, truth, with_domain};
 use crate::domains::env::{Environment, TabularMdp};
 use crate::domains::generate::Truth;
 use crate::error::{Error, Result};
 use crate::io::metadata;
+use crate::io::write::LogWriter;
 use crate::io::write::write_text_atomic;
 use crate::policies::Policy;
 use crate::progress::Progress;
@@ -98,7 +98,7 @@ impl DomainTask for BpgRun {
             ("ripe.seed".into(), o.seed.to_string()),
             ("ripe.eval_policy".into(), "eval_policy.json".into()),
         ];
-        let mut log = LogWriter::new(&path("log.parquet"), &info, extra);
+        let mut log = LogWriter::new(&path("log.parquet"), &info, info.horizon, &extra);
         let mut csv = header(behavior.num_params());
         let mut last = (0, f64::NAN);
         let bar = Progress::new("bpg", o.iterations);

@@ -269,7 +269,7 @@ fn run_with_log<E: Environment>(
 ) -> (Iteration, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("log.parquet");
-    let mut log = collect::LogWriter::new(&path, &env.info(), Vec::new());
+    let mut log = crate::io::write::LogWriter::new(&path, &env.info(), env.info().horizon, &[]);
     let mut behavior = initial_behavior(eval).unwrap();
     let mut last = None;
     bpg(env, behavior.as_mut(), eval, options, |it, batch| {
