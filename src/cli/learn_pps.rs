@@ -105,20 +105,21 @@ fn load(path: Option<&Path>, env: &CartPole) -> anyhow::Result<LinearSoftmaxPoli
 }
 
 /// Writes `text` to `dir/name` and prints the path.
-fn put(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
+pub(super) fn put(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
     let path = dir.join(name);
     write_text_atomic(&path, text).with_context(|| format!("writing {}", path.display()))?;
     super::say(path.display())
 }
 
 /// Finishes the log at `path` and prints the path.
-fn finish_log(log: LogWriter, path: &Path) -> anyhow::Result<()> {
+pub(super) fn finish_log(log: LogWriter, path: &Path) -> anyhow::Result<()> {
     log.finish()
         .with_context(|| format!("writing {}", path.display()))?;
     super::say(path.display())
 }
 
-fn create_dir(dir: &Path) -> anyhow::Result<()> {
+/// Creates `dir` and its parents.
+pub(super) fn create_dir(dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
 }
 

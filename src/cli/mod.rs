@@ -5,6 +5,7 @@ pub mod bound;
 pub mod estimate;
 pub mod experiment;
 pub mod fit_behavior;
+pub mod gat;
 pub mod generate;
 pub mod inspect;
 pub mod learn;
@@ -69,6 +70,9 @@ pub enum Command {
     Learn(learn::LearnCommand),
     /// Draw a NAO joint's command and position over time in sim and real, as SVG (Fig. 7.6).
     PlotRollout(plot_rollout::PlotRolloutArgs),
+    /// Grounded simulator learning (Algorithm 5, Ch. 7): GAT, No Ground or NOISE-ENVELOPE
+    /// from a simulator world to a real one, evaluated in real.
+    Gat(gat::GatArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -304,6 +308,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Experiment(args) => experiment::run(args),
         Command::Learn(command) => learn::run(command),
         Command::PlotRollout(args) => plot_rollout::run(args),
+        Command::Gat(args) => gat::run(args),
     }
 }
 

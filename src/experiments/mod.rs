@@ -14,6 +14,8 @@
 //!   and `rare-event`, Figs. 3.1–3.5 (Chapter 3's behavior policy gradient against MC and ASE).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
+//! - [`gat`]: `gat-arm`, Fig. 7.5 (Chapter 7's grounded action transformation against No
+//!   Ground and NOISE-ENVELOPE on the NAO's Arm Control task, sim → real).
 //! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, `sec-cartpole`, Figs. 6.4–6.6 (Chapter 6's
 //!   learning curves, Monte Carlo against sampling error corrected policy gradients).
 //!
@@ -24,6 +26,7 @@
 pub mod bounds;
 pub mod bpg;
 pub mod bpg_control;
+pub mod gat;
 pub mod gridworld;
 pub mod lds;
 pub mod nn;
@@ -84,11 +87,13 @@ pub enum Experiment {
     DrBpg,
     /// Fig. 3.5b: BPG's relative variance decrease against the rare event's probability.
     RareEvent,
+    /// Fig. 7.5: GAT against No Ground and NOISE-ENVELOPE on the NAO's Arm Control task.
+    GatArm,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 17] = [
+    pub const ALL: [Experiment; 18] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -106,6 +111,7 @@ impl Experiment {
         Experiment::BpgContinuous,
         Experiment::DrBpg,
         Experiment::RareEvent,
+        Experiment::GatArm,
     ];
 
     /// The name on the command line.
@@ -128,6 +134,7 @@ impl Experiment {
             Experiment::BpgContinuous => "bpg-continuous",
             Experiment::DrBpg => "dr-bpg",
             Experiment::RareEvent => "rare-event",
+            Experiment::GatArm => "gat-arm",
         }
     }
 
@@ -142,6 +149,7 @@ impl Experiment {
     /// Chapter 3's experiments take one size, the trajectories per iteration (100; 500 for
     /// `bpg-continuous`), and the dissertation's trials: 100, 5 for `bpg-step-size`, 300 for
     /// `dr-bpg`; their iterations default to the dissertation's (1000, 250, 200, 500, 500).
+    /// `gat-arm`: 10 trials (Fig. 7.5), m = 50 real trajectories per grounding.
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
@@ -159,6 +167,7 @@ impl Experiment {
             Experiment::OffPolicyPg => sizes = vec![200],
             Experiment::Pps => sizes = vec![50],
             Experiment::BpgContinuous => sizes = vec![500],
+            Experiment::GatArm => sizes = vec![50],
             Experiment::BpgGridworld
             | Experiment::BpgStepSize
             | Experiment::DrBpg
@@ -180,6 +189,7 @@ impl Experiment {
             Experiment::BpgGridworld | Experiment::BpgContinuous | Experiment::RareEvent => 100,
             Experiment::BpgStepSize => 5,
             Experiment::DrBpg => 300,
+            Experiment::GatArm => 10,
         };
         ExperimentConfig {
             sizes,
@@ -381,6 +391,7 @@ pub fn run(
         Experiment::BpgContinuous => bpg_control::continuous(config, &scale, progress),
         Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
         Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
+        Experiment::GatArm => gat::run(&scale, config.iterations, progress),
     }
 }
 

@@ -8,13 +8,18 @@
 //! - [`regressor`]: least squares and MLPs, sine–cosine targets, model selection.
 //! - [`transform`]: f and f_sim⁻¹ together, the grounded environment, NOISE-ENVELOPE, and
 //!   recording joint logs from any [`transform::JointEnvironment`].
-//!
-//! The GSL loop of Algorithm 5 is built from these: record real and simulator logs with
-//! [`transform::record_log`], fit a [`transform::Grounding`], wrap the simulator in
-//! [`transform::Grounded`], and optimise the policy there with [`crate::learn::cma_es`].
+//! - [`family`]: the policy families θ ↦ π_θ the loop searches.
+//! - [`gsl`]: the GSL loop of Algorithm 5 built from these (record real and simulator logs
+//!   with [`transform::record_log`], fit a [`transform::Grounding`], wrap the simulator in
+//!   [`transform::Grounded`], optimise the policy there with [`crate::learn::cma_es`],
+//!   evaluate each generation's best in real), with No Ground and NOISE-ENVELOPE as modes.
+//! - [`task`]: the loop on the NAO tasks of Section 7.4.1, and its CSV and SVG reports.
 
+pub mod family;
+pub mod gsl;
 pub mod history;
 pub mod regressor;
+pub mod task;
 pub mod transform;
 
 pub use history::{History, JointLog};

@@ -86,6 +86,24 @@ impl std::fmt::Display for ModelSpec {
     }
 }
 
+impl std::str::FromStr for ModelSpec {
+    type Err = Error;
+
+    /// `linear` or `mlp:LAYERSxWIDTH`, as [`crate::ris::BehaviorClass`] reads them.
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || {
+            Error::usage(format!(
+                "unknown model {s:?}: expected linear or mlp:LAYERSxWIDTH"
+            ))
+        };
+        match s.parse::<crate::ris::BehaviorClass>().map_err(|_| bad())? {
+            crate::ris::BehaviorClass::Linear { degree: 1 } => Ok(ModelSpec::Linear),
+            crate::ris::BehaviorClass::Mlp(arch) => Ok(ModelSpec::Mlp(arch)),
+            _ => Err(bad()),
+        }
+    }
+}
+
 /// A fitted regression u ↦ ŷ.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Regressor {

@@ -17,6 +17,7 @@ use super::robot::{Robot, STAND};
 use super::world::World;
 use crate::domains::continuous::real_action;
 use crate::domains::env::{EnvInfo, EnvRng, Environment, Point, Space, Transition};
+use crate::grounding::JointEnvironment;
 
 /// L: 200 steps.
 pub const HORIZON: usize = 200;
@@ -122,6 +123,18 @@ impl Environment for NaoArm {
     }
 }
 
+/// GAT's state variables of interest x (Section 7.4.1.2): the two shoulder pitches, as the
+/// robot's sensors read them, in action order.
+impl JointEnvironment for NaoArm {
+    fn joints(&self) -> usize {
+        ARM_JOINTS.len()
+    }
+
+    fn positions(&self, state: &ArmState, out: &mut [f64]) {
+        out.copy_from_slice(&arms(&state.robot));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,5 +163,18 @@ mod tests {
         let up = Point::Vector(vec![0.0; 2]);
         let ended = (0..HORIZON).position(|_| env.step(&mut s, &up, &mut rng).terminal);
         assert!(matches!(ended, Some(t) if t < 20), "{ended:?}");
+    }
+
+    #[test]
+    fn the_joint_positions_are_the_observed_shoulder_angles() {
+        let env = NaoArm::new(&World::bundled("real").unwrap());
+        let mut rng = EnvRng::seed_from_u64(3);
+        let mut s = env.reset(&mut rng);
+        env.step(&mut s, &Point::Vector(vec![1.0, 1.2]), &mut rng);
+        let (mut x, mut obs) = ([0.0; 2], env.info().observation.point());
+        env.positions(&s, &mut x);
+        env.observe(&s, &mut obs);
+        assert_eq!(env.joints(), 2);
+        assert_eq!(&obs.as_vector().unwrap()[..2], &x);
     }
 }

@@ -19,6 +19,7 @@ use super::robot::Robot;
 use super::world::World;
 use crate::domains::continuous::real_action;
 use crate::domains::env::{EnvInfo, EnvRng, Environment, Point, Space, Transition};
+use crate::grounding::JointEnvironment;
 
 /// L: 1000 control cycles, 10 s.
 pub const HORIZON: usize = 1000;
@@ -147,6 +148,18 @@ impl Environment for NaoWalkLinear {
     }
 }
 
+/// GAT's state variables of interest x (Section 7.4.1.1): all 15 commanded joints, as the
+/// robot's sensors read them, in [`Joint::ALL`] order (the action's).
+impl JointEnvironment for NaoWalkLinear {
+    fn joints(&self) -> usize {
+        NUM_JOINTS
+    }
+
+    fn positions(&self, state: &WalkState, out: &mut [f64]) {
+        out.copy_from_slice(&state.robot.sensors().joint_positions);
+    }
+}
+
 /// The dissertation's linear walk policy: left targets w·⟨x, y, sin(c·t)⟩ + b, right targets
 /// reflected around ψ = b.
 ///
@@ -246,5 +259,25 @@ mod tests {
                 FallPenalty::ZeroDistance => assert!(total.abs() < 1e-9, "{total}"),
             }
         }
+    }
+
+    #[test]
+    fn the_joint_positions_follow_the_commands() {
+        let w = World::bundled("sim").unwrap();
+        let env = NaoWalkLinear::new(&w, FallPenalty::Minus25);
+        let mut rng = EnvRng::seed_from_u64(4);
+        let mut s = env.reset(&mut rng);
+        let mut before = [0.0; NUM_JOINTS];
+        env.positions(&s, &mut before);
+        let mut command = super::super::robot::STAND;
+        command[Joint::LShoulderPitch.index()] -= 0.3;
+        for _ in 0..30 {
+            env.step(&mut s, &Point::Vector(command.to_vec()), &mut rng);
+        }
+        let mut after = [0.0; NUM_JOINTS];
+        env.positions(&s, &mut after);
+        let i = Joint::LShoulderPitch.index();
+        assert_eq!(env.joints(), NUM_JOINTS);
+        assert!(after[i] < before[i] - 0.1, "{} → {}", before[i], after[i]);
     }
 }

@@ -1,0 +1,202 @@
+//! `ripe gat`: the grounded simulator learning loop of Algorithm 5 (Chapter 7) on a NAO task,
+//! from a simulator world to a "real" one, with GAT or a baseline (No Ground, NOISE-ENVELOPE);
+//! writes the results, the best policy, the real and simulator logs and the real-return curve.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use ripe::grounding::GroundingOptions;
+use ripe::grounding::gsl::{GslOptions, Method, Source};
+use ripe::grounding::regressor::ModelSpec;
+use ripe::grounding::task::{self, Task};
+use ripe::learn::sampled::LogWriter;
+use ripe::sim::world::World;
+
+use super::learn_pps::{create_dir, finish_log, put};
+
+/// Arguments of `ripe gat`.
+#[derive(Debug, Args)]
+pub struct GatArgs {
+    /// The task: nao-arm (Section 7.4.1.2) or nao-walk-linear (Section 7.4.1.3).
+    #[arg(long, value_name = "TASK")]
+    pub task: Task,
+
+    /// The world playing the real robot: a bundled name (sim, real) or a world file.
+    #[arg(long, value_name = "WORLD")]
+    pub real: String,
+
+    /// The simulator's world: a bundled name (sim, real) or a world file.
+    #[arg(long, value_name = "WORLD")]
+    pub sim: String,
+
+    /// gat, no-ground (the plain simulator) or noise-envelope (noise on its actions).
+    #[arg(long, default_value = "gat", value_name = "METHOD")]
+    pub method: Method,
+
+    /// The most GSL iterations (re-groundings).
+    #[arg(long, default_value_t = GslOptions::default().iterations, value_name = "N")]
+    pub iterations: usize,
+
+    /// Independent trials K, each from a seed of its own.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub trials: u64,
+
+    /// The seed every trial's streams derive from.
+    #[arg(long, default_value_t = 0, value_name = "S")]
+    pub seed: u64,
+
+    /// α, the smoothing of g (GAT).
+    #[arg(long, default_value_t = GslOptions::default().alpha, value_name = "ALPHA")]
+    pub alpha: f64,
+
+    /// k, the steps of history in the grounding models' input (GAT).
+    #[arg(long, default_value_t = GslOptions::default().grounding.history, value_name = "K")]
+    pub history: usize,
+
+    /// The grounding models' candidate classes, chosen on held-out episodes: linear and
+    /// mlp:LAYERSxWIDTH, comma-separated (GAT).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "linear",
+        value_name = "MODEL,..."
+    )]
+    pub models: Vec<ModelSpec>,
+
+    /// n: real trajectories of the current policy per grounding (GAT).
+    #[arg(long, default_value_t = GslOptions::default().real_episodes, value_name = "N")]
+    pub real_episodes: u64,
+
+    /// Simulator trajectories of the current policy per grounding (GAT).
+    #[arg(long, default_value_t = GslOptions::default().sim_episodes, value_name = "N")]
+    pub sim_episodes: u64,
+
+    /// Real trajectories per evaluation of a generation's best policy.
+    #[arg(long, default_value_t = GslOptions::default().eval_episodes, value_name = "N")]
+    pub eval_episodes: u64,
+
+    /// CMA-ES generations per GSL iteration.
+    #[arg(long, default_value_t = GslOptions::default().generations, value_name = "N")]
+    pub generations: u64,
+
+    /// CMA-ES candidates per generation λ (Section 7.4.1.1: 150).
+    #[arg(long, default_value = "16", value_name = "LAMBDA")]
+    pub population: usize,
+
+    /// m: simulator episodes per candidate.
+    #[arg(long, default_value_t = GslOptions::default().rollouts, value_name = "M")]
+    pub rollouts: u64,
+
+    /// σ of NOISE-ENVELOPE's action noise (rad).
+    #[arg(long, default_value_t = GslOptions::default().noise_std, value_name = "SIGMA")]
+    pub noise_std: f64,
+
+    /// The folder for results.json, results.csv, policy.json, real_return.svg and the logs
+    /// real_trial{k}.parquet and (GAT) sim_trial{k}.parquet.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Runs `ripe gat`.
+pub fn run(args: GatArgs) -> anyhow::Result<()> {
+    let world = |w: &str, flag: &str| {
+        World::named_or_read(w).with_context(|| format!("reading --{flag} {w}"))
+    };
+    let (real, sim) = (world(&args.real, "real")?, world(&args.sim, "sim")?);
+    let options = GslOptions {
+        method: args.method,
+        alpha: args.alpha,
+        noise_std: args.noise_std,
+        grounding: GroundingOptions {
+            history: args.history,
+            candidates: args.models.clone(),
+            ..GroundingOptions::default()
+        },
+        iterations: args.iterations,
+        real_episodes: args.real_episodes,
+        sim_episodes: args.sim_episodes,
+        eval_episodes: args.eval_episodes,
+        rollouts: args.rollouts,
+        generations: args.generations,
+        population: Some(args.population),
+        seed: args.seed,
+    };
+    options.validate()?;
+    if args.trials == 0 {
+        return Err(ripe::Error::usage("--trials must be at least 1").into());
+    }
+    create_dir(&args.out)?;
+    let start = std::time::Instant::now();
+    let mut results = Vec::new();
+    let mut best: Option<(f64, ripe::policy::PolicySpec)> = None;
+    for k in 0..args.trials {
+        let seed = task::trial_seed(args.seed, k);
+        let trial = GslOptions {
+            seed,
+            ..options.clone()
+        };
+        let extra = [
+            ("ripe.gat.method".to_string(), args.method.to_string()),
+            ("ripe.gat.trial".to_string(), k.to_string()),
+        ];
+        let log = |world: &World, name: &str| {
+            let info = args.task.info(world);
+            let path = args.out.join(format!("{name}_trial{k}.parquet"));
+            (LogWriter::new(&path, &info, info.horizon, &extra), path)
+        };
+        let ((mut real_log, real_path), (mut sim_log, sim_path)) =
+            (log(&real, "real"), log(&sim, "sim"));
+        let mut sim_batches = 0;
+        let (result, spec) =
+            args.task
+                .run((&real, &sim), &trial, &mut |source, batch| match source {
+                    Source::Real => real_log.write(batch),
+                    Source::Sim => {
+                        sim_batches += 1;
+                        sim_log.write(batch)
+                    }
+                })?;
+        finish_log(real_log, &real_path)?;
+        if sim_batches > 0 {
+            finish_log(sim_log, &sim_path)?;
+        }
+        eprintln!(
+            "trial {k}: {} real v̂ π₀ {:.1} → best {:.1}, {} real trajectories, {} iterations",
+            args.method,
+            result.initial_real,
+            result.best_real,
+            result.real_trajectories,
+            result.iterations.len()
+        );
+        if best.as_ref().is_none_or(|(v, _)| result.best_real > *v) {
+            best = Some((result.best_real, spec));
+        }
+        results.push((k as usize, seed, result));
+    }
+    let rows: Vec<(usize, &_)> = results.iter().map(|(k, _, r)| (*k, r)).collect();
+    let json: Vec<serde_json::Value> = results
+        .iter()
+        .map(|(k, seed, r)| serde_json::json!({ "trial": k, "seed": seed, "options": GslOptions { seed: *seed, ..options.clone() }, "result": r }))
+        .collect();
+    put(
+        &args.out,
+        "results.json",
+        &serde_json::to_string_pretty(&json)?,
+    )?;
+    put(&args.out, "results.csv", &task::generations_csv(&rows))?;
+    if let Some((_, spec)) = &best {
+        put(&args.out, "policy.json", &spec.to_json()?)?;
+    }
+    let title = format!(
+        "{}: {} from {} to {}",
+        args.task, args.method, args.sim, args.real
+    );
+    put(
+        &args.out,
+        "real_return.svg",
+        &task::real_curve_svg(&title, &rows),
+    )?;
+    eprintln!("ripe gat done in {:.1} s", start.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,166 @@
+//! The GSL loop ([`super::gsl`]) on the NAO tasks of Section 7.4.1, between two worlds, and
+//! its reports: one CSV row per CMA-ES generation, and the real return of each generation's
+//! best policy as SVG (the curves behind Fig. 7.5 and Table 7.3).
+
+use std::fmt::Write as _;
+use std::str::FromStr;
+
+use super::family;
+use super::gsl::{self, BatchSink, GslOptions, GslResult};
+use crate::domains::env::EnvInfo;
+use crate::error::{Error, Result};
+use crate::experiments::svg::{Series, time_series};
+use crate::policies::Policy;
+use crate::policy::PolicySpec;
+use crate::sim::nao_arm::NaoArm;
+use crate::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
+use crate::sim::world::World;
+
+/// A task of Section 7.4.1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Task {
+    /// Arm Control (Section 7.4.1.2).
+    NaoArm,
+    /// Linear Walk Policy (Section 7.4.1.3).
+    NaoWalkLinear,
+}
+
+impl Task {
+    /// Every task.
+    pub const ALL: [Task; 2] = [Task::NaoArm, Task::NaoWalkLinear];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::NaoArm => "nao-arm",
+            Task::NaoWalkLinear => "nao-walk-linear",
+        }
+    }
+
+    /// The task's spaces, horizon and constants in `world`.
+    pub fn info(self, world: &World) -> EnvInfo {
+        use crate::domains::env::Environment;
+        match self {
+            Task::NaoArm => NaoArm::new(world).info(),
+            Task::NaoWalkLinear => walk(world).info(),
+        }
+    }
+
+    /// The GSL loop on this task from `real` to `sim` (module docs of [`super::gsl`]), with
+    /// the best policy's file.
+    ///
+    /// # Errors
+    /// As [`gsl::run`]; a usage error for `nao-walk-linear`, whose linear walk policy is not
+    /// yet a [`Policy`] the loop can search.
+    pub fn run(
+        self,
+        (real, sim): (&World, &World),
+        options: &GslOptions,
+        on_batch: &mut BatchSink<'_>,
+    ) -> Result<(GslResult, PolicySpec)> {
+        match self {
+            Task::NaoArm => {
+                let family = family::nao_arm();
+                let envs = (&NaoArm::new(real), &NaoArm::new(sim));
+                let result = gsl::run(envs, &family, options, on_batch)?;
+                let spec = family.policy(&result.best).to_spec();
+                Ok((result, spec))
+            }
+            Task::NaoWalkLinear => Err(Error::usage(
+                "the GSL loop on nao-walk-linear needs the linear walk policy as a searchable \
+                 policy family, which ripe does not have yet: use --task nao-arm",
+            )),
+        }
+    }
+}
+
+/// The seed of trial `k` of a run seeded `seed` (trial 0 included: no trial reuses `seed`).
+pub fn trial_seed(seed: u64, k: u64) -> u64 {
+    crate::experiments::trials::trial_seed(seed, TRIAL_SALT, k, 0, 0)
+}
+
+/// The salt of [`trial_seed`].
+const TRIAL_SALT: u64 = 0x6A7_7000;
+
+/// The walk task in `world`, its falls charged as the dissertation does there.
+fn walk(world: &World) -> NaoWalkLinear {
+    NaoWalkLinear::new(world, FallPenalty::for_world(world))
+}
+
+impl FromStr for Task {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Task::ALL
+            .into_iter()
+            .find(|t| t.name() == s)
+            .ok_or_else(|| {
+                Error::usage(format!(
+                    "unknown task {s:?}: expected nao-arm or nao-walk-linear"
+                ))
+            })
+    }
+}
+
+impl std::fmt::Display for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One row per CMA-ES generation of each (trial, result): `trial, method, iteration,
+/// generation, grounded_value, sim_value, real_value, real_trajectories`.
+pub fn generations_csv(results: &[(usize, &GslResult)]) -> String {
+    let mut out = String::from(
+        "trial,method,iteration,generation,grounded_value,sim_value,real_value,real_trajectories\n",
+    );
+    for (trial, r) in results {
+        for it in &r.iterations {
+            for g in &it.generations {
+                let _ = writeln!(
+                    out,
+                    "{trial},{},{},{},{},{},{},{}",
+                    r.method,
+                    it.iteration,
+                    g.generation,
+                    g.grounded_value,
+                    g.sim_value,
+                    g.real_value,
+                    g.real_trajectories
+                );
+            }
+        }
+    }
+    out
+}
+
+/// The real return of each generation's best policy against the CMA-ES generation counted
+/// over all iterations, with π₀'s at generation 0: one line per (trial, result).
+pub fn real_curve_svg(title: &str, results: &[(usize, &GslResult)]) -> String {
+    let series: Vec<Series> = results
+        .iter()
+        .map(|(trial, r)| {
+            let mut points = vec![(0.0, r.initial_real, 0.0, 0.0)];
+            let values = r
+                .iterations
+                .iter()
+                .flat_map(|it| it.generations.iter().map(|g| g.real_value));
+            points.extend(
+                values
+                    .enumerate()
+                    .map(|(k, v)| ((k + 1) as f64, v, 0.0, 0.0)),
+            );
+            Series {
+                label: format!("{} #{trial}", r.method),
+                points,
+                dashed: r.method != gsl::Method::Gat,
+            }
+        })
+        .collect();
+    time_series(
+        title,
+        "CMA-ES generation (all GSL iterations)",
+        "real return of the generation's best",
+        &series,
+    )
+}

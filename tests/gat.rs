@@ -1,0 +1,232 @@
+//! The GSL loop of Algorithm 5 (`ripe::grounding::gsl`) on the Arm Control task, and
+//! `ripe gat`'s handling of bad input.
+
+mod common;
+
+use ripe::domains::truth::monte_carlo_value;
+use ripe::grounding::family;
+use ripe::grounding::gsl::{self, GslOptions, GslResult, Method};
+use ripe::grounding::history::{Direction, History, samples};
+use ripe::grounding::task::Task;
+use ripe::grounding::{Grounding, GroundingOptions, record_log};
+use ripe::sim::nao_arm::NaoArm;
+use ripe::sim::world::World;
+
+fn world(name: &str) -> World {
+    World::bundled(name).unwrap()
+}
+
+/// A small run: 2 iterations of 6 generations of 8 candidates, 20 + 20 grounding trajectories,
+/// 3 real evaluations per generation.
+fn small(method: Method, seed: u64) -> GslOptions {
+    GslOptions {
+        method,
+        iterations: 2,
+        real_episodes: 20,
+        sim_episodes: 20,
+        eval_episodes: 3,
+        generations: 6,
+        population: Some(8),
+        seed,
+        ..GslOptions::default()
+    }
+}
+
+fn run(real: &str, sim: &str, options: &GslOptions) -> GslResult {
+    Task::NaoArm
+        .run((&world(real), &world(sim)), options, &mut |_, _| Ok(()))
+        .unwrap()
+        .0
+}
+
+/// v̂ in real on 20 trajectories of streams no run uses.
+fn real_value(theta: &[f64]) -> f64 {
+    let policy = family::nao_arm().policy(theta);
+    monte_carlo_value(&NaoArm::new(&world("real")), &policy, 20, 0xFEED).0
+}
+
+#[test]
+fn with_real_equal_to_sim_g_is_the_identity_on_held_out_data() {
+    // f fitted on sim and f_sim⁻¹ on sim: g(w, a) = f_sim⁻¹(w, f(w, a)) ≈ a.
+    let env = NaoArm::new(&world("sim"));
+    let policy = family::nao_arm().policy(family::nao_arm().initial());
+    let fit_a = record_log(&env, &policy, 200, 1, (0, 20)).unwrap();
+    let fit_b = record_log(&env, &policy, 200, 2, (0, 20)).unwrap();
+    let grounding = Grounding::fit(&fit_a, &fit_b, &GroundingOptions::default()).unwrap();
+    let held = record_log(&env, &policy, 200, 3, (0, 5)).unwrap();
+    let s = samples(&held, 2, Direction::Forward).unwrap();
+    assert!(!s.is_empty());
+    let (mut moved, mut travel, mut n) = (0.0, 0.0, 0.0);
+    for e in 0..held.episodes() {
+        let (pos, cmd) = held.episode(e);
+        let mut window = History::new(&pos[..2], 2).unwrap();
+        let mut g = [0.0; 2];
+        for (t, a) in cmd.chunks_exact(2).enumerate() {
+            grounding.transform((&window, &window), a, 1.0, &mut g);
+            let x = &pos[t * 2..t * 2 + 2];
+            moved += (g[0] - a[0]).powi(2) + (g[1] - a[1]).powi(2);
+            travel += (a[0] - x[0]).powi(2) + (a[1] - x[1]).powi(2);
+            n += 1.0;
+            window.advance(a, &pos[(t + 1) * 2..(t + 2) * 2]);
+        }
+    }
+    let (moved, travel) = ((moved / n).sqrt(), (travel / n).sqrt());
+    println!("RMS |g − a| = {moved:.2e} rad against RMS |a − x| = {travel:.2e} rad");
+    assert!(
+        moved < 0.01 * travel,
+        "g moved a by {moved}, a − x is {travel}"
+    );
+}
+
+#[test]
+fn with_real_equal_to_sim_gat_does_no_worse_than_no_ground() {
+    for seed in 0..2 {
+        let gat = run("sim", "sim", &small(Method::Gat, seed));
+        let plain = run("sim", "sim", &small(Method::NoGround, seed));
+        let (g, p) = (real_value(&gat.best), real_value(&plain.best));
+        println!(
+            "seed {seed}: GAT {g:.1}, No Ground {p:.1} (π₀ {:.1})",
+            gat.initial_real
+        );
+        assert!(g >= 0.9 * p, "seed {seed}: GAT {g} vs No Ground {p}");
+    }
+}
+
+#[test]
+fn a_short_gat_run_improves_real_performance_over_pi0() {
+    let start = real_value(family::nao_arm().initial());
+    for seed in 0..3 {
+        let t = std::time::Instant::now();
+        let options = small(Method::Gat, seed);
+        let gat = run("real", "sim", &options);
+        let plain = run("real", "sim", &small(Method::NoGround, seed));
+        let noise = run("real", "sim", &small(Method::NoiseEnvelope, seed));
+        let v = real_value(&gat.best);
+        println!(
+            "seed {seed}: real v̂ π₀ {start:.1}, GAT {v:.1} ({} real trajectories, {} iterations), No Ground {:.1}, NOISE-ENVELOPE {:.1}; {:.1} s",
+            gat.real_trajectories,
+            gat.iterations.len(),
+            real_value(&plain.best),
+            real_value(&noise.best),
+            t.elapsed().as_secs_f64()
+        );
+        assert!(v > 1.5 * start, "seed {seed}: GAT {v} vs π₀ {start}");
+        // Every real trajectory is counted: π₀'s evaluation, per iteration 20 for data and 3
+        // per generation.
+        let per_iteration = options.real_episodes + options.eval_episodes * options.generations;
+        assert_eq!(
+            gat.real_trajectories,
+            options.eval_episodes + per_iteration * gat.iterations.len() as u64
+        );
+    }
+}
+
+#[test]
+fn same_seed_same_bytes_on_one_and_two_threads() {
+    for method in Method::ALL {
+        let options = GslOptions {
+            iterations: 1,
+            generations: 3,
+            ..small(method, 5)
+        };
+        let bytes = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| serde_json::to_string(&run("real", "sim", &options)).unwrap())
+        };
+        assert_eq!(bytes(1), bytes(2), "{method}");
+    }
+    let a = run(
+        "real",
+        "sim",
+        &GslOptions {
+            iterations: 1,
+            generations: 2,
+            ..small(Method::Gat, 1)
+        },
+    );
+    let b = run(
+        "real",
+        "sim",
+        &GslOptions {
+            iterations: 1,
+            generations: 2,
+            ..small(Method::Gat, 2)
+        },
+    );
+    assert_ne!(a, b);
+}
+
+#[test]
+fn bad_options_are_usage_errors() {
+    for options in [
+        GslOptions {
+            alpha: 1.5,
+            ..GslOptions::default()
+        },
+        GslOptions {
+            generations: 0,
+            ..GslOptions::default()
+        },
+        GslOptions {
+            real_episodes: 0,
+            ..GslOptions::default()
+        },
+    ] {
+        let err = Task::NaoArm
+            .run(
+                (&world("real"), &world("sim")),
+                &options,
+                &mut |_, _| Ok(()),
+            )
+            .unwrap_err();
+        assert!(err.is_usage(), "{err}");
+    }
+    // No Ground collects no data: zero data episodes are fine there.
+    let options = GslOptions {
+        real_episodes: 0,
+        ..small(Method::NoGround, 0)
+    };
+    assert!(options.validate().is_ok());
+    assert!("gat-ish".parse::<Method>().unwrap_err().is_usage());
+    let _ = gsl::Source::Real;
+}
+
+#[test]
+fn ripe_gat_rejects_an_unknown_task_and_a_missing_world() {
+    let out = tempfile_dir("gat_bad_input");
+    let run = |args: &[&str]| {
+        let o = common::ripe()
+            .arg("gat")
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&["--task", "nao-leg", "--real", "real", "--sim", "sim"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("nao-leg") && err.contains("nao-arm"), "{err}");
+    let (code, err) = run(&[
+        "--task",
+        "nao-arm",
+        "--real",
+        "no/such/world.json",
+        "--sim",
+        "sim",
+    ]);
+    assert_ne!(code, Some(0), "{err}");
+    assert!(err.contains("no/such/world.json"), "{err}");
+}
+
+fn tempfile_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("ripe_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
