@@ -5,7 +5,7 @@ mod common;
 
 use ripe::domains::truth::monte_carlo_value;
 use ripe::grounding::family;
-use ripe::grounding::gsl::{self, GslOptions, GslResult, Method};
+use ripe::grounding::gsl::{GslOptions, GslResult, Method};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
 use ripe::grounding::{Grounding, GroundingOptions, record_log};
@@ -191,7 +191,6 @@ fn bad_options_are_usage_errors() {
     };
     assert!(options.validate().is_ok());
     assert!("gat-ish".parse::<Method>().unwrap_err().is_usage());
-    let _ = gsl::Source::Real;
 }
 
 #[test]

@@ -395,7 +395,8 @@ where
             real_trajectories: ledger.real,
             generations: found.records,
         });
-        if !(top_real > current) {
+        // NaN (a failed evaluation) counts as no improvement.
+        if top_real.partial_cmp(&current) != Some(std::cmp::Ordering::Greater) {
             break;
         }
         current = top_real;

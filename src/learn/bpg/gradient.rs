@@ -14,7 +14,7 @@
 //! ∂ MSE / ∂θ = E[ X² Σ_i ψ_i − 2X Σ_t ρ_t u_t Σ_{i≤t} ψ_i ] = E[ Σ_i κ_i ψ_i ],
 //! κ_i = X² − 2X Σ_{t≥i} ρ_t u_t.
 //! For IS every κ_i = −X² = −IS², Theorem 3.1. Since E[Σ_i ψ_i] = 0, a constant b may be
-//! subtracted from every κ_i (the baseline of Appendix F.1.3, b ≈ E[κ_0], which is E[−IS²]
+//! subtracted from every κ_i (the baseline of Appendix F.1.3, b ≈ E\[κ_0\], which is E[−IS²]
 //! for IS) without changing the expectation.
 //!
 //! # Example

@@ -3,7 +3,7 @@
 //! closed form where the dynamics are.
 //!
 //! # Formula
-//! Var_b[IS] = E_b[ρ² g(H)²] − v(π_e)², with ρ = Π_t w(A_t|S_t), w = π_e / π_b (Section 3.2).
+//! Var_b\[IS\] = E_b[ρ² g(H)²] − v(π_e)², with ρ = Π_t w(A_t|S_t), w = π_e / π_b (Section 3.2).
 //! Since ρ² g² factorises over steps, three quantities of (s, t) suffice, each with v(·, L) = 0
 //! except m0(·, L) = 1 and no future after a terminal outcome:
 //! m0(s,t) = Σ_a π_e(a|s)²/π_b(a|s) Σ_{s'} P(s'|s,a) m0(s',t+1),
@@ -61,7 +61,7 @@ pub fn is_second_moment(
     mdp.initial().iter().map(|&(s, p)| p * next[s].2).sum()
 }
 
-/// Var_b[IS] of one episode: [`is_second_moment`] − v(π_e)².
+/// Var_b\[IS\] of one episode: [`is_second_moment`] − v(π_e)².
 pub fn is_variance(
     mdp: &(impl TabularMdp + ?Sized),
     behavior: &TabularPolicy,
