@@ -13,7 +13,7 @@ use ripe::grounding::task::{self, Task};
 use ripe::io::write::LogWriter;
 use ripe::sim::world::World;
 
-use super::learn_pps::{create_dir, finish_log, put};
+use super::output::{create_dir, finish_log, put};
 
 /// Arguments of `ripe gat`.
 #[derive(Debug, Args)]

@@ -5,10 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
+
+use super::output::{create_dir, finish_log, put};
 use ripe::domains::cartpole::CartPole;
 use ripe::domains::env::Environment;
 use ripe::io::write::LogWriter;
-use ripe::io::write::write_text_atomic;
 use ripe::learn::off_policy_pg::{self, Evaluation, Source};
 use ripe::learn::pps::{self, Learner, PpsOptions};
 use ripe::learn::sampled::{SampledBatch, iteration_seed};
@@ -103,25 +104,6 @@ fn load(path: Option<&Path>, env: &CartPole) -> anyhow::Result<LinearSoftmaxPoli
             Ok(pps::linear_softmax(&spec).with_context(|| format!("reading {}", p.display()))?)
         }
     }
-}
-
-/// Writes `text` to `dir/name` and prints the path.
-pub(super) fn put(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
-    let path = dir.join(name);
-    write_text_atomic(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    super::say(path.display())
-}
-
-/// Finishes the log at `path` and prints the path.
-pub(super) fn finish_log(log: LogWriter, path: &Path) -> anyhow::Result<()> {
-    log.finish()
-        .with_context(|| format!("writing {}", path.display()))?;
-    super::say(path.display())
-}
-
-/// Creates `dir` and its parents.
-pub(super) fn create_dir(dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
 }
 
 /// Runs `ripe learn pps` or `ripe learn trpo`.

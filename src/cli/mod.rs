@@ -13,6 +13,7 @@ pub mod learn_bpg;
 pub mod learn_pps;
 pub mod learn_sec;
 pub mod model_error;
+pub mod output;
 pub mod plot_rollout;
 pub mod policies;
 pub mod truth;
