@@ -150,20 +150,7 @@ fn sinusoid(noise: f64) -> GaussianLinearPolicy {
 
 /// A constant command c on every joint (σ = 10⁻⁹).
 fn constant(c: f64) -> GaussianLinearPolicy {
-    let rows: Vec<Vec<f64>> = (0..JOINTS)
-        .map(|_| {
-            let mut row = vec![0.0; JOINTS + 3];
-            row[0] = c;
-            row
-        })
-        .collect();
-    GaussianLinearPolicy::new(
-        FeatureMap::identity(JOINTS + 2),
-        &rows,
-        &[1e-9f64.ln(); JOINTS],
-        false,
-    )
-    .unwrap()
+    commands(&[c; JOINTS])
 }
 
 /// Grounding fitted from 50 real and 50 simulator episodes of the sinusoid (Section 7.4.1.2).
