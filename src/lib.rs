@@ -39,6 +39,7 @@
 //! ```
 
 pub mod bound;
+pub mod diagnose;
 pub mod domains;
 pub mod error;
 pub mod estimate;

@@ -195,7 +195,7 @@ fn bad_options_are_usage_errors() {
 
 #[test]
 fn ripe_gat_rejects_an_unknown_task_and_a_missing_world() {
-    let out = tempfile_dir("gat_bad_input");
+    let out = common::temp_dir("gat_bad_input");
     let run = |args: &[&str]| {
         let o = common::ripe()
             .arg("gat")
@@ -222,10 +222,4 @@ fn ripe_gat_rejects_an_unknown_task_and_a_missing_world() {
     ]);
     assert_ne!(code, Some(0), "{err}");
     assert!(err.contains("no/such/world.json"), "{err}");
-}
-
-fn tempfile_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("ripe_{name}_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }

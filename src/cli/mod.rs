@@ -2,6 +2,7 @@
 //! library and printing. No logic lives here.
 
 pub mod bound;
+pub mod diagnose;
 pub mod estimate;
 pub mod experiment;
 pub mod fit_behavior;
@@ -74,6 +75,9 @@ pub enum Command {
     /// Grounded simulator learning (Algorithm 5, Ch. 7): GAT, No Ground or NOISE-ENVELOPE
     /// from a simulator world to a real one, evaluated in real.
     Gat(gat::GatArgs),
+    /// Where a simulator and measured logs disagree: name the missing effect, add it to the
+    /// model, and show the gap shrink on held-out episodes.
+    Diagnose(diagnose::DiagnoseArgs),
 }
 
 /// Arguments every command that reads a log takes.
@@ -310,6 +314,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Learn(command) => learn::run(command),
         Command::PlotRollout(args) => plot_rollout::run(args),
         Command::Gat(args) => gat::run(args),
+        Command::Diagnose(args) => diagnose::run(args),
     }
 }
 

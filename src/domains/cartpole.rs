@@ -89,6 +89,17 @@ impl CartPoleDynamics {
     }
 }
 
+/// One Euler step of [`TAU`] from (x, ẋ, θ, θ̇) with accelerations (ẍ, θ̈): positions move
+/// with the old velocities, as in Gym.
+pub fn euler(s: &[f64; 4], x_acc: f64, theta_acc: f64) -> [f64; 4] {
+    [
+        s[0] + TAU * s[1],
+        s[1] + TAU * x_acc,
+        s[2] + TAU * s[3],
+        s[3] + TAU * theta_acc,
+    ]
+}
+
 /// Cart Pole with horizon L.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartPole {
@@ -192,12 +203,7 @@ impl Environment for CartPole {
             -FORCE
         };
         let (x_acc, theta_acc) = GYM_DYNAMICS.accelerations(s[2], s[3], force);
-        *s = [
-            s[0] + TAU * s[1],
-            s[1] + TAU * x_acc,
-            s[2] + TAU * s[3],
-            s[3] + TAU * theta_acc,
-        ];
+        *s = euler(s, x_acc, theta_acc);
         Transition {
             reward: 1.0,
             terminal: Self::is_terminal(s),

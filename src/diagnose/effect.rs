@@ -1,0 +1,148 @@
+//! A candidate effect: what it is, where it acts, its named parameters with their ranges, and
+//! which measured variables it can change.
+
+use serde::Serialize;
+
+/// How a parameter's range is searched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    /// Evenly spaced values.
+    Linear,
+    /// Evenly spaced logarithms (a positive range spanning decades).
+    Log,
+    /// Every integer in the range.
+    Integer,
+}
+
+/// One named parameter of a candidate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Param {
+    /// Its name, as the model file writes it (e.g. `delay_steps`, `servo.kp`).
+    pub name: String,
+    /// Its unit.
+    pub unit: String,
+    /// The least value searched.
+    pub lo: f64,
+    /// The largest value searched.
+    pub hi: f64,
+    /// How the range is searched.
+    pub scale: Scale,
+    /// Its value in the model the candidate is fitted against (where the effect is off, or
+    /// as the model already has it).
+    pub current: f64,
+}
+
+impl Param {
+    /// The parameter `name` (in `unit`) searched over \[`lo`, `hi`\] on `scale`, its value in
+    /// the model `current`.
+    pub fn new(name: &str, unit: &str, lo: f64, hi: f64, scale: Scale, current: f64) -> Param {
+        Param {
+            name: name.into(),
+            unit: unit.into(),
+            lo,
+            hi,
+            scale,
+            current,
+        }
+    }
+
+    /// The parameter's value at u ∈ \[0, 1\] along its range (rounded for an integer one).
+    pub fn at(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        match self.scale {
+            Scale::Linear => self.lo + u * (self.hi - self.lo),
+            Scale::Log => (self.lo.ln() + u * (self.hi.ln() - self.lo.ln())).exp(),
+            Scale::Integer => (self.lo + u * (self.hi - self.lo)).round(),
+        }
+    }
+
+    /// Where `value` lies along the range, in \[0, 1\].
+    pub fn position(&self, value: f64) -> f64 {
+        let u = match self.scale {
+            Scale::Linear | Scale::Integer => (value - self.lo) / (self.hi - self.lo),
+            Scale::Log => (value.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln()),
+        };
+        if u.is_finite() {
+            u.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// `count` grid points along the range (every integer for an integer parameter), with the
+    /// current value among them.
+    pub fn grid(&self, count: usize) -> Vec<f64> {
+        let mut g: Vec<f64> = match self.scale {
+            Scale::Integer => {
+                let (lo, hi) = (self.lo.round() as i64, self.hi.round() as i64);
+                (lo..=hi).map(|i| i as f64).collect()
+            }
+            _ => (0..count)
+                .map(|i| self.at(i as f64 / (count.max(2) - 1) as f64))
+                .collect(),
+        };
+        g.push(self.current);
+        g.sort_by(f64::total_cmp);
+        g.dedup();
+        g
+    }
+}
+
+/// A candidate effect at one site.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    /// The effect's kind, e.g. `command delay`.
+    pub effect: String,
+    /// Where it acts, e.g. a joint's name.
+    pub site: String,
+    /// Its parameters.
+    pub params: Vec<Param>,
+    /// The measured variables it can change (trace indices).
+    pub variables: Vec<usize>,
+}
+
+impl Candidate {
+    /// The parameters' values in the model it is fitted against.
+    pub fn current(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.current).collect()
+    }
+
+    /// "effect on site".
+    pub fn label(&self) -> String {
+        format!("{} on {}", self.effect, self.site)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn param(scale: Scale, lo: f64, hi: f64, current: f64) -> Param {
+        Param::new("p", "", lo, hi, scale, current)
+    }
+
+    #[test]
+    fn ranges_map_to_the_unit_interval_and_back() {
+        let log = param(Scale::Log, 0.1, 10.0, 1.0);
+        assert!((log.at(0.5) - 1.0).abs() < 1e-12);
+        assert!((log.position(10.0) - 1.0).abs() < 1e-12);
+        let lin = param(Scale::Linear, -1.0, 1.0, 0.0);
+        assert_eq!(lin.at(0.75), 0.5);
+        assert_eq!(lin.position(5.0), 1.0);
+        let int = param(Scale::Integer, 0.0, 4.0, 0.0);
+        assert_eq!(int.at(0.6), 2.0);
+    }
+
+    #[test]
+    fn grids_hold_the_current_value() {
+        assert_eq!(
+            param(Scale::Integer, 0.0, 3.0, 0.0).grid(9),
+            vec![0.0, 1.0, 2.0, 3.0]
+        );
+        assert_eq!(
+            param(Scale::Linear, 0.0, 1.0, 0.3).grid(3),
+            vec![0.0, 0.3, 0.5, 1.0]
+        );
+    }
+}

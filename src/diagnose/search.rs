@@ -1,0 +1,319 @@
+//! The diagnosis: fit every candidate of the effect library, name the one with the strongest
+//! evidence, add it to the model, and repeat on what remains; then say which residuals no
+//! candidate explains, and verify on held-out episodes.
+//!
+//! # Rules
+//! A round fits every candidate against the current model (the previous rounds' effects in
+//! place) and scores it by ΔBIC ([`Evidence`]) over the variables it can change, and by the
+//! share of those variables' structured residual it explains,
+//! (RSS_without − RSS_with) / (RSS_without − n·σ̂²), σ̂ the white-noise level of
+//! [`noise_std`]. Going down the scores by ΔBIC, a candidate whose variables no better one
+//! claimed this round is named when ΔBIC > `min_delta_bic` and it explains at least
+//! `min_explained`: an effect outside the library is not forced into a name that removes a
+//! sliver of it. (Effects on disjoint variables do not interact, so naming the best of each in
+//! one round is the sequential greedy search, done faster.) Candidates within 2 of a named
+//! one's ΔBIC at the same site are reported as alternatives the data cannot tell apart. A
+//! candidate named again refines the earlier finding. The search stops when a round names
+//! nothing, or after `max_rounds`; then each finding is refitted with all others in place
+//! (backfitting) and scored against the final model without it. A clean log names nothing.
+//!
+//! A variable whose remaining open-loop residual RMS exceeds twice its white-noise level is
+//! reported [`Unexplained`], with where its residuals live (RMS below 10⁻⁹ is rounding).
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::criterion::Evidence;
+use super::effect::Candidate;
+use super::fit::{Fit, fit};
+use super::localise::{VariableResiduals, localise};
+use super::replay::{Mode, Replay, noise_std, residuals, sum_of_squares};
+use super::verify::{Errors, errors};
+use crate::error::{Error, Result};
+
+/// Residual RMS below this is rounding, not a model error.
+const ROUNDING: f64 = 1e-9;
+
+/// The diagnosis' settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DiagnoseOptions {
+    /// ΔBIC an effect needs to be named (10: very strong evidence).
+    pub min_delta_bic: f64,
+    /// The share of the structured residual an effect must explain to be named.
+    pub min_explained: f64,
+    /// The most rounds (each names at most one effect per set of variables).
+    pub max_rounds: usize,
+    /// The share of episodes held out for verification (the last ones).
+    pub holdout: f64,
+}
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        DiagnoseOptions {
+            min_delta_bic: 10.0,
+            min_explained: 0.5,
+            max_rounds: 6,
+            holdout: 0.25,
+        }
+    }
+}
+
+/// One candidate's fit in one round.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Score {
+    /// The candidate.
+    pub candidate: Candidate,
+    /// Its fit.
+    pub fit: Fit,
+    /// Its evidence against the round's model.
+    pub evidence: Evidence,
+    /// The share of the structured residual it explains.
+    pub explained: f64,
+}
+
+/// One round of the search: every candidate's score, best first.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Round {
+    /// Scores by ΔBIC, highest first.
+    pub scores: Vec<Score>,
+    /// The scores named in this round (at most one per set of variables).
+    pub named: Vec<usize>,
+}
+
+/// A named effect.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Finding {
+    /// The effect and where it acts; its parameters' `current` values are those without it.
+    pub candidate: Candidate,
+    /// Its parameters, refitted with every other named effect in place.
+    pub fit: Fit,
+    /// The final model against the final model without this effect.
+    pub evidence: Evidence,
+    /// The share of the structured residual it explained when named.
+    pub explained: f64,
+    /// Candidates at the same site the data could not tell from it when it was named (ΔBIC
+    /// within 2).
+    pub alternatives: Vec<String>,
+}
+
+/// A residual no candidate explains.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Unexplained {
+    /// Where its residuals live.
+    pub residuals: VariableResiduals,
+    /// Its white-noise level σ̂.
+    pub noise: f64,
+    /// The lag-1 autocorrelation of its open-loop residuals (near 1: a slow, systematic error).
+    pub autocorrelation: f64,
+}
+
+/// What the diagnosis found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis<M> {
+    /// The model with every named effect added.
+    #[serde(skip)]
+    pub model: M,
+    /// Episodes fitted on and held out.
+    pub episodes: (usize, usize),
+    /// Where the residuals lived before.
+    pub before: Vec<VariableResiduals>,
+    /// The named effects, in the order found.
+    pub findings: Vec<Finding>,
+    /// Every round's scores.
+    pub rounds: Vec<Round>,
+    /// What remains unexplained.
+    pub unexplained: Vec<Unexplained>,
+    /// Held-out errors of the original model.
+    pub held_out_before: Errors,
+    /// Held-out errors of the corrected model.
+    pub held_out_after: Errors,
+}
+
+/// Diagnoses `model` against `episodes` (the last `options.holdout` of them held out).
+///
+/// # Errors
+/// A usage error with fewer than two episodes, or a holdout share outside (0, 1).
+pub fn diagnose<R: Replay>(
+    sim: &R,
+    model: &R::Model,
+    episodes: &[R::Episode],
+    options: &DiagnoseOptions,
+) -> Result<Diagnosis<R::Model>> {
+    if episodes.len() < 2 {
+        return Err(Error::usage(format!(
+            "the diagnosis needs at least 2 episodes (one to fit, one to verify), got {}",
+            episodes.len()
+        )));
+    }
+    if !(options.holdout > 0.0 && options.holdout < 1.0) {
+        return Err(Error::usage(format!(
+            "the held-out share must be in (0, 1), got {}",
+            options.holdout
+        )));
+    }
+    let held =
+        ((episodes.len() as f64 * options.holdout).round() as usize).clamp(1, episodes.len() - 1);
+    let (train, test) = episodes.split_at(episodes.len() - held);
+    let before = localise(sim, model, train);
+    let mut current = model.clone();
+    let (mut findings, mut rounds): (Vec<Finding>, Vec<Round>) = (Vec::new(), Vec::new());
+    for _ in 0..options.max_rounds {
+        let mut round = score_round(sim, &current, train);
+        let mut taken: Vec<usize> = Vec::new();
+        for (i, s) in round.scores.iter().enumerate() {
+            let free = !s.candidate.variables.iter().any(|v| taken.contains(v));
+            if !free {
+                continue;
+            }
+            taken.extend(&s.candidate.variables);
+            if s.evidence.delta_bic > options.min_delta_bic && s.explained >= options.min_explained
+            {
+                round.named.push(i);
+            }
+        }
+        if round.named.is_empty() {
+            rounds.push(round);
+            break;
+        }
+        for &i in &round.named {
+            let best = &round.scores[i];
+            current = sim.apply(&current, &best.candidate, &best.fit.params);
+            let alternatives = round
+                .scores
+                .iter()
+                .filter(|s| {
+                    s.candidate.site == best.candidate.site
+                        && s.candidate.effect != best.candidate.effect
+                        && best.evidence.delta_bic - s.evidence.delta_bic < 2.0
+                })
+                .map(|s| s.candidate.effect.clone())
+                .collect();
+            match findings
+                .iter_mut()
+                .find(|f| f.candidate.label() == best.candidate.label())
+            {
+                // A refit of an effect already named: keep its off values.
+                Some(f) => f.fit = best.fit.clone(),
+                None => findings.push(Finding {
+                    candidate: best.candidate.clone(),
+                    fit: best.fit.clone(),
+                    evidence: best.evidence,
+                    explained: best.explained,
+                    alternatives,
+                }),
+            }
+        }
+        rounds.push(round);
+    }
+    current = backfit(sim, current, &mut findings, train);
+    let unexplained = unexplained(sim, &current, train);
+    Ok(Diagnosis {
+        episodes: (train.len(), test.len()),
+        before,
+        findings,
+        rounds,
+        unexplained,
+        held_out_before: errors(sim, model, test),
+        held_out_after: errors(sim, &current, test),
+        model: current,
+    })
+}
+
+/// Sweeps of [`backfit`].
+const BACKFIT_SWEEPS: usize = 2;
+
+/// Refits each named effect with all the others in place (backfitting: effects named early
+/// were fitted while later ones were missing), then scores each against the final model
+/// without it.
+fn backfit<R: Replay>(
+    sim: &R,
+    mut model: R::Model,
+    findings: &mut [Finding],
+    episodes: &[R::Episode],
+) -> R::Model {
+    if findings.len() > 1 {
+        for _ in 0..BACKFIT_SWEEPS {
+            for f in findings.iter_mut() {
+                let label = f.candidate.label();
+                let Some(c) = sim.library(&model).into_iter().find(|c| c.label() == label) else {
+                    continue;
+                };
+                let refit = fit(sim, &model, &c, episodes);
+                if refit.rss <= f.fit.rss || refit.params != f.fit.params {
+                    model = sim.apply(&model, &c, &refit.params);
+                    f.fit = refit;
+                }
+            }
+        }
+    }
+    let with = residuals(sim, &model, episodes, Mode::OpenLoop);
+    for f in findings.iter_mut() {
+        let without = sim.apply(&model, &f.candidate, &f.candidate.current());
+        let r = residuals(sim, &without, episodes, Mode::OpenLoop);
+        let (rss_without, n) = sum_of_squares(&r, &f.candidate.variables);
+        let (rss_with, _) = sum_of_squares(&with, &f.candidate.variables);
+        f.evidence = Evidence::new(n, f.candidate.params.len(), rss_without, rss_with);
+    }
+    model
+}
+
+/// Every candidate fitted against `model`, best ΔBIC first.
+fn score_round<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> Round {
+    let base = residuals(sim, model, episodes, Mode::OpenLoop);
+    let mut scores: Vec<Score> = sim
+        .library(model)
+        .into_par_iter()
+        .map(|candidate| {
+            let (rss_without, n) = sum_of_squares(&base, &candidate.variables);
+            let noise = noise_std(&base, &candidate.variables);
+            let fit = fit(sim, model, &candidate, episodes);
+            let rss_with = fit.rss.min(rss_without);
+            let evidence = Evidence::new(n, candidate.params.len(), rss_without, rss_with);
+            let structured = rss_without - n as f64 * noise * noise;
+            let explained = if structured > 0.0 {
+                ((rss_without - rss_with) / structured).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            Score {
+                candidate,
+                fit,
+                evidence,
+                explained,
+            }
+        })
+        .collect();
+    scores.sort_by(|a, b| b.evidence.delta_bic.total_cmp(&a.evidence.delta_bic));
+    Round {
+        scores,
+        named: Vec::new(),
+    }
+}
+
+/// The variables whose open-loop residuals under `model` remain structured.
+fn unexplained<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> Vec<Unexplained> {
+    let open = residuals(sim, model, episodes, Mode::OpenLoop);
+    localise(sim, model, episodes)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(v, residuals)| {
+            let noise = noise_std(&open, &[v]);
+            let (mut lagged, mut total) = (0.0, 0.0);
+            for r in &open {
+                for t in 0..r.steps() {
+                    total += r.at(t, v).powi(2);
+                    if t > 0 {
+                        lagged += r.at(t, v) * r.at(t - 1, v);
+                    }
+                }
+            }
+            let structured =
+                residuals.open_loop_rms > 2.0 * noise && residuals.open_loop_rms > ROUNDING;
+            structured.then(|| Unexplained {
+                residuals,
+                noise,
+                autocorrelation: if total > 0.0 { lagged / total } else { 0.0 },
+            })
+        })
+        .collect()
+}

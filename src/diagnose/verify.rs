@@ -1,0 +1,84 @@
+//! How far the model is from the measurements on episodes the diagnosis did not fit: one-step
+//! and open-loop errors, the distance between measured and simulated value distributions, and
+//! the gap in the logged commands' value.
+
+use serde::Serialize;
+
+use super::replay::{Mode, Replay, Trace, residuals, rms};
+
+/// A model's errors on held-out episodes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Errors {
+    /// One-step residual RMS over every variable.
+    pub one_step_rms: f64,
+    /// Open-loop residual RMS over every variable.
+    pub open_loop_rms: f64,
+    /// Per variable: (one-step RMS, open-loop RMS).
+    pub per_variable: Vec<(f64, f64)>,
+    /// The mean over variables of the Wasserstein-1 distance between the measured values and
+    /// the open-loop replay's, pooled over steps and episodes.
+    pub distribution_distance: f64,
+    /// v(π, real) − v(π, sim) of the logged commands: the mean return of the measured traces
+    /// minus that of the open-loop replays, where the task's reward is a function of the
+    /// measured variables.
+    pub value_gap: Option<f64>,
+}
+
+/// `model`'s errors on `episodes`.
+pub fn errors<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> Errors {
+    let v = sim.variables().len();
+    let all: Vec<usize> = (0..v).collect();
+    let one = residuals(sim, model, episodes, Mode::OneStep);
+    let open = residuals(sim, model, episodes, Mode::OpenLoop);
+    let measured: Vec<Trace> = episodes.iter().map(|e| sim.measured(e)).collect();
+    let replayed: Vec<Trace> = episodes
+        .iter()
+        .map(|e| sim.replay(model, e, Mode::OpenLoop))
+        .collect();
+    let distance = (0..v)
+        .map(|j| {
+            let pool = |ts: &[Trace]| ts.iter().flat_map(|t| t.column(j)).collect::<Vec<_>>();
+            wasserstein1(pool(&measured), pool(&replayed))
+        })
+        .sum::<f64>()
+        / v.max(1) as f64;
+    let values: Option<Vec<f64>> = episodes
+        .iter()
+        .zip(measured.iter().zip(&replayed))
+        .map(|(e, (m, r))| Some(sim.value(e, m)? - sim.value(e, r)?))
+        .collect();
+    Errors {
+        one_step_rms: rms(&one, &all),
+        open_loop_rms: rms(&open, &all),
+        per_variable: (0..v)
+            .map(|j| (rms(&one, &[j]), rms(&open, &[j])))
+            .collect(),
+        distribution_distance: distance,
+        value_gap: values
+            .filter(|g| !g.is_empty())
+            .map(|g| g.iter().sum::<f64>() / g.len() as f64),
+    }
+}
+
+/// W₁ between the empirical distributions of `a` and `b` (equal sizes): the mean absolute
+/// difference of their sorted values.
+pub fn wasserstein1(mut a: Vec<f64>, mut b: Vec<f64>) -> f64 {
+    if a.is_empty() || a.len() != b.len() {
+        return 0.0;
+    }
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f64>() / a.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wasserstein_is_hand_computed() {
+        // Sorted: (0, 1, 5) vs (1, 2, 2): |0−1| + |1−2| + |5−2| = 5, over 3.
+        assert!((wasserstein1(vec![5.0, 0.0, 1.0], vec![2.0, 1.0, 2.0]) - 5.0 / 3.0).abs() < 1e-12);
+        assert_eq!(wasserstein1(vec![1.0, 2.0], vec![2.0, 1.0]), 0.0);
+    }
+}

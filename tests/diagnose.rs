@@ -1,0 +1,438 @@
+//! `ripe diagnose` (issue 9) on data in which the effect is hidden: a seed draws the effect's
+//! kind, joint and magnitude, the effect goes into the `sim` world to make a "real" one,
+//! measured episodes come from it (with encoder noise), and the diagnosis — which never sees
+//! the hidden world — must name the effect and joint, recover its parameters, and shrink the
+//! held-out one-step and open-loop errors by at least 80%.
+
+mod common;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use ripe::diagnose::cartpole::{self, CartPoleModel, CartPoleReplay};
+use ripe::diagnose::nao::{Excitation, JointEpisode, NaoJoints, excite};
+use ripe::diagnose::{DiagnoseOptions, Diagnosis, diagnose};
+use ripe::sim::Joint;
+use ripe::sim::actuator::ActuatorParams;
+use ripe::sim::nao_arm::ARM_JOINTS;
+use ripe::sim::world::World;
+
+/// The encoders' noise in every test (rad): about a tenth of the NAO's 0.1° resolution.
+const NOISE: f64 = 2e-4;
+
+fn plan() -> Excitation {
+    Excitation {
+        episodes: 12,
+        steps: 200,
+        noise: NOISE,
+        ..Excitation::default()
+    }
+}
+
+/// A hidden effect: its name in the library, the parameters it sets, the values it sets them
+/// to, and the relative tolerance on their recovery.
+struct Hidden {
+    effect: &'static str,
+    names: Vec<&'static str>,
+    values: Vec<f64>,
+    tolerance: f64,
+}
+
+/// The effect of library kind `k` at a magnitude drawn from `rng`.
+fn draw(k: usize, rng: &mut ChaCha8Rng) -> Hidden {
+    let mut u = |lo: f64, hi: f64| rng.random_range(lo..hi);
+    let (effect, names, values, tolerance) = match k {
+        0 => (
+            "command delay",
+            vec!["delay_steps"],
+            vec![u(1.0, 6.99).floor()],
+            0.0,
+        ),
+        1 => ("gain error", vec!["gain"], vec![u(0.8, 0.92)], 0.02),
+        2 => ("offset error", vec!["offset"], vec![u(0.03, 0.08)], 0.05),
+        3 => ("rate limit", vec!["max_rate"], vec![u(1.0, 3.0)], 0.05),
+        4 => ("PD-gain change", vec!["servo.kp"], vec![u(5.0, 20.0)], 0.1),
+        5 => (
+            "torque limit",
+            vec!["servo.max_torque"],
+            vec![u(2.0, 6.0)],
+            0.05,
+        ),
+        6 => (
+            "Coulomb friction",
+            vec!["servo.coulomb"],
+            vec![u(0.2, 0.4)],
+            0.1,
+        ),
+        7 => (
+            "viscous friction",
+            vec!["servo.viscous"],
+            vec![u(0.3, 1.0)],
+            0.05,
+        ),
+        8 => ("backlash", vec!["backlash"], vec![u(0.02, 0.05)], 0.05),
+        _ => (
+            "heating gain drift",
+            vec!["heat_drift", "heat_time_constant"],
+            vec![u(0.6, 0.9), u(2.0, 4.0)],
+            0.25,
+        ),
+    };
+    Hidden {
+        effect,
+        names,
+        values,
+        tolerance,
+    }
+}
+
+fn set(p: &mut ActuatorParams, name: &str, v: f64) {
+    match name {
+        "delay_steps" => p.delay_steps = v as usize,
+        "gain" => p.gain = v,
+        "offset" => p.offset = v,
+        "max_rate" => p.max_rate = Some(v),
+        "servo.kp" => p.servo.kp = v,
+        "servo.max_torque" => p.servo.max_torque = v,
+        "servo.coulomb" => p.servo.coulomb = v,
+        "servo.viscous" => p.servo.viscous = v,
+        "backlash" => p.backlash = v,
+        "heat_drift" => p.heat_drift = v,
+        "heat_time_constant" => p.heat_time_constant = v,
+        other => panic!("no parameter {other}"),
+    }
+}
+
+fn hide(world: &World, joint: Joint, h: &Hidden) -> World {
+    let mut w = world.clone();
+    for (name, &v) in h.names.iter().zip(&h.values) {
+        set(&mut w.joints[joint.index()], name, v);
+    }
+    w.name = "hidden".into();
+    w
+}
+
+fn arm(real: &World, plan: &Excitation, seed: u64) -> Diagnosis<World> {
+    let episodes = excite(real, &ARM_JOINTS, plan, seed);
+    let sim = World::bundled("sim").unwrap();
+    diagnose(
+        &NaoJoints::new(ARM_JOINTS.to_vec()),
+        &sim,
+        &episodes,
+        &DiagnoseOptions::default(),
+    )
+    .unwrap()
+}
+
+fn assert_shrinks<M>(d: &Diagnosis<M>, share: f64, what: &str) {
+    let (b, a) = (&d.held_out_before, &d.held_out_after);
+    assert!(
+        a.one_step_rms <= (1.0 - share) * b.one_step_rms,
+        "{what}: one-step {} -> {}",
+        b.one_step_rms,
+        a.one_step_rms
+    );
+    assert!(
+        a.open_loop_rms <= (1.0 - share) * b.open_loop_rms,
+        "{what}: open-loop {} -> {}",
+        b.open_loop_rms,
+        a.open_loop_rms
+    );
+    assert!(a.distribution_distance < b.distribution_distance, "{what}");
+}
+
+#[test]
+fn every_hidden_actuator_effect_is_named_on_its_joint_with_its_parameters() {
+    let sim = World::bundled("sim").unwrap();
+    for k in 0..10 {
+        for draw_seed in [11u64, 12] {
+            let mut rng = ChaCha8Rng::seed_from_u64(100 * k as u64 + draw_seed);
+            let h = draw(k, &mut rng);
+            let joint = ARM_JOINTS[rng.random_range(0..2)];
+            let mut plan = plan();
+            if h.effect == "heating gain drift" {
+                // Heat builds up under load: long episodes of quick steps.
+                plan.steps = 600;
+                plan.max_hold = 10;
+            }
+            let d = arm(&hide(&sim, joint, &h), &plan, draw_seed);
+            let what = format!("{} on {} at {:?}", h.effect, joint.name(), h.values);
+            assert_eq!(d.findings.len(), 1, "{what}: {:#?}", d.findings);
+            let f = &d.findings[0];
+            assert_eq!(f.candidate.effect, h.effect, "{what}");
+            assert_eq!(f.candidate.site, joint.name(), "{what}");
+            assert!(f.evidence.delta_bic > 10.0, "{what}");
+            for (name, want) in h.names.iter().zip(&h.values) {
+                let i = f
+                    .candidate
+                    .params
+                    .iter()
+                    .position(|p| p.name == *name)
+                    .unwrap();
+                let got = f.fit.params[i];
+                assert!(
+                    (got - want).abs() <= h.tolerance * want.abs(),
+                    "{what}: {name} fitted {got}, hidden {want}"
+                );
+            }
+            assert!(d.unexplained.is_empty(), "{what}: {:?}", d.unexplained);
+            assert_shrinks(&d, 0.8, &what);
+        }
+    }
+}
+
+#[test]
+fn a_clean_log_names_nothing() {
+    let sim = World::bundled("sim").unwrap();
+    for seed in [1, 2, 3] {
+        let d = arm(&sim, &plan(), seed);
+        assert!(d.findings.is_empty(), "seed {seed}: {:?}", d.findings);
+        assert!(d.unexplained.is_empty(), "seed {seed}: {:?}", d.unexplained);
+        let best = &d.rounds[0].scores[0];
+        assert!(best.evidence.delta_bic < 10.0, "seed {seed}");
+    }
+}
+
+#[test]
+fn two_simultaneous_effects_are_both_named() {
+    let sim = World::bundled("sim").unwrap();
+    // On two joints: a delay on the left, backlash on the right.
+    let mut real = sim.clone();
+    real.joints[Joint::LShoulderPitch.index()].delay_steps = 4;
+    real.joints[Joint::RShoulderPitch.index()].backlash = 0.04;
+    let d = arm(&real, &plan(), 5);
+    let mut named: Vec<String> = d.findings.iter().map(|f| f.candidate.label()).collect();
+    named.sort();
+    assert_eq!(
+        named,
+        [
+            "backlash on RShoulderPitch",
+            "command delay on LShoulderPitch"
+        ]
+    );
+    assert_shrinks(&d, 0.8, "two joints");
+    // On one joint: a delay and a gain error.
+    let mut real = sim.clone();
+    let p = &mut real.joints[Joint::RShoulderPitch.index()];
+    p.delay_steps = 2;
+    p.gain = 0.9;
+    let d = arm(&real, &plan(), 6);
+    let mut named: Vec<String> = d.findings.iter().map(|f| f.candidate.label()).collect();
+    named.sort();
+    assert_eq!(
+        named,
+        [
+            "command delay on RShoulderPitch",
+            "gain error on RShoulderPitch"
+        ]
+    );
+    let gain = d
+        .findings
+        .iter()
+        .find(|f| f.candidate.effect == "gain error")
+        .unwrap();
+    assert!((gain.fit.params[0] - 0.9).abs() < 0.01, "{:?}", gain.fit);
+    assert_shrinks(&d, 0.8, "one joint");
+}
+
+#[test]
+fn an_effect_outside_the_library_is_reported_unexplained_not_misnamed() {
+    // The right encoder's mount sways: its reading carries 0.01·sin(2π·t/150 cycles), whatever
+    // the joint does. No actuator effect makes a joint read that way.
+    let sim = World::bundled("sim").unwrap();
+    let mut episodes: Vec<JointEpisode> = excite(&sim, &ARM_JOINTS, &plan(), 8);
+    for e in &mut episodes {
+        for t in 0..e.angles.steps() {
+            let i = t * 2 + 1;
+            e.angles.values[i] += 0.01 * (std::f64::consts::TAU * t as f64 / 150.0).sin();
+        }
+    }
+    let d = diagnose(
+        &NaoJoints::new(ARM_JOINTS.to_vec()),
+        &sim,
+        &episodes,
+        &DiagnoseOptions::default(),
+    )
+    .unwrap();
+    assert!(d.findings.is_empty(), "{:#?}", d.findings);
+    let names: Vec<&str> = d
+        .unexplained
+        .iter()
+        .map(|u| u.residuals.variable.as_str())
+        .collect();
+    assert_eq!(names, ["RShoulderPitch"]);
+}
+
+/// Whether `effect` is among the ways `real`'s actuator differs from `sim`'s.
+fn differs(effect: &str, real: &ActuatorParams, sim: &ActuatorParams) -> bool {
+    let (r, s) = (&real.servo, &sim.servo);
+    match effect {
+        "command delay" => real.delay_steps != sim.delay_steps,
+        "gain error" => real.gain != sim.gain,
+        "offset error" => real.offset != sim.offset,
+        "rate limit" => real.max_rate != sim.max_rate,
+        "PD-gain change" => r.kp != s.kp || r.kd != s.kd,
+        "torque limit" => r.max_torque * r.stiffness != s.max_torque * s.stiffness,
+        "Coulomb friction" => r.coulomb != s.coulomb,
+        "viscous friction" => r.viscous != s.viscous,
+        "backlash" => real.backlash != sim.backlash,
+        "heating gain drift" => real.heat_drift != sim.heat_drift,
+        other => panic!("unknown effect {other}"),
+    }
+}
+
+#[test]
+fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
+    let (sim, real) = (
+        World::bundled("sim").unwrap(),
+        World::bundled("real").unwrap(),
+    );
+    let d = arm(&real, &plan(), 9);
+    assert!(!d.findings.is_empty());
+    for f in &d.findings {
+        let j = Joint::from_name(&f.candidate.site).unwrap();
+        assert!(
+            differs(&f.candidate.effect, real.joint(j), sim.joint(j)),
+            "{} is not in the real world file",
+            f.candidate.label()
+        );
+    }
+    // The shoulders' 2 rad/s rate limit is the largest effect and is recovered.
+    for joint in ARM_JOINTS {
+        let f = d
+            .findings
+            .iter()
+            .find(|f| f.candidate.label() == format!("rate limit on {}", joint.name()))
+            .unwrap_or_else(|| panic!("no rate limit on {}", joint.name()));
+        assert!((f.fit.params[0] - 2.0).abs() < 0.1, "{:?}", f.fit);
+    }
+    assert_shrinks(&d, 0.8, "real");
+}
+
+#[test]
+fn cartpole_friction_and_a_weaker_motor_are_named() {
+    let gym = CartPoleModel::default();
+    let cases = [
+        (
+            "cart friction",
+            CartPoleModel {
+                cart_friction: 1.5,
+                ..gym
+            },
+            1.5,
+        ),
+        ("motor force", CartPoleModel { force: 7.0, ..gym }, 7.0),
+        (
+            "pole friction",
+            CartPoleModel {
+                pole_friction: 0.8,
+                ..gym
+            },
+            0.8,
+        ),
+    ];
+    for (effect, real, want) in cases {
+        let episodes = cartpole::excite(&real, 16, 40, 1e-4, 3);
+        let d = diagnose(
+            &CartPoleReplay,
+            &gym,
+            &episodes,
+            &DiagnoseOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(d.findings.len(), 1, "{effect}: {:#?}", d.findings);
+        assert_eq!(d.findings[0].candidate.effect, effect);
+        let got = d.findings[0].fit.params[0];
+        assert!((got - want).abs() < 0.05 * want, "{effect}: {got}");
+        assert_shrinks(&d, 0.8, effect);
+    }
+    let clean = cartpole::excite(&gym, 16, 40, 1e-4, 4);
+    let d = diagnose(&CartPoleReplay, &gym, &clean, &DiagnoseOptions::default()).unwrap();
+    assert!(d.findings.is_empty(), "{:#?}", d.findings);
+}
+
+#[test]
+fn the_diagnosis_is_the_same_whatever_the_thread_count() {
+    let sim = World::bundled("sim").unwrap();
+    let mut real = sim.clone();
+    real.joints[Joint::LShoulderPitch.index()].backlash = 0.03;
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| serde_json::to_string(&arm(&real, &plan(), 10)).unwrap())
+    };
+    assert_eq!(run(1), run(3));
+}
+
+#[test]
+fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
+    let dir = common::temp_dir("diagnose_walk");
+    let log = dir.join("walk-real.parquet");
+    let out = common::ripe()
+        .args(["generate", "nao-walk", "--world", "real", "--episodes", "8"])
+        .args(["--seed", "2", "--output"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let report = dir.join("report");
+    let out = common::ripe()
+        .args(["diagnose", "--sim", "sim", "--real"])
+        .arg(&log)
+        .arg("--out")
+        .arg(&report)
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("ΔBIC") && stdout.contains("held out (2 episodes)"),
+        "{stdout}"
+    );
+    for f in [
+        "report.md",
+        "report.html",
+        "findings.json",
+        "residuals.svg",
+        "trace.svg",
+    ] {
+        assert!(report.join(f).is_file(), "{f} missing");
+    }
+    let corrected = World::read(&report.join("world.json")).unwrap();
+    assert_eq!(corrected.name, "sim-diagnosed");
+    assert_ne!(corrected, World::bundled("sim").unwrap());
+    let html = std::fs::read_to_string(report.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("Findings"));
+    let findings: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("findings.json")).unwrap())
+            .unwrap();
+    assert!(!findings["findings"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn ripe_diagnose_rejects_a_log_it_cannot_replay() {
+    let dir = common::temp_dir("diagnose_bad");
+    let out = common::ripe()
+        .args([
+            "diagnose",
+            "--sim",
+            "sim",
+            "--real",
+            "sample_data/gridworld.parquet",
+            "--out",
+        ])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert_ne!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("nao-arm") && err.contains("gridworld"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("out").exists(),
+        "nothing is written for a log it cannot read"
+    );
+}
