@@ -436,3 +436,51 @@ fn ripe_diagnose_rejects_a_log_it_cannot_replay() {
         "nothing is written for a log it cannot read"
     );
 }
+
+#[test]
+fn the_diagnose_arm_experiment_compares_transfer_from_both_simulators() {
+    let dir = common::temp_dir("diagnose_arm");
+    let out = common::ripe()
+        .args([
+            "experiment",
+            "diagnose-arm",
+            "--trials",
+            "2",
+            "--iterations",
+            "1",
+        ])
+        .args(["--sizes", "8", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    for f in [
+        "transfer.csv",
+        "corrected_world.json",
+        "diagnosis_report.md",
+        "summary.md",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(dir.join("transfer.csv")).unwrap();
+    assert_eq!(
+        csv.lines()
+            .filter(|l| l.starts_with("original sim,"))
+            .count(),
+        2
+    );
+    assert_eq!(
+        csv.lines()
+            .filter(|l| l.starts_with("corrected sim,"))
+            .count(),
+        2
+    );
+    let corrected = World::read(&dir.join("corrected_world.json")).unwrap();
+    let sim = World::bundled("sim").unwrap();
+    assert_ne!(
+        corrected.joints, sim.joints,
+        "the diagnosis changed the shoulders"
+    );
+    let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    assert!(summary.contains("rate limit"), "{summary}");
+}

@@ -15,8 +15,8 @@ pub struct ExperimentArgs {
     /// bounds-cliff-world (Figs. 8.2b, 8.3b), sec-gridworld (Fig. 6.6), sec-mountain-car
     /// (Fig. 6.5), sec-lds (Fig. 6.4a), sec-cartpole (Fig. 6.4b), off-policy-pg (Table 4.1,
     /// Fig. 4.1), pps (Fig. 4.2), bpg-gridworld (Figs. 3.1, 3.2a), bpg-step-size (Fig. 3.3),
-    /// bpg-continuous (Fig. 3.4), dr-bpg (Fig. 3.5a), rare-event (Fig. 3.5b) or gat-arm
-    /// (Fig. 7.5).
+    /// bpg-continuous (Fig. 3.4), dr-bpg (Fig. 3.5a), rare-event (Fig. 3.5b), gat-arm
+    /// (Fig. 7.5) or diagnose-arm (issue 9: learning in the diagnosed simulator).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -44,7 +44,7 @@ pub struct ExperimentArgs {
 
     /// Learning iterations of the learners' experiments (default: bpg-* and rare-event the
     /// dissertation's, sec-gridworld 100, sec-mountain-car 1000, sec-lds 200, sec-cartpole 250,
-    /// pps 350; gat-arm: GSL iterations, 3).
+    /// pps 350; gat-arm and diagnose-arm: GSL iterations, 3).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 }

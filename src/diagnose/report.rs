@@ -1,7 +1,7 @@
 //! The diagnosis as a report: `report.md`, the same as a self-contained `report.html` (plots
 //! inline), `findings.json`, and the SVG plots — residuals by variable before and after, the
 //! most affected variable's trace on a held-out episode (measured, original and corrected
-//! simulator, command; as Fig. 7.6), and the criterion of every candidate.
+//! simulator, command; as Fig. 7.6), and the first round's criterion per candidate.
 //!
 //! Rendering only: the caller writes the files (atomically) where it wants them.
 
@@ -13,6 +13,9 @@ use super::search::{Diagnosis, Finding, Round};
 use super::verify::Errors;
 use crate::error::{Error, Result};
 use crate::experiments::svg::{Bar, Series, bars, time_series};
+
+/// The most candidates drawn in `criterion.svg`.
+const CRITERION_BARS: usize = 12;
 
 /// One block of the report.
 #[derive(Debug, Clone, PartialEq)]
@@ -290,6 +293,31 @@ fn blocks<R: Replay>(
             "trace.svg".into(),
             trace_plot(sim, original, &d.model, e, v, &names[v]),
         ));
+    }
+    if let Some(first) = d.rounds.first() {
+        let candidates: Vec<Bar> = first
+            .scores
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.evidence.delta_bic > 0.0)
+            .take(CRITERION_BARS)
+            .map(|(i, s)| Bar {
+                label: s.candidate.label(),
+                value: s.evidence.delta_bic,
+                ci95: 0.0,
+                highlight: first.named.contains(&i),
+            })
+            .collect();
+        if !candidates.is_empty() {
+            out.push(Block::Plot(
+                "criterion.svg".into(),
+                bars(
+                    "Round 1: ΔBIC of each candidate over no effect (named: dark)",
+                    "ΔBIC",
+                    &candidates,
+                ),
+            ));
+        }
     }
     out.push(Block::Heading(
         "Where the residuals lived (fitted episodes)".into(),

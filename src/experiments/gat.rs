@@ -37,7 +37,7 @@ struct Outcome {
 }
 
 /// The mean over real trajectories of `theta`'s policy of (return, mean ‖x_t − p*‖).
-fn final_evaluation(real: &NaoArm, theta: &[f64]) -> Result<(f64, f64)> {
+pub(crate) fn final_evaluation(real: &NaoArm, theta: &[f64]) -> Result<(f64, f64)> {
     let policy = family::nao_arm().policy(theta);
     let value = monte_carlo_value(real, &policy, FINAL_EPISODES, FINAL_SEED).0;
     let log = record_log(real, &policy, HORIZON, FINAL_SEED, (0, FINAL_EPISODES))?;

@@ -16,6 +16,9 @@
 //!   estimate along the gradient steps of the fit).
 //! - [`gat`]: `gat-arm`, Fig. 7.5 (Chapter 7's grounded action transformation against No
 //!   Ground and NOISE-ENVELOPE on the NAO's Arm Control task, sim → real).
+//! - [`diagnose`]: `diagnose-arm` (issue 9): the `sim` world diagnosed from measured `real`
+//!   arm episodes, and policies learned in the original and the corrected simulator compared
+//!   in `real`.
 //! - [`sec`]: `sec-gridworld`, `sec-mountain-car`, `sec-lds`, `sec-cartpole`, Figs. 6.4–6.6 (Chapter 6's
 //!   learning curves, Monte Carlo against sampling error corrected policy gradients).
 //!
@@ -26,6 +29,7 @@
 pub mod bounds;
 pub mod bpg;
 pub mod bpg_control;
+pub mod diagnose;
 pub mod gat;
 pub mod gridworld;
 pub mod lds;
@@ -89,11 +93,13 @@ pub enum Experiment {
     RareEvent,
     /// Fig. 7.5: GAT against No Ground and NOISE-ENVELOPE on the NAO's Arm Control task.
     GatArm,
+    /// Issue 9: transfer from the original and the diagnosed simulator on Arm Control.
+    DiagnoseArm,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 18] = [
+    pub const ALL: [Experiment; 19] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -112,6 +118,7 @@ impl Experiment {
         Experiment::DrBpg,
         Experiment::RareEvent,
         Experiment::GatArm,
+        Experiment::DiagnoseArm,
     ];
 
     /// The name on the command line.
@@ -135,6 +142,7 @@ impl Experiment {
             Experiment::DrBpg => "dr-bpg",
             Experiment::RareEvent => "rare-event",
             Experiment::GatArm => "gat-arm",
+            Experiment::DiagnoseArm => "diagnose-arm",
         }
     }
 
@@ -149,7 +157,8 @@ impl Experiment {
     /// Chapter 3's experiments take one size, the trajectories per iteration (100; 500 for
     /// `bpg-continuous`), and the dissertation's trials: 100, 5 for `bpg-step-size`, 300 for
     /// `dr-bpg`; their iterations default to the dissertation's (1000, 250, 200, 500, 500).
-    /// `gat-arm`: 10 trials (Fig. 7.5), m = 50 real trajectories per grounding.
+    /// `gat-arm`: 10 trials (Fig. 7.5), m = 50 real trajectories per grounding;
+    /// `diagnose-arm`: 10 trials, m = 16 measured episodes.
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
         if self == Experiment::RisSinglepath {
@@ -168,6 +177,7 @@ impl Experiment {
             Experiment::Pps => sizes = vec![50],
             Experiment::BpgContinuous => sizes = vec![500],
             Experiment::GatArm => sizes = vec![50],
+            Experiment::DiagnoseArm => sizes = vec![16],
             Experiment::BpgGridworld
             | Experiment::BpgStepSize
             | Experiment::DrBpg
@@ -189,7 +199,7 @@ impl Experiment {
             Experiment::BpgGridworld | Experiment::BpgContinuous | Experiment::RareEvent => 100,
             Experiment::BpgStepSize => 5,
             Experiment::DrBpg => 300,
-            Experiment::GatArm => 10,
+            Experiment::GatArm | Experiment::DiagnoseArm => 10,
         };
         ExperimentConfig {
             sizes,
@@ -392,6 +402,7 @@ pub fn run(
         Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
         Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
         Experiment::GatArm => gat::run(&scale, config.iterations, progress),
+        Experiment::DiagnoseArm => diagnose::run(&scale, config.iterations, progress),
     }
 }
 
