@@ -211,8 +211,12 @@ fn blocks<R: Replay>(
         Block::Heading(title.into()),
         Block::Text(format!(
             "Fitted on {} episodes, verified on {} held-out ones. Effects are named by ΔBIC > \
-             10 against the model without them, one round at a time, then refitted together.",
-            d.episodes.0, d.episodes.1
+             {} against the model without them when they explain at least {:.0}% of the \
+             structured residual, one round at a time, then refitted together.",
+            d.episodes.0,
+            d.episodes.1,
+            d.options.min_delta_bic,
+            100.0 * d.options.min_explained
         )),
         Block::Heading("Findings".into()),
     ];

@@ -113,6 +113,8 @@ pub struct Diagnosis<M> {
     /// The model with every named effect added.
     #[serde(skip)]
     pub model: M,
+    /// The settings it ran with.
+    pub options: DiagnoseOptions,
     /// Episodes fitted on and held out.
     pub episodes: (usize, usize),
     /// Where the residuals lived before.
@@ -208,6 +210,7 @@ pub fn diagnose<R: Replay>(
     current = backfit(sim, current, &mut findings, train);
     let unexplained = unexplained(sim, &current, train);
     Ok(Diagnosis {
+        options: *options,
         episodes: (train.len(), test.len()),
         before,
         findings,
