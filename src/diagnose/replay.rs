@@ -129,19 +129,25 @@ pub fn residuals_of<R: Replay>(
     episodes
         .par_iter()
         .map(|e| {
-            let measured = sim.measured(e);
-            let predicted = sim.replay_some(model, e, mode, variables);
-            Trace {
-                variables: measured.variables,
-                values: measured
-                    .values
-                    .iter()
-                    .zip(&predicted.values)
-                    .map(|(m, p)| m - p)
-                    .collect(),
-            }
+            difference(
+                &sim.measured(e),
+                &sim.replay_some(model, e, mode, variables),
+            )
         })
         .collect()
+}
+
+/// measured − predicted, value by value.
+pub fn difference(measured: &Trace, predicted: &Trace) -> Trace {
+    Trace {
+        variables: measured.variables,
+        values: measured
+            .values
+            .iter()
+            .zip(&predicted.values)
+            .map(|(m, p)| m - p)
+            .collect(),
+    }
 }
 
 /// Σ r² and the count of residuals of `variables` over `traces`.

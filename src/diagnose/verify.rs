@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::replay::{Mode, Replay, Trace, residuals, rms};
+use super::replay::{Mode, Replay, Trace, difference, residuals, rms};
 
 /// A model's errors on held-out episodes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -29,11 +29,15 @@ pub fn errors<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> 
     let v = sim.variables().len();
     let all: Vec<usize> = (0..v).collect();
     let one = residuals(sim, model, episodes, Mode::OneStep);
-    let open = residuals(sim, model, episodes, Mode::OpenLoop);
     let measured: Vec<Trace> = episodes.iter().map(|e| sim.measured(e)).collect();
     let replayed: Vec<Trace> = episodes
         .iter()
         .map(|e| sim.replay(model, e, Mode::OpenLoop))
+        .collect();
+    let open: Vec<Trace> = measured
+        .iter()
+        .zip(&replayed)
+        .map(|(m, r)| difference(m, r))
         .collect();
     let distance = (0..v)
         .map(|j| {
