@@ -296,15 +296,50 @@ fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
             f.candidate.label()
         );
     }
-    // The shoulders' 2 rad/s rate limit is the largest effect and is recovered.
-    for joint in ARM_JOINTS {
-        let f = d
-            .findings
+    // Refitted together, the effects the file sets that act through the joint's kinematics
+    // come out at its values: the 2 rad/s rate limit, the 3-cycle delay, the 0.97 gain and the
+    // 0.015 rad backlash. (k_p, k_d and the frictions come out scaled by the sim's inertia over
+    // the real one, which a joint replay cannot tell apart from them.)
+    let fitted = |effect: &str, joint: Joint| -> f64 {
+        let label = format!("{effect} on {}", joint.name());
+        d.findings
             .iter()
-            .find(|f| f.candidate.label() == format!("rate limit on {}", joint.name()))
-            .unwrap_or_else(|| panic!("no rate limit on {}", joint.name()));
-        assert!((f.fit.params[0] - 2.0).abs() < 0.1, "{:?}", f.fit);
+            .find(|f| f.candidate.label() == label)
+            .unwrap_or_else(|| panic!("{label} not named: {:#?}", d.findings))
+            .fit
+            .params[0]
+    };
+    for joint in ARM_JOINTS {
+        let want = real.joint(joint);
+        assert_eq!(fitted("command delay", joint), want.delay_steps as f64);
+        let rate = want.max_rate.unwrap();
+        assert!((fitted("rate limit", joint) - rate).abs() < 0.02 * rate);
+        assert!((fitted("gain error", joint) - want.gain).abs() < 0.01 * want.gain);
+        assert!((fitted("backlash", joint) - want.backlash).abs() < 0.1 * want.backlash);
+        let scale = sim.joint(joint).servo.inertia / want.servo.inertia;
+        let kp = fitted("PD-gain change", joint);
+        assert!(
+            (kp - want.servo.kp * scale).abs() < 0.05 * want.servo.kp * scale,
+            "{kp}"
+        );
     }
+    let delay = d
+        .findings
+        .iter()
+        .find(|f| f.candidate.effect == "command delay")
+        .unwrap();
+    let sentence = ripe::diagnose::report::sentence(delay);
+    assert!(
+        sentence.contains("control cycles = 30.00 ± 5.000 ms"),
+        "{sentence}"
+    );
+    // What is left is the encoders' noise.
+    assert!(
+        d.held_out_after.open_loop_rms < 2.0 * NOISE,
+        "{:?}",
+        d.held_out_after
+    );
+    assert!(d.unexplained.is_empty(), "{:?}", d.unexplained);
     assert_shrinks(&d, 0.8, "real");
 }
 
@@ -445,9 +480,9 @@ fn the_diagnose_arm_experiment_compares_transfer_from_both_simulators() {
             "experiment",
             "diagnose-arm",
             "--trials",
-            "2",
+            "3",
             "--iterations",
-            "1",
+            "60",
         ])
         .args(["--sizes", "8", "--out"])
         .arg(&dir)
@@ -462,19 +497,33 @@ fn the_diagnose_arm_experiment_compares_transfer_from_both_simulators() {
     ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
+    // simulator, trial, predicted return, real return, distance.
     let csv = std::fs::read_to_string(dir.join("transfer.csv")).unwrap();
-    assert_eq!(
+    let rows = |simulator: &str| -> Vec<(f64, f64)> {
         csv.lines()
-            .filter(|l| l.starts_with("original sim,"))
-            .count(),
-        2
+            .filter_map(|l| l.strip_prefix(&format!("{simulator},")))
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+                (v[1], v[2])
+            })
+            .collect()
+    };
+    let (original, corrected) = (rows("original sim"), rows("corrected sim"));
+    assert_eq!((original.len(), corrected.len()), (3, 3), "{csv}");
+    assert_eq!(rows("real itself (reference)").len(), 3, "{csv}");
+    let mean = |r: &[(f64, f64)], f: fn(&(f64, f64)) -> f64| -> f64 {
+        r.iter().map(f).sum::<f64>() / r.len() as f64
+    };
+    // The policies learned in the corrected simulator do better in real, and their value
+    // there predicts their value in real; the original simulator's overpromise.
+    let real_return = |r: &(f64, f64)| r.1;
+    let gap = |r: &(f64, f64)| (r.0 - r.1).abs() / r.0;
+    assert!(
+        mean(&corrected, real_return) > 2.0 * mean(&original, real_return),
+        "{csv}"
     );
-    assert_eq!(
-        csv.lines()
-            .filter(|l| l.starts_with("corrected sim,"))
-            .count(),
-        2
-    );
+    assert!(mean(&corrected, gap) < 0.25, "{csv}");
+    assert!(mean(&original, gap) > 0.5, "{csv}");
     let corrected = World::read(&dir.join("corrected_world.json")).unwrap();
     let sim = World::bundled("sim").unwrap();
     assert_ne!(

@@ -37,19 +37,19 @@ pub struct DiagnoseArgs {
     pub out: PathBuf,
 
     /// The share of episodes (the last ones) held out to verify on.
-    #[arg(long, default_value_t = 0.25, value_name = "SHARE")]
+    #[arg(long, default_value_t = DiagnoseOptions::default().holdout, value_name = "SHARE")]
     pub holdout: f64,
 
     /// ΔBIC an effect needs to be named.
-    #[arg(long, default_value_t = 10.0, value_name = "D")]
+    #[arg(long, default_value_t = DiagnoseOptions::default().min_delta_bic, value_name = "D")]
     pub min_delta_bic: f64,
 
     /// The share of the structured residual an effect must explain to be named.
-    #[arg(long, default_value_t = 0.5, value_name = "SHARE")]
+    #[arg(long, default_value_t = DiagnoseOptions::default().min_explained, value_name = "SHARE")]
     pub min_explained: f64,
 
     /// The most rounds of the search (each names at most one effect per joint).
-    #[arg(long, default_value_t = 6, value_name = "N")]
+    #[arg(long, default_value_t = DiagnoseOptions::default().max_rounds, value_name = "N")]
     pub max_rounds: usize,
 
     /// Read canonical column NAME from the file's column SOURCE (repeatable).

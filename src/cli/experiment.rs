@@ -44,7 +44,7 @@ pub struct ExperimentArgs {
 
     /// Learning iterations of the learners' experiments (default: bpg-* and rare-event the
     /// dissertation's, sec-gridworld 100, sec-mountain-car 1000, sec-lds 200, sec-cartpole 250,
-    /// pps 350; gat-arm and diagnose-arm: GSL iterations, 3).
+    /// pps 350; gat-arm: GSL iterations, 3; diagnose-arm: CMA-ES generations, 100).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 }

@@ -31,6 +31,9 @@ pub struct Param {
     /// Its value in the model the candidate is fitted against (where the effect is off, or
     /// as the model already has it).
     pub current: f64,
+    /// The same quantity in a unit readers think in: the factor to it and its name (a delay
+    /// of control cycles also in ms).
+    pub also: Option<(f64, String)>,
 }
 
 impl Param {
@@ -44,6 +47,15 @@ impl Param {
             hi,
             scale,
             current,
+            also: None,
+        }
+    }
+
+    /// The parameter also reported as `factor`·value `unit`.
+    pub fn also(self, factor: f64, unit: &str) -> Param {
+        Param {
+            also: Some((factor, unit.into())),
+            ..self
         }
     }
 
@@ -106,6 +118,24 @@ impl Candidate {
     /// The parameters' values in the model it is fitted against.
     pub fn current(&self) -> Vec<f64> {
         self.params.iter().map(|p| p.current).collect()
+    }
+
+    /// Several candidates at one site acting together, as one: their parameters in order,
+    /// the variables any of them changes, the effects named "a + b".
+    pub fn joint(parts: &[&Candidate]) -> Candidate {
+        let mut variables: Vec<usize> = parts.iter().flat_map(|c| c.variables.clone()).collect();
+        variables.sort_unstable();
+        variables.dedup();
+        Candidate {
+            effect: parts
+                .iter()
+                .map(|c| c.effect.as_str())
+                .collect::<Vec<_>>()
+                .join(" + "),
+            site: parts.first().map(|c| c.site.clone()).unwrap_or_default(),
+            params: parts.iter().flat_map(|c| c.params.clone()).collect(),
+            variables,
+        }
     }
 
     /// "effect on site".

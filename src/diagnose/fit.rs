@@ -66,60 +66,116 @@ pub fn fit<R: Replay>(
     candidate: &Candidate,
     episodes: &[R::Episode],
 ) -> Fit {
-    let k = candidate.params.len();
-    let grids: Vec<Vec<f64>> = candidate
+    fit_with(sim, model, candidate, &[], episodes).0
+}
+
+/// Fits `candidate` jointly with `others`, effects already in `model` at its site whose
+/// continuous parameters are refitted with it (stepwise selection with re-estimation: an
+/// effect named early may have stood in for the one now tried). Returns the candidate's fit
+/// and each other's refitted part; all share the joint residual sum of squares.
+///
+/// # Method
+/// The grid runs over the candidate's parameters with the others at their values in `model`;
+/// then Nelder–Mead over every continuous parameter, from the best grid point of each
+/// assignment of the integer parameters when there are others (a delay fitted against a
+/// stiff servo is not the delay fitted with it), from the best grid point alone otherwise.
+pub fn fit_with<R: Replay>(
+    sim: &R,
+    model: &R::Model,
+    candidate: &Candidate,
+    others: &[Candidate],
+    episodes: &[R::Episode],
+) -> (Fit, Vec<Fit>) {
+    let parts: Vec<&Candidate> = others.iter().chain([candidate]).collect();
+    let joint = Candidate::joint(&parts);
+    let own = joint.params.len() - candidate.params.len();
+    let grids: Vec<Vec<f64>> = joint
         .params
         .iter()
-        .map(|p| p.grid(grid_size(k)))
+        .enumerate()
+        .map(|(i, p)| {
+            if i < own {
+                vec![p.current]
+            } else {
+                p.grid(grid_size(candidate.params.len()))
+            }
+        })
         .collect();
     let points = cartesian(&grids);
     let scored: Vec<(f64, usize)> = points
         .par_iter()
-        .map(|x| objective(sim, model, candidate, x, episodes))
+        .map(|x| objective(sim, model, &joint, x, episodes))
         .collect();
     let n = scored.first().map_or(0, |s| s.1);
     let mut evaluations = points.len();
-    let best = (0..points.len())
-        .min_by(|&a, &b| scored[a].0.total_cmp(&scored[b].0).then(a.cmp(&b)))
-        .expect("a grid has its current point");
-    let (mut params, mut rss) = (points[best].clone(), scored[best].0);
-
-    let free: Vec<usize> = (0..k)
-        .filter(|&i| candidate.params[i].scale != Scale::Integer)
+    let k = joint.params.len();
+    let integer: Vec<usize> = (0..k)
+        .filter(|&i| joint.params[i].scale == Scale::Integer)
         .collect();
-    if !free.is_empty() && rss > 0.0 {
-        let start: Vec<f64> = free
-            .iter()
-            .map(|&i| candidate.params[i].position(params[i]))
-            .collect();
-        let step = 1.0 / (grid_size(k) - 1) as f64;
-        let to_params = |u: &[f64]| {
-            let mut x = params.clone();
-            for (&i, &ui) in free.iter().zip(u) {
-                x[i] = candidate.params[i].at(ui);
-            }
-            x
-        };
-        let (u, f, used) = nelder_mead(
-            |u| objective(sim, model, candidate, &to_params(u), episodes).0,
-            &start,
-            step,
-            rss,
-        );
-        evaluations += used;
-        if f < rss {
-            params = to_params(&u);
-            rss = f;
+    let free: Vec<usize> = (0..k).filter(|i| !integer.contains(i)).collect();
+    // The best grid point of each integer assignment, best first.
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| scored[a].0.total_cmp(&scored[b].0).then(a.cmp(&b)));
+    let mut starts: Vec<usize> = Vec::new();
+    let assignment = |j: usize| -> Vec<f64> { integer.iter().map(|&p| points[j][p]).collect() };
+    for &i in &order {
+        if !starts.iter().any(|&j| assignment(j) == assignment(i)) {
+            starts.push(i);
         }
     }
-    let (std_errors, used) = std_errors(sim, model, candidate, &params, rss, n, episodes);
-    Fit {
-        params,
-        std_errors,
+    starts.truncate(if others.is_empty() { 1 } else { starts.len() });
+    let (mut params, mut rss) = (points[order[0]].clone(), scored[order[0]].0);
+    let step = 1.0 / (grid_size(candidate.params.len()) - 1) as f64;
+    if !free.is_empty() {
+        let refined: Vec<(Vec<f64>, f64, usize)> = starts
+            .par_iter()
+            .filter(|&&i| scored[i].0 > 0.0)
+            .map(|&i| {
+                let base = &points[i];
+                let to_params = |u: &[f64]| {
+                    let mut x = base.clone();
+                    for (&j, &uj) in free.iter().zip(u) {
+                        x[j] = joint.params[j].at(uj);
+                    }
+                    x
+                };
+                let start: Vec<f64> = free
+                    .iter()
+                    .map(|&j| joint.params[j].position(base[j]))
+                    .collect();
+                let (u, f, used) = nelder_mead(
+                    |u| objective(sim, model, &joint, &to_params(u), episodes).0,
+                    &start,
+                    step,
+                    scored[i].0,
+                );
+                (to_params(&u), f, used)
+            })
+            .collect();
+        for (x, f, used) in refined {
+            evaluations += used;
+            if f < rss {
+                (params, rss) = (x, f);
+            }
+        }
+    }
+    let (std_errors, used) = std_errors(sim, model, &joint, &params, rss, n, episodes);
+    let part = |from: usize, to: usize| Fit {
+        params: params[from..to].to_vec(),
+        std_errors: std_errors[from..to].to_vec(),
         rss,
         n,
         evaluations: evaluations + used,
-    }
+    };
+    let mut from = 0;
+    let refitted = others
+        .iter()
+        .map(|o| {
+            from += o.params.len();
+            part(from - o.params.len(), from)
+        })
+        .collect();
+    (part(own, k), refitted)
 }
 
 /// Every combination of one value from each grid.

@@ -87,21 +87,30 @@ fn field<'a>(p: &'a mut ActuatorParams, name: &str) -> Option<&'a mut f64> {
     })
 }
 
-/// The actuator effects of one joint, as candidates against its parameters `p`.
-fn joint_library(p: &ActuatorParams, site: &str, variable: usize) -> Vec<Candidate> {
+/// The actuator effects of one joint, as candidates against its parameters `p` (a control
+/// cycle of `control_dt` s).
+fn joint_library(
+    p: &ActuatorParams,
+    control_dt: f64,
+    site: &str,
+    variable: usize,
+) -> Vec<Candidate> {
     let s = &p.servo;
     let rate = p.max_rate.unwrap_or(RATE_OFF);
     let effects: Vec<(&str, Vec<Param>)> = vec![
         (
             "command delay",
-            vec![Param::new(
-                "delay_steps",
-                "control cycles",
-                0.0,
-                MAX_DELAY_STEPS as f64,
-                Scale::Integer,
-                p.delay_steps as f64,
-            )],
+            vec![
+                Param::new(
+                    "delay_steps",
+                    "control cycles",
+                    0.0,
+                    MAX_DELAY_STEPS as f64,
+                    Scale::Integer,
+                    p.delay_steps as f64,
+                )
+                .also(1e3 * control_dt, "ms"),
+            ],
         ),
         (
             "gain error",
@@ -225,7 +234,7 @@ impl Replay for NaoJoints {
         self.joints
             .iter()
             .enumerate()
-            .flat_map(|(v, &j)| joint_library(world.joint(j), j.name(), v))
+            .flat_map(|(v, &j)| joint_library(world.joint(j), world.control_dt, j.name(), v))
             .collect()
     }
 

@@ -58,12 +58,17 @@ fn parameters(f: &Finding) -> String {
         .zip(&f.fit.params)
         .zip(&f.fit.std_errors)
         .map(|((p, v), se)| {
-            let se = se.map_or(String::new(), |s| format!(" ± {}", num(s)));
+            let with_se = |factor: f64| {
+                let se = se.map_or(String::new(), |s| format!(" ± {}", num(factor * s)));
+                format!("{}{se}", num(factor * v))
+            };
+            let also = p.also.as_ref().map_or(String::new(), |(f, unit)| {
+                format!(" = {} {unit}", with_se(*f))
+            });
             format!(
-                "{} = {}{} {} (was {})",
+                "{} = {} {}{also} (was {})",
                 p.name,
-                num(*v),
-                se,
+                with_se(1.0),
                 p.unit,
                 num(p.current)
             )

@@ -7,15 +7,20 @@
 //! place) and scores it by ΔBIC ([`Evidence`]) over the variables it can change, and by the
 //! share of those variables' structured residual it explains,
 //! (RSS_without − RSS_with) / (RSS_without − n·σ̂²), σ̂ the white-noise level of
-//! [`noise_std`]. Going down the scores by ΔBIC, a candidate whose variables no better one
-//! claimed this round is named when ΔBIC > `min_delta_bic` and it explains at least
-//! `min_explained`: an effect outside the library is not forced into a name that removes a
-//! sliver of it. (Effects on disjoint variables do not interact, so naming the best of each in
-//! one round is the sequential greedy search, done faster.) Candidates within 2 of a named
-//! one's ΔBIC at the same site are reported as alternatives the data cannot tell apart. A
-//! candidate named again refines the earlier finding. The search stops when a round names
-//! nothing, or after `max_rounds`; then each finding is refitted with all others in place
-//! (backfitting) and scored against the final model without it. A clean log names nothing.
+//! [`noise_std`]. The effects already named at the candidate's site are refitted with it
+//! (forward stepwise selection with re-estimation, [`fit_with`]): an effect named early stands
+//! in for those not yet named — a much softer servo for a delay — and only a joint refit lets
+//! it give that part back. Ranges are always those of the original model. Going down the
+//! scores by ΔBIC, a candidate whose variables no better one claimed this round is named when
+//! ΔBIC > `min_delta_bic` and it explains at least `min_explained`: an effect outside the
+//! library is not forced into a name that removes a sliver of it. (Effects on disjoint
+//! variables do not interact, so naming the best of each in one round is the sequential
+//! greedy search, done faster.) Candidates within 2 of a named one's ΔBIC at the same site
+//! are reported as alternatives the data cannot tell apart. A candidate named again refines
+//! the earlier finding. The search stops when a round names nothing, or after `max_rounds`;
+//! then each finding is refitted jointly with the others at its site, its integer parameters
+//! searched again (backfitting), and scored against the final model without it. A clean log
+//! names nothing.
 //!
 //! A variable whose remaining open-loop residual RMS exceeds twice its white-noise level is
 //! reported [`Unexplained`], with where its residuals live (RMS below 10⁻⁹ is rounding).
@@ -25,7 +30,7 @@ use serde::Serialize;
 
 use super::criterion::Evidence;
 use super::effect::Candidate;
-use super::fit::{Fit, fit};
+use super::fit::{Fit, fit_with};
 use super::localise::{VariableResiduals, localise};
 use super::replay::{Mode, Replay, noise_std, residuals, sum_of_squares};
 use super::verify::{Errors, errors};
@@ -52,7 +57,7 @@ impl Default for DiagnoseOptions {
         DiagnoseOptions {
             min_delta_bic: 10.0,
             min_explained: 0.5,
-            max_rounds: 6,
+            max_rounds: 10,
             holdout: 0.25,
         }
     }
@@ -69,6 +74,8 @@ pub struct Score {
     pub evidence: Evidence,
     /// The share of the structured residual it explains.
     pub explained: f64,
+    /// The effects already named at its site, refitted with it: their labels and parameters.
+    pub refitted: Vec<(String, Fit)>,
 }
 
 /// One round of the search: every candidate's score, best first.
@@ -160,7 +167,7 @@ pub fn diagnose<R: Replay>(
     let mut current = model.clone();
     let (mut findings, mut rounds): (Vec<Finding>, Vec<Round>) = (Vec::new(), Vec::new());
     for _ in 0..options.max_rounds {
-        let mut round = score_round(sim, &current, train);
+        let mut round = score_round(sim, model, &current, &findings, train);
         let mut taken: Vec<usize> = Vec::new();
         for (i, s) in round.scores.iter().enumerate() {
             let free = !s.candidate.variables.iter().any(|v| taken.contains(v));
@@ -180,6 +187,12 @@ pub fn diagnose<R: Replay>(
         for &i in &round.named {
             let best = &round.scores[i];
             current = sim.apply(&current, &best.candidate, &best.fit.params);
+            for (label, refit) in &best.refitted {
+                if let Some(f) = findings.iter_mut().find(|f| &f.candidate.label() == label) {
+                    current = sim.apply(&current, &f.candidate, &refit.params);
+                    f.fit = refit.clone();
+                }
+            }
             let alternatives = round
                 .scores
                 .iter()
@@ -207,7 +220,7 @@ pub fn diagnose<R: Replay>(
         }
         rounds.push(round);
     }
-    current = backfit(sim, current, &mut findings, train);
+    current = backfit(sim, model, current, &mut findings, train);
     let unexplained = unexplained(sim, &current, train);
     Ok(Diagnosis {
         options: *options,
@@ -225,26 +238,43 @@ pub fn diagnose<R: Replay>(
 /// Sweeps of [`backfit`].
 const BACKFIT_SWEEPS: usize = 2;
 
-/// Refits each named effect with all the others in place (backfitting: effects named early
-/// were fitted while later ones were missing), then scores each against the final model
-/// without it.
+/// Refits each named effect jointly with the others at its site (effects named early were
+/// fitted while later ones were missing, and a joint refit in a later round holds their
+/// integer parameters), then scores each against the final model without it.
 fn backfit<R: Replay>(
     sim: &R,
+    original: &R::Model,
     mut model: R::Model,
     findings: &mut [Finding],
     episodes: &[R::Episode],
 ) -> R::Model {
-    if findings.len() > 1 {
-        for _ in 0..BACKFIT_SWEEPS {
-            for f in findings.iter_mut() {
-                let label = f.candidate.label();
-                let Some(c) = sim.library(&model).into_iter().find(|c| c.label() == label) else {
-                    continue;
-                };
-                let refit = fit(sim, &model, &c, episodes);
-                if refit.rss <= f.fit.rss || refit.params != f.fit.params {
-                    model = sim.apply(&model, &c, &refit.params);
-                    f.fit = refit;
+    for _ in 0..BACKFIT_SWEEPS {
+        for i in 0..findings.len() {
+            let library = library_at(sim, original, &model);
+            let at = |label: &str| library.iter().find(|c| c.label() == label).cloned();
+            let Some(c) = at(&findings[i].candidate.label()) else {
+                continue;
+            };
+            let others: Vec<Candidate> = findings
+                .iter()
+                .filter(|o| interacts(&o.candidate, &c) && o.candidate.label() != c.label())
+                .filter_map(|o| at(&o.candidate.label()))
+                .collect();
+            if others.is_empty() {
+                continue;
+            }
+            let (refit, parts) = fit_with(sim, &model, &c, &others, episodes);
+            if refit.rss < findings[i].fit.rss {
+                model = sim.apply(&model, &c, &refit.params);
+                findings[i].fit = refit;
+                for (o, part) in others.iter().zip(parts) {
+                    model = sim.apply(&model, o, &part.params);
+                    if let Some(f) = findings
+                        .iter_mut()
+                        .find(|f| f.candidate.label() == o.label())
+                    {
+                        f.fit = part;
+                    }
                 }
             }
         }
@@ -260,16 +290,54 @@ fn backfit<R: Replay>(
     model
 }
 
-/// Every candidate fitted against `model`, best ΔBIC first.
-fn score_round<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> Round {
+/// Whether two candidates act at one site on shared variables (and so are refitted together).
+fn interacts(a: &Candidate, b: &Candidate) -> bool {
+    a.site == b.site && a.variables.iter().any(|v| b.variables.contains(v))
+}
+
+/// The library with `original`'s ranges and `current`'s values: a refit searches the ranges
+/// the original model set, not ranges re-centred on an earlier fit.
+fn library_at<R: Replay>(sim: &R, original: &R::Model, current: &R::Model) -> Vec<Candidate> {
+    let now = sim.library(current);
+    sim.library(original)
+        .into_iter()
+        .map(|mut c| {
+            if let Some(n) = now.iter().find(|n| n.label() == c.label()) {
+                for (p, q) in c.params.iter_mut().zip(&n.params) {
+                    p.current = q.current;
+                }
+            }
+            c
+        })
+        .collect()
+}
+
+/// Every candidate fitted against `model` with the `findings` at its site refitted with it,
+/// best ΔBIC first.
+fn score_round<R: Replay>(
+    sim: &R,
+    original: &R::Model,
+    model: &R::Model,
+    findings: &[Finding],
+    episodes: &[R::Episode],
+) -> Round {
     let base = residuals(sim, model, episodes, Mode::OpenLoop);
-    let mut scores: Vec<Score> = sim
-        .library(model)
-        .into_par_iter()
+    let library = library_at(sim, original, model);
+    let mut scores: Vec<Score> = library
+        .par_iter()
         .map(|candidate| {
+            let others: Vec<Candidate> = library
+                .iter()
+                .filter(|o| {
+                    o.label() != candidate.label()
+                        && interacts(o, candidate)
+                        && findings.iter().any(|f| f.candidate.label() == o.label())
+                })
+                .cloned()
+                .collect();
             let (rss_without, n) = sum_of_squares(&base, &candidate.variables);
             let noise = noise_std(&base, &candidate.variables);
-            let fit = fit(sim, model, &candidate, episodes);
+            let (fit, parts) = fit_with(sim, model, candidate, &others, episodes);
             let rss_with = fit.rss.min(rss_without);
             let evidence = Evidence::new(n, candidate.params.len(), rss_without, rss_with);
             let structured = rss_without - n as f64 * noise * noise;
@@ -279,10 +347,11 @@ fn score_round<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) ->
                 0.0
             };
             Score {
-                candidate,
+                candidate: candidate.clone(),
                 fit,
                 evidence,
                 explained,
+                refitted: others.iter().map(|o| o.label()).zip(parts).collect(),
             }
         })
         .collect();

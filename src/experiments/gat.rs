@@ -27,7 +27,7 @@ use crate::sim::world::World;
 /// Real trajectories of each final evaluation.
 pub const FINAL_EPISODES: u64 = 20;
 /// The seed of the final evaluations' streams.
-const FINAL_SEED: u64 = 0x6A7_F1AA;
+pub(crate) const FINAL_SEED: u64 = 0x6A7_F1AA;
 
 /// One trial's outcome for one method.
 struct Outcome {
