@@ -1,6 +1,7 @@
 //! Where the residuals live: per measured variable, their size in one-step and open-loop
 //! replays, their share of the whole, their size under conditions (direction of motion,
-//! near a reversal, early or late in the episode, large or small commands), and the lag at
+//! near a reversal, early or late in the episode, large or small commands, and the
+//! simulator's own, such as a leg's stance and swing), and the lag at
 //! which one-step residuals correlate most with changes of the variable's command.
 
 use rayon::prelude::*;
@@ -64,6 +65,8 @@ pub fn localise<R: Replay>(
         .into_par_iter()
         .map(|v| {
             let drives: Vec<Option<Vec<f64>>> = episodes.iter().map(|e| sim.drive(e, v)).collect();
+            let phases: Vec<Vec<(String, Vec<bool>)>> =
+                episodes.iter().map(|e| sim.phases(e, v)).collect();
             let one_step_rms = rms(&one, &[v]);
             VariableResiduals {
                 variable: names[v].clone(),
@@ -74,7 +77,11 @@ pub fn localise<R: Replay>(
                 } else {
                     0.0
                 },
-                conditions: conditions(&one, &measured, &drives, v),
+                conditions: [
+                    conditions(&one, &measured, &drives, v),
+                    phase_conditions(&one, &phases, v),
+                ]
+                .concat(),
                 lag: lag_peak(&one, &drives, v),
             }
         })
@@ -157,6 +164,40 @@ fn conditions(
         .filter(|(_, (_, n))| *n > 0)
         .map(|(name, (s, n))| Condition {
             name: name.to_string(),
+            rms: (s / n as f64).sqrt(),
+            steps: n,
+        })
+        .collect()
+}
+
+/// The residual RMS under each of the simulator's own conditions ([`Replay::phases`]), in the
+/// order they are first met.
+fn phase_conditions(
+    residuals: &[Trace],
+    phases: &[Vec<(String, Vec<bool>)>],
+    v: usize,
+) -> Vec<Condition> {
+    let mut sums: Vec<(String, f64, usize)> = Vec::new();
+    for (r, p) in residuals.iter().zip(phases) {
+        for (name, holds) in p {
+            let i = match sums.iter().position(|s| &s.0 == name) {
+                Some(i) => i,
+                None => {
+                    sums.push((name.clone(), 0.0, 0));
+                    sums.len() - 1
+                }
+            };
+            for (t, _) in holds.iter().enumerate().filter(|(_, h)| **h) {
+                let e = r.at(t, v);
+                sums[i].1 += e * e;
+                sums[i].2 += 1;
+            }
+        }
+    }
+    sums.into_iter()
+        .filter(|s| s.2 > 0)
+        .map(|(name, s, n)| Condition {
+            name,
             rms: (s / n as f64).sqrt(),
             steps: n,
         })

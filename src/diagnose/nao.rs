@@ -46,6 +46,10 @@ pub struct JointEpisode {
     pub angles: Trace,
 }
 
+/// How much more bent (rad) a knee's command must be than the other's for its leg to count as
+/// swinging.
+pub const SWING_MARGIN: f64 = 0.05;
+
 /// The joints diagnosed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NaoJoints {
@@ -306,6 +310,37 @@ impl Replay for NaoJoints {
 
     fn drive(&self, episode: &JointEpisode, v: usize) -> Option<Vec<f64>> {
         Some(episode.commands.column(v))
+    }
+
+    /// A leg joint's stance and swing, where both knees are diagnosed: its leg swings while
+    /// its knee is commanded more than [`SWING_MARGIN`] more bent than the other knee, and
+    /// bears weight otherwise (double support included).
+    fn phases(&self, episode: &JointEpisode, v: usize) -> Vec<(String, Vec<bool>)> {
+        let joint = self.joints[v];
+        let name = joint.name();
+        let leg = ["Hip", "Knee", "Ankle"].iter().any(|p| name.contains(p));
+        let (own, other) = match name.as_bytes().first() {
+            Some(b'L') => (Joint::LKneePitch, Joint::RKneePitch),
+            Some(b'R') => (Joint::RKneePitch, Joint::LKneePitch),
+            _ => return Vec::new(),
+        };
+        let at = |j: Joint| self.joints.iter().position(|&k| k == j);
+        let (Some(a), Some(b)) = (at(own), at(other)) else {
+            return Vec::new();
+        };
+        // LHipYawPitch drives both hips: it is in no one leg's phase.
+        if !leg || joint == Joint::LHipYawPitch {
+            return Vec::new();
+        }
+        let c = &episode.commands;
+        let swing: Vec<bool> = (0..c.steps())
+            .map(|t| c.at(t, a) - c.at(t, b) > SWING_MARGIN)
+            .collect();
+        let stance = swing.iter().map(|s| !s).collect();
+        vec![
+            ("stance (its knee the straighter)".to_string(), stance),
+            ("swing (its knee bent more)".to_string(), swing),
+        ]
     }
 
     /// The Arm Control reward (Section 7.4.1.2), when the joints are the two shoulder pitches.
@@ -571,6 +606,35 @@ mod tests {
         let other = World::bundled("sim").unwrap();
         let r = super::super::replay::residuals(&sim, &other, &eps, Mode::OpenLoop);
         assert!(super::super::replay::rms(&r, &[0, 1]) > 1e-3);
+    }
+
+    #[test]
+    fn a_legs_joints_swing_while_its_knee_is_the_more_bent() {
+        use Joint::{LAnklePitch, LKneePitch, LShoulderPitch, RKneePitch};
+        let sim = NaoJoints::new(vec![LKneePitch, RKneePitch, LAnklePitch, LShoulderPitch]);
+        // Four steps: the left knee bent more, then level, then the right one bent more.
+        let rows = [[0.6, 0.2], [0.3, 0.28], [0.2, 0.6], [0.2, 0.6]];
+        let commands = Trace {
+            variables: 4,
+            values: rows.iter().flat_map(|k| [k[0], k[1], 0.0, 0.0]).collect(),
+        };
+        let episode = JointEpisode {
+            start: vec![0.0; 4],
+            angles: commands.clone(),
+            commands,
+        };
+        let phases = sim.phases(&episode, 2);
+        assert_eq!(phases.len(), 2);
+        assert!(phases[0].0.starts_with("stance") && phases[1].0.starts_with("swing"));
+        assert_eq!(phases[1].1, vec![true, false, false, false]);
+        assert_eq!(phases[0].1, vec![false, true, true, true]);
+        assert_eq!(sim.phases(&episode, 1)[1].1, vec![false, false, true, true]);
+        assert!(
+            sim.phases(&episode, 3).is_empty(),
+            "an arm joint has no stance"
+        );
+        let arm = NaoJoints::new(vec![LAnklePitch]);
+        assert!(arm.phases(&episode, 0).is_empty(), "no knees, no phases");
     }
 
     #[test]

@@ -98,6 +98,13 @@ pub trait Replay: Sync {
         None
     }
 
+    /// Conditions the simulator knows of at each of the T steps for variable `v`, beyond the
+    /// generic ones the localisation derives from the trace (a leg joint's stance and swing):
+    /// each a name and whether it holds at each step.
+    fn phases(&self, _episode: &Self::Episode, _v: usize) -> Vec<(String, Vec<bool>)> {
+        Vec::new()
+    }
+
     /// The episode's return computed from a trace of its measured values (the logged one, or a
     /// replay's), where the task's reward is a function of them: v(π, real) − v(π, sim) of the
     /// logged commands is then the mean of this over measured minus open-loop traces.
