@@ -400,13 +400,18 @@ fn the_diagnosis_is_the_same_whatever_the_thread_count() {
     assert_eq!(run(1), run(3));
 }
 
-#[test]
-fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
-    let dir = common::temp_dir("diagnose_walk");
-    let log = dir.join("walk-real.parquet");
+/// `ripe generate TARGET --world real --episodes 8 --seed SEED` into a fresh folder `name`,
+/// then `ripe diagnose` of it against `sim`: the report folder and diagnose's output.
+fn generate_and_diagnose(
+    name: &str,
+    target: &str,
+    seed: &str,
+) -> (std::path::PathBuf, std::process::Output) {
+    let dir = common::temp_dir(name);
+    let log = dir.join("real.parquet");
     let out = common::ripe()
-        .args(["generate", "nao-walk", "--world", "real", "--episodes", "8"])
-        .args(["--seed", "2", "--output"])
+        .args(["generate", target, "--world", "real", "--episodes", "8"])
+        .args(["--seed", seed, "--output"])
         .arg(&log)
         .output()
         .unwrap();
@@ -420,6 +425,12 @@ fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
         .output()
         .unwrap();
     common::assert_success(&out);
+    (report, out)
+}
+
+#[test]
+fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
+    let (report, out) = generate_and_diagnose("diagnose_walk", "nao-walk", "2");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("ΔBIC") && stdout.contains("held out (2 episodes)"),
@@ -443,6 +454,43 @@ fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
         serde_json::from_str(&std::fs::read_to_string(report.join("findings.json")).unwrap())
             .unwrap();
     assert!(!findings["findings"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn ripe_diagnose_finds_the_real_arms_delay_in_a_generated_step_log() {
+    let (report, _) = generate_and_diagnose("diagnose_arm_steps", "nao-arm-steps", "3");
+    let dir = report.parent().unwrap().to_path_buf();
+    let findings: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("findings.json")).unwrap())
+            .unwrap();
+    let found = |label: &str| -> f64 {
+        findings["findings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| {
+                format!(
+                    "{} on {}",
+                    f["candidate"]["effect"].as_str().unwrap(),
+                    f["candidate"]["site"].as_str().unwrap()
+                ) == label
+            })
+            .unwrap_or_else(|| panic!("{label} not named"))["fit"]["params"][0]
+            .as_f64()
+            .unwrap()
+    };
+    for joint in ARM_JOINTS {
+        assert_eq!(found(&format!("command delay on {}", joint.name())), 3.0);
+        let rate = found(&format!("rate limit on {}", joint.name()));
+        assert!((rate - 2.0).abs() < 0.05, "{rate}");
+    }
+    let bad = common::ripe()
+        .args(["generate", "nao-arm-steps", "--noise=-1", "--output"])
+        .arg(dir.join("bad.parquet"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(!dir.join("bad.parquet").exists());
 }
 
 #[test]

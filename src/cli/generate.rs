@@ -6,6 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
+use ripe::diagnose::arm_log::write_arm_steps_log;
+use ripe::diagnose::nao::Excitation;
 use ripe::domains::catalog::{self, Domain, DomainOptions, PolicyOverrides};
 use ripe::domains::generate::GenerateOptions;
 use ripe::io::write::{Codec, WriteOptions};
@@ -22,11 +24,14 @@ pub enum Target {
     Domain(Domain),
     /// Walk-engine rollouts of the NAO simulator (Section 7.4.1.4).
     NaoWalk,
+    /// Random step commands on the NAO's shoulder pitches, for `ripe diagnose`.
+    NaoArmSteps,
 }
 
-/// Every target: the catalog's domains, then `nao-walk`.
-const TARGETS: [Target; Domain::ALL.len() + 1] = {
-    let mut all = [Target::NaoWalk; Domain::ALL.len() + 1];
+/// Every target: the catalog's domains, then `nao-walk` and `nao-arm-steps`.
+const TARGETS: [Target; Domain::ALL.len() + 2] = {
+    let mut all = [Target::NaoWalk; Domain::ALL.len() + 2];
+    all[Domain::ALL.len() + 1] = Target::NaoArmSteps;
     let mut i = 0;
     while i < Domain::ALL.len() {
         all[i] = Target::Domain(Domain::ALL[i]);
@@ -47,6 +52,10 @@ impl clap::ValueEnum for Target {
                 clap::builder::PossibleValue::new("nao-walk")
                     .help("NAO walk-engine rollouts in --world with --policy (Section 7.4.1.4)"),
             ),
+            Target::NaoArmSteps => Some(clap::builder::PossibleValue::new("nao-arm-steps").help(
+                "random step commands on the NAO's shoulder pitches in --world, read with \
+                     --noise: a nao-arm log for ripe diagnose",
+            )),
         }
     }
 }
@@ -57,7 +66,8 @@ impl clap::ValueEnum for Target {
     after_help = "Domains: gridworld, gridworld-pg, gridworld-stochastic, gridworld-rare, singlepath, \
 mountain-car, lds, cliff-world, cartpole, cartpole-swingup, acrobot. `ripe generate --list` shows each with its \
 source in the dissertation, spaces, horizon, discount and constants. `ripe generate nao-walk --world \
-real --policy theta.json` writes walk-engine rollouts of the bundled NAO simulator."
+real --policy theta.json` writes walk-engine rollouts of the bundled NAO simulator; `ripe generate \
+nao-arm-steps --world real --episodes 16` writes exciting measurements of its arm for ripe diagnose."
 )]
 pub struct GenerateArgs {
     /// The domain.
@@ -120,7 +130,10 @@ pub struct GenerateArgs {
     #[arg(long, default_value_t = 1 << 20, value_name = "ROWS")]
     pub row_group_size: usize,
 
-    /// nao-walk: the world, `sim`, `real` or a world file.
+    /// nao-arm-steps: the encoders' noise (rad, standard deviation).
+    #[arg(long, default_value_t = 2e-4, value_name = "SIGMA")]
+    pub noise: f64,
+    /// nao-walk, nao-arm-steps: the world, `sim`, `real` or a world file.
     #[arg(long, default_value = "sim", value_name = "WORLD")]
     pub world: String,
 
@@ -163,6 +176,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let domain = match target {
         Target::Domain(d) => d,
         Target::NaoWalk => return nao_walk(&args, &write, output),
+        Target::NaoArmSteps => return nao_arm_steps(&args, output),
     };
     let load = |p: &Option<PathBuf>, flag: &str| {
         p.as_ref()
@@ -231,6 +245,25 @@ fn nao_walk(
         s.mean_velocity,
         s.falls,
         s.episodes.len()
+    ))
+}
+
+/// `ripe generate nao-arm-steps`.
+fn nao_arm_steps(args: &GenerateArgs, output: &std::path::Path) -> anyhow::Result<()> {
+    let world = World::named_or_read(&args.world)
+        .with_context(|| format!("reading --world {}", args.world))?;
+    let plan = Excitation {
+        episodes: args.episodes as usize,
+        noise: args.noise,
+        ..Excitation::default()
+    };
+    let rows = write_arm_steps_log(&world, &plan, args.seed, output)?;
+    super::say(format!(
+        "wrote {} episodes ({rows} steps) of random step commands on the shoulder pitches in \
+         world {} to {}",
+        plan.episodes,
+        world.name,
+        output.display()
     ))
 }
 

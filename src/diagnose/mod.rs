@@ -13,13 +13,15 @@
 //! - [`fit`]: fitting one candidate's parameters by replaying (least squares), with standard
 //!   errors.
 //! - [`criterion`]: BIC and AIC of a fit against the model without the effect.
-//! - [`search`]: the greedy search — fit every candidate, name the best by ΔBIC, add it, repeat —
-//!   and the residuals no candidate explains.
+//! - [`search`]: the stepwise search — fit every candidate with the effects already named at
+//!   its site, name the best by ΔBIC, add it, repeat — and the residuals no candidate explains.
 //! - [`verify`]: errors on held-out episodes before and after.
 //! - [`report`]: `report.md`, a self-contained `report.html` and SVG plots.
 //! - [`nao`]: the bundled NAO simulator's joints as a [`Replay`] (actuator effects per joint).
 //! - [`cartpole`]: cart-pole as a [`Replay`] (motor force, cart and pole friction, pole length).
+//! - [`arm_log`]: exciting step-command measurements of the arm written as a log to diagnose.
 
+pub mod arm_log;
 pub mod cartpole;
 pub mod criterion;
 pub mod effect;
