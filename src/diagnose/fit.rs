@@ -13,8 +13,9 @@
 //! open-loop replay are correlated in time, so these are optimistic; an integer parameter
 //! reports its resolution, half a unit, instead.
 //!
-//! Hand-written rather than taken from `argmin`: the problems have one to three bounded
-//! parameters and an objective that is a replay, and a 60-line simplex with clamping is less
+//! Hand-written rather than taken from `argmin`: the problems have a few bounded parameters
+//! (one to three per effect, about a dozen when [`fit_with`] refits a joint's named effects
+//! together) and an objective that is a replay, and a 60-line simplex with clamping is less
 //! than `argmin`'s solver and executor plumbing for it.
 
 use faer::{Mat, Side};
