@@ -11,6 +11,12 @@
 //! implies (weight from where the centre of mass lies between the feet), and the feet slide to
 //! agree — shuffling feet in antiphase without lifting them does not move the body.
 //!
+//! A foot seldom lands exactly level with the one it takes over from (an ankle offset or the
+//! slack of backlash tilts it a little), so the orientation the soles imply jumps when the
+//! support changes. The body does not turn in no time: the jump goes into a settling offset
+//! σ, added to the torso's pitch and roll, that keeps the orientation continuous and decays
+//! as σ ← σ·e^(−Δt/τ) with τ = [`SETTLE_TIME`] while the landed foot comes flat.
+//!
 //! The linear inverted pendulum (LIPM) of height h over the support gives the zero-moment
 //! point of the joint-driven motion, p = c − (h/g)·c̈ (per horizontal axis, c the kinematic
 //! centre of mass). While p stays inside the support polygon (the stance sole's rectangle, or
@@ -27,6 +33,11 @@ use super::kinematics::Pose;
 
 /// Gravity (m/s²).
 pub const GRAVITY: f64 = 9.81;
+
+/// Time constant τ (s) with which the body settles onto a foot that landed tilted relative to
+/// the one before (chosen here: five control cycles of the NAO's 10 ms, about the time its
+/// soles take to come flat after a touchdown).
+pub const SETTLE_TIME: f64 = 0.05;
 
 /// Which feet carry the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -83,6 +94,9 @@ pub struct BodyState {
     pub tilt: [f64; 2],
     /// Torso pitch and roll rates over the last cycle (rad/s).
     pub tilt_rate: [f64; 2],
+    /// The settling offset σ of pitch and roll (rad): what is left of the orientation jumps of
+    /// support changes.
+    pub settle: [f64; 2],
     /// Torso origin in the world (m).
     pub torso: [f64; 3],
     /// Centre of mass (x, y) and its velocity (m, m/s).
@@ -155,6 +169,7 @@ impl BodyState {
             tip_rate: [0.0; 2],
             tilt: [pitch, roll],
             tilt_rate: [0.0; 2],
+            settle: [0.0; 2],
             torso: [0.0, 0.0, z],
             com: c,
             com_velocity: [0.0; 2],
@@ -164,6 +179,22 @@ impl BodyState {
             zmp: c,
             fell: false,
         }
+    }
+
+    /// The torso's pitch and roll that put the supporting soles flat on the ground for `pose`:
+    /// minus the stance sole's, or the load-weighted blend of both in double support.
+    fn sole_orientation(&self, pose: &Pose) -> [f64; 2] {
+        let w = if self.double {
+            self.load_left
+        } else if self.stance == 0 {
+            1.0
+        } else {
+            0.0
+        };
+        [
+            -(w * pose.sole_pitch[0] + (1.0 - w) * pose.sole_pitch[1]),
+            -(w * pose.sole_roll[0] + (1.0 - w) * pose.sole_roll[1]),
+        ]
     }
 
     /// Which feet carry the robot.
@@ -196,16 +227,10 @@ impl BodyState {
             return;
         }
         let h = self.height.max(0.05);
-        // Orientation with the soles flat: blend by load in double support.
-        let w = if self.double {
-            self.load_left
-        } else if self.stance == 0 {
-            1.0
-        } else {
-            0.0
-        };
-        let kin_pitch = -(w * pose.sole_pitch[0] + (1.0 - w) * pose.sole_pitch[1]);
-        let kin_roll = -(w * pose.sole_roll[0] + (1.0 - w) * pose.sole_roll[1]);
+        // Orientation with the soles flat (blended by load in double support), then settling.
+        let [kin_pitch, kin_roll] = self.sole_orientation(pose);
+        let kin_pitch = kin_pitch + self.settle[0];
+        let kin_roll = kin_roll + self.settle[1];
         let pitch = kin_pitch + self.tip[0] / h;
         let roll = kin_roll - self.tip[1] / h;
         let (ps, rs) = (pitch.sin_cos(), roll.sin_cos());
@@ -261,7 +286,11 @@ impl BodyState {
             self.stance = stance;
             self.load_left = if stance == 0 { 1.0 } else { 0.0 };
         }
-        // Centre of mass, its velocity and acceleration; slip when friction cannot hold it.
+        // Where the support or the load changed, the orientation the soles now imply differs
+        // from the one used: σ takes up the difference, then decays.
+        let after = self.sole_orientation(pose);
+        let decay = (-dt / SETTLE_TIME).exp();
+        self.settle = [kin_pitch - after[0], kin_roll - after[1]].map(|s| s * decay);
         let mut c = [torso[0] + com[0], torso[1] + com[1]];
         let grip = params.friction * GRAVITY;
         for k in 0..2 {

@@ -217,12 +217,12 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "fails: knee differs from the hand value 0.8513; unexplained yet (nao-walk report)"]
     fn knee_bend_matches_the_law_of_cosines() {
         // Hip 0.23 m above the sole: hip–ankle distance d = 0.23 − 0.04519 = 0.18481 m;
-        // cos(knee) = (d² − 0.1² − 0.1029²) / (2·0.1·0.1029) = 0.0135663 / 0.02058 = 0.65920,
-        // knee = acos(0.65920) = 0.8513 rad.
-        let expected = 0.8513;
+        // cos(knee) = (d² − 0.1² − 0.1029²) / (2·0.1·0.1029) = 0.0135663 / 0.02058 = 0.659200,
+        // knee = acos(0.659200) = 0.85104 rad (cos 0.85104 = 0.659200; the 0.8513 once written
+        // here was a slip of the hand computation, cos 0.8513 = 0.65900).
+        let expected = 0.85104;
         let leg = inverse(Side::Left, 0.0, [0.0, 0.05, -0.085 - 0.23]);
         assert!((leg.knee_pitch - expected).abs() < 1e-4);
         // Straight down: hip pitch and ankle pitch split the knee between them.

@@ -166,25 +166,36 @@ mod tests {
         task.run(params, &mut episode_rng(seed, 0), |_, _| {})
     }
 
-    #[test]
-    #[ignore = "fails: pi_0 falls after about 1 s in sim (nao-walk report)"]
-    fn initial_parameters_walk_stably_in_both_worlds() {
-        for world in ["sim", "real"] {
-            for seed in 0..3 {
-                let o = outcome(world, &WalkParams::default(), FULL_SPEED, seed);
-                assert!(!o.fell, "{world} seed {seed}: {o:?}");
-                assert!(o.velocity > 0.05, "{world} seed {seed}: {o:?}");
-            }
+    /// π_0 walks in `world` on seeds 0..3: no fall, and faster than 5 cm/s.
+    fn walks_stably(world: &str) {
+        for seed in 0..3 {
+            let o = outcome(world, &WalkParams::default(), FULL_SPEED, seed);
+            assert!(!o.fell, "{world} seed {seed}: {o:?}");
+            assert!(o.velocity > 0.05, "{world} seed {seed}: {o:?}");
         }
     }
 
     #[test]
-    #[ignore = "fails in real: 1.07 cm drift over 30 s against a 1 cm bound (nao-walk report)"]
+    fn initial_parameters_walk_stably_in_sim() {
+        walks_stably("sim");
+    }
+
+    #[test]
+    #[ignore = "fails: pi_0 falls after 1-1.5 s in real (the body model turns the real servos' lag, backlash and gain error into ZMP excursions; README, walk engine)"]
+    fn initial_parameters_walk_stably_in_real() {
+        walks_stably("real");
+    }
+
+    #[test]
     fn zero_command_stands_still() {
         for world in ["sim", "real"] {
             let o = outcome(world, &WalkParams::default(), WalkCommand::default(), 1);
             assert!(!o.fell, "{world}: {o:?}");
-            assert!(o.distance.abs() < 0.01, "{world}: {o:?}");
+            // After the blend into the engine's standing pose (which itself moves the pelvis
+            // about 1 cm over the feet): under 5 mm over the remaining 29.8 s.
+            let walked = o.time - BLEND_CYCLES as f64 * 0.01;
+            assert!((o.velocity * walked).abs() < 0.005, "{world}: {o:?}");
+            assert!(o.distance.abs() < 0.02, "{world}: {o:?}");
         }
     }
 

@@ -49,8 +49,16 @@ const GRAVITY: f64 = 9.81;
 /// pitching forward (roll to the right) pitches (rolls) the support ankle the other way.
 pub const GYRO_GAIN: f64 = 0.05;
 
-/// Weight of the newest gyro reading in the low-pass filter, per cycle.
-pub const GYRO_FILTER: f64 = 0.5;
+/// Weight of the newest gyro reading in the low-pass filter, per cycle (a time constant of
+/// about 0.1 s).
+///
+/// The support ankle's correction turns the torso itself, which the gyroscope then reads: a
+/// correction G·ḡ_k tilts the torso by about −G·(ḡ_k − ḡ_{k−1}) within a cycle Δt, so with
+/// filter weight a the filtered rate follows ḡ_{k+1} = (1 − a − aG/Δt)·ḡ_k + (aG/Δt)·ḡ_{k−1}.
+/// With G = [`GYRO_GAIN`] = 0.05 s and Δt = 0.01 s (G/Δt = 5) that recursion is stable only for
+/// small a: a = 0.5 has a root at −2.9 (the feedback rings up and the walk falls within a
+/// second), a = 0.1 has roots 0.93 and −0.53.
+pub const GYRO_FILTER: f64 = 0.1;
 
 /// Shoulder roll that holds the arms clear of the body (rad; outward on both sides).
 pub const ARM_ROLL: f64 = 0.1;
@@ -354,7 +362,6 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "fails: measured first-step peak is 0; engine timing bug under investigation (nao-walk report)"]
     fn lift_grows_with_the_command_and_the_first_step_is_lower() {
         // First step at 0.15 m/s: (0.012 + 0.01·0.15/0.3) / 3.5 = 0.017 / 3.5 = 0.0048571 m.
         assert!((lift_height(WalkCommand::forward(0.15), true, &P) - 0.017 / 3.5).abs() < 1e-15);
@@ -364,19 +371,20 @@ mod tests {
         assert_eq!(lift_profile(0.5), 1.0);
         assert_eq!(lift_profile(1.0), 0.0);
         assert_eq!(lift_profile(0.25), 0.75);
-        // In the engine: the swing sole's highest point over the first and the third step.
+        // In the engine: the swing sole's highest point over the first and the third step. A
+        // step's swing foot is known from its first cycle on (the support switches there), and
+        // its last cycle is the one before the next switch.
         let mut e = WalkEngine::new(P);
         let ground = e.soles()[0][2];
         let peak = |e: &mut WalkEngine| {
+            e.tick(WalkCommand::forward(0.3), [0.0; 2]);
             let swing = index(e.support.other());
-            let mut top: f64 = 0.0;
-            loop {
+            let mut top = e.soles()[swing][2] - ground;
+            while e.time + CYCLE < P.base_walk_period - 1e-9 {
                 e.tick(WalkCommand::forward(0.3), [0.0; 2]);
                 top = top.max(e.soles()[swing][2] - ground);
-                if e.time + CYCLE >= P.base_walk_period - 1e-9 {
-                    return top;
-                }
             }
+            top
         };
         let first = peak(&mut e);
         // Phase on the 10 ms grid comes within 0.005/0.23 of ½: profile ≥ 1 − 4·0.0217² > 0.998.
@@ -390,20 +398,22 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "fails: swing foot not at +forward*T/2 on the last cycle; same suspected timing bug (nao-walk report)"]
     fn steady_steps_cover_forward_times_period_and_arms_swing_against_the_opposite_foot() {
         let mut e = WalkEngine::new(P);
         run_steps(&mut e, WalkCommand::forward(0.3), 3);
-        // Last cycle of a full-speed step: the swing foot is 0.3·0.23/2 = 0.0345 m ahead of its
-        // neutral spot, the support foot 0.0345 m behind.
+        // The third step (at full speed) is on its last cycle; the next cycle switches the
+        // support and shows where the step ended: the foot that swung is 0.3·0.23/2 = 0.0345 m
+        // ahead of its neutral spot (which is 0.01 m behind the hip) and now supports, the
+        // other 0.0345 m behind and about to swing.
+        let swung = e.support.other();
         let q = e.tick(WalkCommand::forward(0.3), [0.0; 2]);
-        let (swing, support) = (e.support.other(), e.support);
+        assert_eq!(e.support, swung);
         let half = 0.3 * 0.23 / 2.0;
         let soles = e.soles();
-        assert!((soles[index(swing)][0] - (half - 0.01)).abs() < 1e-12);
-        assert!((soles[index(support)][0] - (-half - 0.01)).abs() < 1e-12);
-        // The arm opposite the swing foot is forward (pitch below π/2) by 6·0.0345 = 0.207 rad.
-        let (forward_arm, back_arm) = match swing {
+        assert!((soles[index(swung)][0] - (half - 0.01)).abs() < 1e-12);
+        assert!((soles[index(swung.other())][0] - (-half - 0.01)).abs() < 1e-12);
+        // The arm opposite the forward foot is forward (pitch below π/2) by 6·0.0345 = 0.207 rad.
+        let (forward_arm, back_arm) = match swung {
             Side::Left => (Joint::RShoulderPitch, Joint::LShoulderPitch),
             Side::Right => (Joint::LShoulderPitch, Joint::RShoulderPitch),
         };
@@ -479,14 +489,15 @@ mod tests {
         }
         let base = quiet.tick(WalkCommand::forward(0.2), [0.0; 2]);
         let q_next = shaken.tick(WalkCommand::forward(0.2), [0.4, 0.2]);
-        // Filtered rate after 6 readings: 0.4·(1 − 0.5⁶) = 0.39375; gain 0.05 s.
+        // Filtered rate after 6 readings: 0.4·(1 − 0.9⁶) = 0.4·0.468559 = 0.1874236 (roll
+        // 0.0937118); gain 0.05 s.
         let (pitch, roll, other) = match shaken.support {
             Side::Left => (Joint::LAnklePitch, Joint::LAnkleRoll, Joint::RAnklePitch),
             Side::Right => (Joint::RAnklePitch, Joint::RAnkleRoll, Joint::LAnklePitch),
         };
         let d = |j: Joint| q_next[j.index()] - base[j.index()];
-        assert!((d(pitch) - 0.05 * 0.39375).abs() < 1e-12);
-        assert!((d(roll) - 0.05 * 0.196875).abs() < 1e-12);
+        assert!((d(pitch) - 0.05 * 0.187_423_6).abs() < 1e-12);
+        assert!((d(roll) - 0.05 * 0.093_711_8).abs() < 1e-12);
         assert_eq!(d(other), 0.0);
     }
 
