@@ -365,9 +365,14 @@ impl<'a> Prepared<'a> {
             None => None,
         };
         if weighted && source.is_none() {
-            return Err(Error::usage(
-                "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)",
-            ));
+            return Err(Error::usage(match &options.model.eval_policy {
+                // A policy file that is not a table serves the regression model only.
+                Some(spec) => format!(
+                    "the weighted estimators need pi_e(A_t|S_t) at every logged step, from a tabular --eval-policy or the log's eval_prob column; this --eval-policy is a {} policy, which only the model of dr, wdr and mb uses (write eval_prob into the log, e.g. with ripe generate --eval FILE, or run only --estimators mb,on_policy_mc, which need no weights)",
+                    spec.kind()
+                ),
+                None => "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)".into(),
+            }));
         }
         let required = options.needs();
         for file in &log.files {

@@ -21,6 +21,21 @@ fn main() -> ExitCode {
     }
 }
 
+/// The error and its causes, joined by ": ", leaving out a cause that the text before it
+/// already ends with (an I/O error names its file and the system's reason, which is also its
+/// cause).
+fn message(err: &anyhow::Error) -> String {
+    let mut text = err.to_string();
+    for cause in err.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.ends_with(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
+}
+
 /// Exit 0 on a closed pipe, 130 when interrupted, 2 on a usage error, 1 on anything else; the
 /// message goes to stderr.
 fn exit_for(err: &anyhow::Error) -> ExitCode {
@@ -37,7 +52,7 @@ fn exit_for(err: &anyhow::Error) -> ExitCode {
         eprintln!("ripe: interrupted");
         return ExitCode::from(130);
     }
-    eprintln!("ripe: error: {err:#}");
+    eprintln!("ripe: error: {}", message(err));
     if ripe_error.is_some_and(ripe::Error::is_usage) {
         ExitCode::from(2)
     } else {

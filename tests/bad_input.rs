@@ -1300,3 +1300,54 @@ fn first_error_in_row_order_wins() {
     assert!(!err.contains("NaN"), "{err}");
     weights_fails(&path, &[], &["row 2", "column step"]);
 }
+
+/// A file that is not there is named once, with the operating system's reason once.
+#[test]
+fn a_missing_file_is_named_with_its_reason_once() {
+    let dir = TempDir::new().unwrap();
+    let path = dir.path().join("absent.parquet");
+    let err = estimate_fails(&path, &[], &[]);
+    assert_eq!(err.matches("(os error 2)").count(), 1, "{err}");
+    assert_eq!(err.matches(&p(&path)).count(), 1, "{err}");
+}
+
+/// A continuous log without `eval_prob` and a Gaussian π_e: the error says that the policy
+/// file serves only the model and how to get weights, rather than that no π_e was given.
+#[test]
+fn a_non_tabular_eval_policy_without_eval_prob_is_explained() {
+    let dir = TempDir::new().unwrap();
+    let log = dir.path().join("lds.parquet");
+    let out = ripe()
+        .args([
+            "generate",
+            "lds",
+            "--episodes",
+            "20",
+            "--truth-episodes",
+            "100",
+        ])
+        .args(["--no-eval-prob", "--seed", "1", "-o"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let policy = dir.path().join("lds.eval_policy.json");
+    let err = fails(
+        &[
+            "estimate".into(),
+            p(&log),
+            "--eval-policy".into(),
+            p(&policy),
+        ],
+        2,
+        &["gaussian", "eval_prob", "mb,on_policy_mc"],
+    );
+    assert!(!err.contains("no evaluation policy"), "{err}");
+    // The estimators that need no weights run with it.
+    let out = ripe()
+        .args(["estimate", &p(&log), "--eval-policy", &p(&policy)])
+        .args(["--estimators", "mb,on_policy_mc"])
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+}
