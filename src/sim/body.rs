@@ -15,7 +15,8 @@
 //! slack of backlash tilts it a little), so the orientation the soles imply jumps when the
 //! support changes. The body does not turn in no time: the jump goes into a settling offset
 //! σ, added to the torso's pitch and roll, that keeps the orientation continuous and decays
-//! as σ ← σ·e^(−Δt/τ) with τ = [`SETTLE_TIME`] while the landed foot comes flat.
+//! as σ ← σ·e^(−Δt/τ) with τ = [`SETTLE_TIME`] while the landed foot comes flat. The same
+//! offset takes up the change of the double-support blend as the load shifts between the feet.
 //!
 //! The linear inverted pendulum (LIPM) of height h over the support gives the zero-moment
 //! point of the joint-driven motion, p = c − (h/g)·c̈ (per horizontal axis, c the kinematic
