@@ -62,7 +62,9 @@ impl Behavior {
 pub struct EstimateOptions {
     /// The estimators to run.
     pub estimators: Vec<EstimatorKind>,
-    /// π_e as a table; without it π_e(A_t|S_t) comes from the `eval_prob` column.
+    /// π_e as a table (the weights and the tabular model). Without it the weights evaluate
+    /// `model.eval_policy` (any kind) at the logged steps, and without that they read the
+    /// `eval_prob` column.
     pub eval_policy: Option<TabularPolicy>,
     /// γ; default: the log's `ripe.gamma`, else 1.
     pub gamma: Option<f64>,
@@ -260,8 +262,9 @@ pub fn estimate(log: &LogSet, options: &EstimateOptions) -> Result<EstimateRepor
             .as_ref()
             .map(FittedBehavior::summary),
     };
-    let eval_source = match &prepared.source {
+    let eval_source = match prepared.source() {
         Some(EvalSource::Policy(_)) => Some("policy file".to_string()),
+        Some(EvalSource::Model(p)) => Some(format!("policy file ({})", p.to_spec().kind())),
         Some(EvalSource::Column) => Some(format!("{} column", log.map.label(Column::EvalProb))),
         None => None,
     };
@@ -336,7 +339,12 @@ struct Prepared<'a> {
     run: Vec<EstimatorKind>,
     unavailable: BTreeMap<String, String>,
     weighted: bool,
-    source: Option<EvalSource<'a>>,
+    /// π_e as a table, for the weights and the tabular model.
+    table: Option<&'a TabularPolicy>,
+    /// π_e as any other policy file, for the weights when there is no table.
+    eval_model: Option<Arc<dyn Policy>>,
+    /// Whether every file has `eval_prob`.
+    eval_column: bool,
     gamma: f64,
     gamma_source: &'static str,
     horizon_hint: Option<usize>,
@@ -359,20 +367,17 @@ impl<'a> Prepared<'a> {
     fn new(log: &LogSet, options: &'a EstimateOptions) -> Result<Self> {
         let kinds = &options.estimators;
         let weighted = kinds.iter().any(|k| k.needs_weights());
-        let source = match &options.eval_policy {
-            Some(p) => Some(EvalSource::Policy(p)),
-            None if log.all_have(Column::EvalProb) => Some(EvalSource::Column),
-            None => None,
+        // A policy file wins over the column: π_e is what the user names.
+        let table = options.eval_policy.as_ref();
+        let eval_model = match (table, &options.model.eval_policy) {
+            (None, Some(_)) if weighted => Some(options.model.policy()?),
+            _ => None,
         };
-        if weighted && source.is_none() {
-            return Err(Error::usage(match &options.model.eval_policy {
-                // A policy file that is not a table serves the regression model only.
-                Some(spec) => format!(
-                    "the weighted estimators need pi_e(A_t|S_t) at every logged step, from a tabular --eval-policy or the log's eval_prob column; this --eval-policy is a {} policy, which only the model of dr, wdr and mb uses (write eval_prob into the log, e.g. with ripe generate --eval FILE, or run only --estimators mb,on_policy_mc, which need no weights)",
-                    spec.kind()
-                ),
-                None => "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)".into(),
-            }));
+        let eval_column = log.all_have(Column::EvalProb);
+        if weighted && table.is_none() && eval_model.is_none() && !eval_column {
+            return Err(Error::usage(
+                "no evaluation policy: pass --eval-policy FILE or add an eval_prob column to the log (only on_policy_mc runs without one)",
+            ));
         }
         let required = options.needs();
         for file in &log.files {
@@ -382,7 +387,7 @@ impl<'a> Prepared<'a> {
         let basis = options.model.basis(log);
         let model_reason = match basis {
             Some(_) => regression_unavailable(log, &options.model),
-            None => model_unavailable(log, options.eval_policy.as_ref()),
+            None => model_unavailable(log, options),
         };
         let mut run: Vec<EstimatorKind> = Vec::new();
         for &k in kinds {
@@ -473,7 +478,9 @@ impl<'a> Prepared<'a> {
             run,
             unavailable,
             weighted,
-            source,
+            table,
+            eval_model,
+            eval_column,
             gamma,
             gamma_source,
             horizon_hint,
@@ -483,6 +490,15 @@ impl<'a> Prepared<'a> {
             regression,
             earlier_stats,
         })
+    }
+
+    /// Where π_e(A_t|S_t) comes from: the table, else another policy file, else the column.
+    fn source(&self) -> Option<EvalSource<'_>> {
+        match (self.table, &self.eval_model) {
+            (Some(t), _) => Some(EvalSource::Policy(t)),
+            (None, Some(p)) => Some(EvalSource::Model(p.as_ref())),
+            (None, None) => self.eval_column.then_some(EvalSource::Column),
+        }
     }
 
     /// Pass 2: weights and model terms for every batch, handed to `visitor`.
@@ -500,12 +516,13 @@ impl<'a> Prepared<'a> {
         };
         let modelled = matches!(behavior, BehaviorSource::Model(_));
         let use_model = self.model.is_some() || self.regression.is_some();
-        let uses_policy = matches!(self.source, Some(EvalSource::Policy(_))) && weighted;
+        let source = self.source();
+        let uses_policy = weighted && !matches!(source, Some(EvalSource::Column) | None);
         let needs = Needs {
             state: uses_policy || use_model || modelled,
             action: uses_policy || use_model || modelled,
             behavior_prob: weighted && !modelled,
-            eval_prob: weighted && matches!(self.source, Some(EvalSource::Column)),
+            eval_prob: weighted && matches!(source, Some(EvalSource::Column)),
             terminal: true,
         };
         let scan_options = ScanOptions {
@@ -516,7 +533,7 @@ impl<'a> Prepared<'a> {
         let pass = EstimatePass {
             log,
             visitor,
-            source: if weighted { self.source } else { None },
+            source: if weighted { source } else { None },
             behavior,
             values: self.model.as_ref().map(|(m, _)| m),
             simulator: self
@@ -538,13 +555,16 @@ impl<'a> Prepared<'a> {
     }
 }
 
-/// Why DR/WDR/MB cannot run on `log`, or `None` when they can.
-fn model_unavailable(log: &LogSet, policy: Option<&TabularPolicy>) -> Option<String> {
-    if policy.is_none() {
-        return Some(
-            "needs --eval-policy: the tabular model's values need π_e(a|s) for every action, not only the logged one"
-                .into(),
-        );
+/// Why DR/WDR/MB cannot run on `log` with the tabular model, or `None` when they can.
+fn model_unavailable(log: &LogSet, options: &EstimateOptions) -> Option<String> {
+    if options.eval_policy.is_none() {
+        return Some(match &options.model.eval_policy {
+            Some(spec) => format!(
+                "needs a tabular --eval-policy on a log of integer states (this one is a {} policy): the tabular model's values need π_e(a|s) for every state and action",
+                spec.kind()
+            ),
+            None => "needs --eval-policy: the tabular model's values need π_e(a|s) for every action, not only the logged one".into(),
+        });
     }
     let schema = log.schema();
     if !log.all_have(Column::State) || !log.all_have(Column::Action) {

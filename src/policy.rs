@@ -288,6 +288,20 @@ pub fn softmax_row(x: &[f64], temperature: f64) -> Vec<f64> {
 }
 
 impl PolicySpec {
+    /// Whether the policy is of a kind [`PolicySpec::to_table`] turns into a table (tabular,
+    /// softmax, linear softmax over one-hot features), valid or not.
+    pub fn has_table(&self) -> bool {
+        matches!(
+            self,
+            PolicySpec::Tabular { .. }
+                | PolicySpec::Softmax { .. }
+                | PolicySpec::LinearSoftmax {
+                    features: FeatureSpec::OneHot { .. },
+                    ..
+                }
+        )
+    }
+
     /// The policy as a dense table: `tabular`, `softmax`, and `linear_softmax` over `one_hot`
     /// features (θ_sa = `weights[a][s]`, the same table as the `softmax` kind).
     ///

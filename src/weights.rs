@@ -6,17 +6,81 @@
 //! computed as ln ρ_t = Σ_{j≤t} ln ratio_j so long horizons neither underflow nor overflow the
 //! way products of raw probabilities do; ρ_t = exp(ln ρ_t) for the unnormalised estimators.
 
+use std::sync::Arc;
+
+use crate::domains::env::Point;
 use crate::error::{Error, Location, Result};
 use crate::io::{Column, Episodes, LogSet, ValuesRef};
-use crate::policy::TabularPolicy;
+use crate::policies::Policy;
+use crate::policy::{PolicySpec, TabularPolicy};
+use crate::ris::linear::{set_point, state_action};
 
 /// Where π_e(A_t|S_t) comes from.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub enum EvalSource<'a> {
     /// The log's `eval_prob` column.
     Column,
-    /// A policy file, evaluated at the logged (state, action).
+    /// A policy file that is a table, evaluated at the logged (state, action); states and
+    /// actions outside its range are errors.
     Policy(&'a TabularPolicy),
+    /// Any other policy file — linear softmax, Gaussian, network — evaluated at the logged
+    /// (S_t, A_t), the `state` column read as the policy's observation: a probability for a
+    /// discrete action, a density for a real one.
+    Model(&'a dyn Policy),
+}
+
+impl std::fmt::Debug for EvalSource<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EvalSource::Column => f.write_str("Column"),
+            EvalSource::Policy(p) => f.debug_tuple("Policy").field(p).finish(),
+            EvalSource::Model(p) => write!(f, "Model({})", p.to_spec().kind()),
+        }
+    }
+}
+
+/// π_e as a policy, owned: what [`EvalSource::Policy`] or [`EvalSource::Model`] borrow.
+#[derive(Clone)]
+pub enum EvalPolicy {
+    /// A table.
+    Table(TabularPolicy),
+    /// Any policy, evaluated step by step.
+    Model(Arc<dyn Policy>),
+}
+
+impl EvalPolicy {
+    /// The table when `spec` is of a tabular kind (tabular, softmax, linear softmax over
+    /// one-hot features), else the policy itself.
+    ///
+    /// # Errors
+    /// Why `spec` is not a valid policy.
+    pub fn from_spec(spec: &PolicySpec) -> std::result::Result<Self, String> {
+        if spec.has_table() {
+            spec.to_table().map(EvalPolicy::Table)
+        } else {
+            spec.to_policy().map(|p| EvalPolicy::Model(Arc::from(p)))
+        }
+    }
+
+    /// The source of the weights that evaluates this policy.
+    pub fn source(&self) -> EvalSource<'_> {
+        match self {
+            EvalPolicy::Table(t) => EvalSource::Policy(t),
+            EvalPolicy::Model(p) => EvalSource::Model(p.as_ref()),
+        }
+    }
+}
+
+impl From<TabularPolicy> for EvalPolicy {
+    fn from(table: TabularPolicy) -> Self {
+        EvalPolicy::Table(table)
+    }
+}
+
+impl std::fmt::Debug for EvalPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.source().fmt(f)
+    }
 }
 
 /// A behavior policy evaluated at the logged steps: the π_b (or π_D, Chapter 5) that the
@@ -96,20 +160,7 @@ impl StepWeights {
                 &fitted
             }
         };
-        let eval_prob = match source {
-            EvalSource::Column => steps
-                .eval_prob
-                .ok_or_else(|| Error::Internal("eval_prob was not decoded".into()))?
-                .to_vec(),
-            EvalSource::Policy(policy) => {
-                let (states, actions) = discrete_pairs(episodes, log)?;
-                let mut out = Vec::with_capacity(states.len());
-                eval_probs(policy, states, actions, &mut out).map_err(|(row, column, value)| {
-                    out_of_range(episodes, log, row, column, value, policy)
-                })?;
-                out
-            }
-        };
+        let eval_prob = eval_at_steps(source, episodes, log)?;
         Ok(Self::from_probs(eval_prob, behavior, &episodes.offsets))
     }
 
@@ -161,6 +212,88 @@ impl StepWeights {
     }
 }
 
+/// π_e(A_t|S_t) from `source` at every step of `episodes` (a policy; the column is read as
+/// it is).
+///
+/// # Errors
+/// A data error naming file, row, episode and column for a state or action outside a table's
+/// range, or where a policy gives no probability (NaN: it cannot read the logged state or
+/// action) or a negative or infinite one; internal when a needed column was not decoded.
+pub fn eval_at_steps(
+    source: EvalSource<'_>,
+    episodes: &Episodes<'_>,
+    log: &LogSet,
+) -> Result<Vec<f64>> {
+    let mut out = Vec::with_capacity(episodes.steps.episode.len());
+    match source {
+        EvalSource::Column => out.extend_from_slice(
+            episodes
+                .steps
+                .eval_prob
+                .ok_or_else(|| Error::Internal("eval_prob was not decoded".into()))?,
+        ),
+        EvalSource::Policy(policy) => {
+            let (states, actions) = discrete_pairs(episodes, log)?;
+            eval_probs(policy, states, actions, &mut out).map_err(|(row, column, value)| {
+                out_of_range(episodes, log, row, column, value, policy)
+            })?;
+        }
+        EvalSource::Model(policy) => {
+            policy_probs(policy, episodes, &mut out)?;
+            if let Some(i) = out.iter().position(|p| !(*p >= 0.0 && p.is_finite())) {
+                let (states, _) = state_action(episodes)?;
+                let read = match states {
+                    ValuesRef::Discrete(_) => "integer ids".to_string(),
+                    ValuesRef::Vector { dim, .. } => format!("vectors of {dim}"),
+                };
+                return Err(Error::data(
+                    step_location(episodes, log, i, Column::Action),
+                    format!(
+                        "the evaluation policy ({}) gives pi_e = {} for the logged action (expected a probability or density >= 0: does the policy read this log's states, {read}, and act in its actions?)",
+                        policy.to_spec().kind(),
+                        out[i]
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// π(A_t|S_t) of `policy` at every step of `episodes`, appended to `out`: the `state` column
+/// is the observation the policy reads.
+///
+/// # Errors
+/// Internal when state or action was not decoded.
+pub fn policy_probs(
+    policy: &dyn Policy,
+    episodes: &Episodes<'_>,
+    out: &mut Vec<f64>,
+) -> Result<()> {
+    let (states, actions) = state_action(episodes)?;
+    let (mut s, mut a) = (Point::Discrete(0), Point::Discrete(0));
+    out.extend((0..episodes.steps.episode.len()).map(|i| {
+        set_point(&states, i, &mut s);
+        set_point(&actions, i, &mut a);
+        policy.prob(&s, &a)
+    }));
+    Ok(())
+}
+
+/// Where step `row` of `episodes` lies: file, row, episode and `column`.
+pub fn step_location(
+    episodes: &Episodes<'_>,
+    log: &LogSet,
+    row: usize,
+    column: Column,
+) -> Location {
+    let steps = &episodes.steps;
+    Location::file(&log.files[steps.file].path)
+        .row(steps.first_row + row as u64)
+        .episode(steps.episode[row])
+        .column(log.map.label(column))
+}
+
 /// The discrete (state, action) columns of `episodes`.
 ///
 /// # Errors
@@ -195,10 +328,7 @@ fn out_of_range(
         _ => policy.num_actions(),
     };
     Error::data(
-        Location::file(&log.files[episodes.steps.file].path)
-            .row(episodes.steps.first_row + row as u64)
-            .episode(episodes.steps.episode[row])
-            .column(log.map.label(column)),
+        step_location(episodes, log, row, column),
         format!("{column} {value} is outside the evaluation policy's range 0..{limit}"),
     )
 }

@@ -15,15 +15,15 @@ use serde::Serialize;
 use crate::error::{Error, Location, Result};
 use crate::io::scan::{DEFAULT_BATCH_SIZE, for_each_batch};
 use crate::io::write::{BatchSink, WriteOptions};
-use crate::io::{Column, LogSet, Needs, ScanOptions, StepsView};
-use crate::policy::TabularPolicy;
-use crate::weights::{cumulative_log_rho, eval_probs, exp_into, ratios};
+use crate::io::{Column, LogSet, Needs, ScanOptions};
+use crate::weights::{EvalPolicy, cumulative_log_rho, eval_at_steps, exp_into, ratios};
 
 /// Options of `ripe weights`.
 #[derive(Debug, Clone, Default)]
 pub struct WeightsOptions {
-    /// π_e; without it, the `eval_prob` column.
-    pub eval_policy: Option<TabularPolicy>,
+    /// π_e (a table, or any policy evaluated at the logged steps); without it, the
+    /// `eval_prob` column.
+    pub eval_policy: Option<EvalPolicy>,
     /// When known, an episode longer than this is an error.
     pub horizon: Option<usize>,
     /// Rows per batch (0: the default).
@@ -106,7 +106,13 @@ pub fn weights_batches(
     let stats = for_each_batch(log, &scan_options, |batch, steps, starts| {
         let view = steps.as_view();
         let eval = match policy {
-            Some(p) => policy_probs(log, &view, p)?,
+            Some(p) => {
+                let episodes = crate::io::Episodes {
+                    steps: view,
+                    offsets: vec![0, view.len()],
+                };
+                eval_at_steps(p.source(), &episodes, log)?
+            }
             None => view
                 .eval_prob
                 .ok_or_else(|| Error::Internal("eval_prob not decoded".into()))?
@@ -174,19 +180,6 @@ fn plan(log: &LogSet, options: &WeightsOptions) -> Result<(Vec<usize>, SchemaRef
         .collect();
     let schema = output_schema(&first, &replaced, policy.is_some());
     Ok((replaced, schema))
-}
-
-fn policy_probs(log: &LogSet, view: &StepsView<'_>, policy: &TabularPolicy) -> Result<Vec<f64>> {
-    let episodes = crate::io::Episodes {
-        steps: *view,
-        offsets: vec![0, view.len()],
-    };
-    let (states, actions) = crate::weights::discrete_pairs(&episodes, log)?;
-    crate::weights::check_pairs(&episodes, log, policy, states, actions)?;
-    let mut out = Vec::with_capacity(states.len());
-    eval_probs(policy, states, actions, &mut out)
-        .map_err(|_| Error::Internal("pair check missed a value".into()))?;
-    Ok(out)
 }
 
 /// The weight columns the stage adds, in order.

@@ -345,7 +345,7 @@ fn weights_add_ratio_rho_log_rho() {
     let policy =
         TabularPolicy::from_rows(&[vec![0.5, 0.5], vec![0.25, 0.75], vec![0.6, 0.4]]).unwrap();
     let options = WeightsOptions {
-        eval_policy: Some(policy),
+        eval_policy: Some(policy.into()),
         ..WeightsOptions::default()
     };
     let out = ripe::polars::weights(frame(&rows()), &options, ColumnMap::new()).unwrap();

@@ -8,7 +8,7 @@ use clap::Args;
 use ripe::bound::{BoundOptions, BoundReport, BoundResult, Method, Range, bound};
 use ripe::estimate::EstimateOptions;
 
-use super::{BehaviorArgs, EvalPolicy, Format, LogArgs, ModelArgs, num};
+use super::{BehaviorArgs, EvalPolicyFile, Format, LogArgs, ModelArgs, num};
 
 /// Arguments of `ripe bound`.
 #[derive(Debug, Args)]
@@ -40,7 +40,8 @@ pub struct BoundArgs {
     #[arg(long, default_value_t = 2000, value_name = "B")]
     pub resamples: usize,
 
-    /// π_e as a policy file (schemas/policy.schema.json).
+    /// π_e as a policy file of any kind (schemas/policy.schema.json), evaluated at every logged
+    /// step; without it the log's eval_prob column.
     #[arg(long, value_name = "FILE")]
     pub eval_policy: Option<PathBuf>,
 
@@ -100,10 +101,10 @@ pub fn run(args: BoundArgs) -> anyhow::Result<()> {
     options.two_sided = args.two_sided;
     options.progress = true;
     options.range = args.range.as_deref().map(parse_range).transpose()?;
-    let mut eval = EvalPolicy::load(args.eval_policy.as_ref())?;
+    let eval = EvalPolicyFile::load(args.eval_policy.as_ref())?;
     options.estimate = EstimateOptions {
         estimators: options.estimate.estimators.clone(),
-        eval_policy: eval.table.clone(),
+        eval_policy: eval.table(),
         gamma: args.gamma,
         horizon: args.horizon,
         batch_size: args.log.batch_size,
@@ -112,7 +113,6 @@ pub fn run(args: BoundArgs) -> anyhow::Result<()> {
         model: args.model.options(&eval, args.behavior.training.seed)?,
     };
     let log = args.log.open(options.estimate_options().needs())?;
-    eval.check(options.estimate.model.basis(&log).is_some())?;
     let report = bound(&log, &options)?;
     let text = match args.format {
         Format::Json if report.bounds.len() == 1 => {

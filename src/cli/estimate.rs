@@ -7,22 +7,24 @@ use clap::Args;
 use ripe::estimate::{EstimateOptions, EstimateReport, estimate};
 use ripe::estimators::EstimatorKind;
 
-use super::{BehaviorArgs, EvalPolicy, Format, LogArgs, ModelArgs, num};
+use super::{BehaviorArgs, EvalPolicyFile, Format, LogArgs, ModelArgs, num};
 
 /// Arguments of `ripe estimate`.
 #[derive(Debug, Args)]
 #[command(
     after_help = "Estimators: is (ordinary, trajectory-wise importance sampling), wis, pdis, pdwis, dr, wdr, \
-mb (model-based), on_policy_mc. DR, WDR and MB need --eval-policy: with discrete states and actions they use the tabular model, with \
-real (vector) ones a regression model (--model lr or pr; then --eval-policy may be any policy kind and the \
-values come from model episodes); the others need --eval-policy or an eval_prob column. Conventions: Section 2.2.3 of Hanna (2019); \
+mb (model-based), on_policy_mc. DR, WDR and MB need --eval-policy: with discrete states and actions they use the tabular model (a tabular, \
+softmax or one-hot linear_softmax file), with real (vector) ones a regression model (--model lr or pr; the \
+values come from model episodes); the others need --eval-policy, of any kind (evaluated at every logged step), \
+or an eval_prob column. Conventions: Section 2.2.3 of Hanna (2019); \
 see schemas/trajectory.md."
 )]
 pub struct EstimateArgs {
     #[command(flatten)]
     pub log: LogArgs,
 
-    /// π_e as a policy file (schemas/policy.schema.json).
+    /// π_e as a policy file of any kind (schemas/policy.schema.json), evaluated at every logged
+    /// step; without it the log's eval_prob column.
     #[arg(long, value_name = "FILE")]
     pub eval_policy: Option<PathBuf>,
 
@@ -52,10 +54,10 @@ pub struct EstimateArgs {
 /// Runs `ripe estimate`.
 pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
     let estimators = EstimatorKind::parse_list(&args.estimators)?;
-    let mut eval = EvalPolicy::load(args.eval_policy.as_ref())?;
+    let eval = EvalPolicyFile::load(args.eval_policy.as_ref())?;
     let options = EstimateOptions {
         estimators,
-        eval_policy: eval.table.clone(),
+        eval_policy: eval.table(),
         gamma: args.gamma,
         horizon: args.horizon,
         batch_size: args.log.batch_size,
@@ -64,7 +66,6 @@ pub fn run(args: EstimateArgs) -> anyhow::Result<()> {
         model: args.model.options(&eval, args.behavior.training.seed)?,
     };
     let log = args.log.open(options.needs())?;
-    eval.check(options.model.basis(&log).is_some())?;
     let report = estimate(&log, &options)?;
     let text = match args.format {
         Format::Json => serde_json::to_string_pretty(&report)? + "\n",

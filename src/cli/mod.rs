@@ -30,6 +30,7 @@ use ripe::models::{ModelClass, ModelOptions};
 use ripe::policy::{PolicySpec, TabularPolicy};
 use ripe::ris::mlp::MlpTraining;
 use ripe::ris::{BehaviorClass, Weighting};
+use ripe::weights::EvalPolicy;
 
 /// ripe: how good would this untested policy be, and how sure are we?
 #[derive(Debug, Parser)]
@@ -200,14 +201,9 @@ pub enum Format {
     Csv,
 }
 
-/// Loads `--eval-policy`.
-pub fn load_policy(path: Option<&PathBuf>) -> anyhow::Result<Option<TabularPolicy>> {
-    path.map(|p| {
-        PolicySpec::load(p)
-            .map(|(_, table)| table)
-            .with_context(|| format!("reading --eval-policy {}", p.display()))
-    })
-    .transpose()
+/// Loads `--eval-policy` for the weights.
+pub fn load_policy(path: Option<&PathBuf>) -> anyhow::Result<Option<EvalPolicy>> {
+    Ok(EvalPolicyFile::load(path)?.policy)
 }
 
 /// The model of DR, WDR and MB: every command that runs them takes these.
@@ -230,7 +226,7 @@ pub struct ModelArgs {
 
 impl ModelArgs {
     /// The options, with π_e's policy file and the seed of the model episodes.
-    pub fn options(&self, eval: &EvalPolicy, seed: u64) -> anyhow::Result<ModelOptions> {
+    pub fn options(&self, eval: &EvalPolicyFile, seed: u64) -> anyhow::Result<ModelOptions> {
         Ok(ModelOptions {
             class: self.model.parse::<ModelClass>()?,
             eval_policy: eval.spec.clone(),
@@ -241,45 +237,39 @@ impl ModelArgs {
     }
 }
 
-/// `--eval-policy FILE`: a table for the weights and the tabular model, and the policy file
-/// itself for a regression model, which takes any kind.
+/// `--eval-policy FILE`: the file itself (any kind: the weights evaluate it at the logged steps,
+/// a regression model acts with it), and its table when it is of a tabular kind (the tabular
+/// model needs π_e(a|s) for every state and action).
 #[derive(Debug, Default)]
-pub struct EvalPolicy {
-    /// The table, when the file is tabular.
-    pub table: Option<TabularPolicy>,
+pub struct EvalPolicyFile {
+    /// The policy: a table when the file is of a tabular kind.
+    pub policy: Option<EvalPolicy>,
     /// The file.
     pub spec: Option<PolicySpec>,
-    table_error: Option<anyhow::Error>,
 }
 
-impl EvalPolicy {
-    /// Reads `path` (none: no policy).
+impl EvalPolicyFile {
+    /// Reads and checks `path` (none: no policy).
     pub fn load(path: Option<&PathBuf>) -> anyhow::Result<Self> {
         let Some(p) = path else {
-            return Ok(EvalPolicy::default());
+            return Ok(EvalPolicyFile::default());
         };
-        let context = || format!("reading --eval-policy {}", p.display());
-        let spec = PolicySpec::read(p).with_context(context)?;
-        let (table, table_error) = match spec.to_table() {
-            Ok(t) => (Some(t), None),
-            Err(m) => {
-                let e = ripe::Error::data(ripe::Location::file(p), format!("invalid policy: {m}"));
-                (None, Some(anyhow::Error::from(e).context(context())))
-            }
-        };
-        Ok(EvalPolicy {
-            table,
+        let spec = PolicySpec::read(p)
+            .with_context(|| format!("reading --eval-policy {}", p.display()))?;
+        let policy = EvalPolicy::from_spec(&spec)
+            .map_err(|m| ripe::Error::data(ripe::Location::file(p), format!("invalid policy: {m}")))
+            .with_context(|| format!("reading --eval-policy {}", p.display()))?;
+        Ok(EvalPolicyFile {
+            policy: Some(policy),
             spec: Some(spec),
-            table_error,
         })
     }
 
-    /// The error of a policy file that is not a table, unless a regression model on a
-    /// continuous log is what uses it (`regression`).
-    pub fn check(&mut self, regression: bool) -> anyhow::Result<()> {
-        match self.table_error.take() {
-            Some(e) if !regression => Err(e),
-            _ => Ok(()),
+    /// The table, when the file is of a tabular kind.
+    pub fn table(&self) -> Option<TabularPolicy> {
+        match &self.policy {
+            Some(EvalPolicy::Table(t)) => Some(t.clone()),
+            _ => None,
         }
     }
 }

@@ -14,7 +14,8 @@ pub struct WeightsArgs {
     #[command(flatten)]
     pub log: LogArgs,
 
-    /// π_e as a policy file; without it the log's eval_prob column is used.
+    /// π_e as a policy file of any kind, evaluated at every logged step; without it the log's
+    /// eval_prob column is used.
     #[arg(long, value_name = "FILE")]
     pub eval_policy: Option<PathBuf>,
 

@@ -30,13 +30,11 @@ use std::str::FromStr;
 
 use serde::Serialize;
 
-use crate::domains::env::Point;
-use crate::error::{Error, Location, Result};
+use crate::error::{Error, Result};
 use crate::io::{Column, Episodes, LogSet};
 use crate::policies::Policy;
-use crate::weights::BehaviorModel;
+use crate::weights::{BehaviorModel, policy_probs, step_location};
 use counts::HistoryCounts;
-use linear::{set_point, state_action};
 
 /// How many earlier steps a window H_{t−n:t} holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -192,24 +190,14 @@ impl fmt::Debug for PolicyBehavior {
 
 impl BehaviorModel for PolicyBehavior {
     fn probs(&self, episodes: &Episodes<'_>, log: &LogSet, out: &mut Vec<f64>) -> Result<()> {
-        let (states, actions) = state_action(episodes)?;
-        let (mut s, mut a) = (Point::Discrete(0), Point::Discrete(0));
         let first = out.len();
-        for i in 0..episodes.steps.episode.len() {
-            set_point(&states, i, &mut s);
-            set_point(&actions, i, &mut a);
-            out.push(self.policy.prob(&s, &a));
-        }
+        policy_probs(self.policy.as_ref(), episodes, out)?;
         if let Some(i) = out[first..]
             .iter()
             .position(|p| !(*p > 0.0 && p.is_finite()))
         {
-            let steps = &episodes.steps;
             return Err(Error::data(
-                Location::file(&log.files[steps.file].path)
-                    .row(steps.first_row + i as u64)
-                    .episode(steps.episode[i])
-                    .column(log.map.label(Column::Action)),
+                step_location(episodes, log, i, Column::Action),
                 format!(
                     "the behavior policy gives the logged action probability {} (expected a positive, finite probability or density; fit it with smoothing, or check that it matches the log)",
                     out[first + i]
