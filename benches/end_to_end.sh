@@ -36,6 +36,14 @@ for n in 0 3 10 full; do
 done
 run "weights stage to Parquet" weights "$dir/log.parquet" -o "$dir/weights.parquet"
 
+# pi_e from a policy file of a continuous domain (acrobot's 2x32 Gaussian network), against the
+# eval_prob column of the same log.
+"$bin" generate acrobot --episodes 100000 --seed 3 --truth-episodes 2 -o "$dir/acrobot.parquet" >/dev/null
+steps=$("$bin" inspect "$dir/acrobot.parquet" --format json | python3 -c 'import json,sys; print(json.load(sys.stdin)["steps"])')
+echo "acrobot log: $steps steps"
+run "acrobot IS family (eval_prob column)" estimate "$dir/acrobot.parquet" --estimators is,wis,pdis,pdwis
+run "acrobot IS family (gaussian_mlp policy file)" estimate "$dir/acrobot.parquet" --estimators is,wis,pdis,pdwis --eval-policy "$dir/acrobot.eval_policy.json"
+
 # Generation to Parquet (sampling in parallel, encoding on its own thread), ~10 M steps each.
 gen() {
   local domain=$1 episodes=$2

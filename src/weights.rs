@@ -271,8 +271,15 @@ pub fn policy_probs(
     out: &mut Vec<f64>,
 ) -> Result<()> {
     let (states, actions) = state_action(episodes)?;
+    let rows = episodes.steps.episode.len();
+    if let (ValuesRef::Vector { data: s, .. }, ValuesRef::Vector { data: a, .. }) =
+        (&states, &actions)
+    {
+        policy.prob_rows(rows, s, a, out);
+        return Ok(());
+    }
     let (mut s, mut a) = (Point::Discrete(0), Point::Discrete(0));
-    out.extend((0..episodes.steps.episode.len()).map(|i| {
+    out.extend((0..rows).map(|i| {
         set_point(&states, i, &mut s);
         set_point(&actions, i, &mut a);
         policy.prob(&s, &a)

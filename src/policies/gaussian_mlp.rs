@@ -154,6 +154,29 @@ impl Policy for GaussianMlpPolicy {
         })
     }
 
+    fn prob_rows(&self, rows: usize, observations: &[f64], actions: &[f64], out: &mut Vec<f64>) {
+        let (ds, da) = (self.net.input_dim(), self.noise.dim());
+        if observations.len() != rows * ds || actions.len() != rows * da {
+            out.extend(std::iter::repeat_n(f64::NAN, rows));
+            return;
+        }
+        // Blocks of rows whose layers stay in cache.
+        const BLOCK: usize = 256;
+        let mut mu = vec![0.0; BLOCK * da];
+        for (x, a) in observations
+            .chunks(BLOCK * ds)
+            .zip(actions.chunks(BLOCK * da))
+        {
+            let mu = &mut mu[..a.len()];
+            self.net.forward_rows(x, mu);
+            out.extend(
+                a.chunks_exact(da)
+                    .zip(mu.chunks_exact(da))
+                    .map(|(a, m)| self.noise.log_density(a, m).exp()),
+            );
+        }
+    }
+
     fn grad_log_prob(&self, observation: &Point, action: &Point, grad: &mut [f64]) {
         let mut scalar = [0.0];
         let (Some(a), Some(x)) = (self.action(action), self.input(observation, &mut scalar)) else {
@@ -257,6 +280,42 @@ mod tests {
         let theta = random_vec(rng, p.num_params(), 0.7);
         p.set_params(&theta);
         p
+    }
+
+    /// The batched densities equal `prob` row by row (up to the rounding of the matrix
+    /// products), across a block boundary; observations or actions of the wrong width are NaN.
+    #[test]
+    fn prob_rows_equals_prob_row_by_row() {
+        let mut rng = EnvRng::seed_from_u64(5);
+        for (sizes, activation) in [
+            (vec![6, 32, 32, 1], Activation::Tanh),
+            (vec![3, 7, 2], Activation::Relu),
+            (vec![2, 2], Activation::Tanh),
+        ] {
+            let p = random_policy(&sizes, activation, false, &mut rng);
+            let (ds, da, rows) = (sizes[0], *sizes.last().unwrap(), 300);
+            let obs = random_vec(&mut rng, rows * ds, 2.0);
+            let act = random_vec(&mut rng, rows * da, 1.0);
+            let mut batched = Vec::new();
+            p.prob_rows(rows, &obs, &act, &mut batched);
+            assert_eq!(batched.len(), rows);
+            for (i, got) in batched.iter().enumerate() {
+                let s = Point::Vector(obs[i * ds..(i + 1) * ds].to_vec());
+                let a = Point::Vector(act[i * da..(i + 1) * da].to_vec());
+                let want = p.prob(&s, &a);
+                assert!(want > 0.0, "{sizes:?} row {i}: {want}");
+                assert!(
+                    (got - want).abs() <= 1e-12 * want,
+                    "{sizes:?} row {i}: {got} vs {want}"
+                );
+            }
+            let mut wrong = Vec::new();
+            p.prob_rows(2, &obs[..2 * ds + 2], &act[..2 * da], &mut wrong);
+            assert!(
+                wrong.len() == 2 && wrong.iter().all(|v| v.is_nan()),
+                "{wrong:?}"
+            );
+        }
     }
 
     #[test]

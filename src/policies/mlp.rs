@@ -26,6 +26,8 @@
 //! # Ok::<(), String>(())
 //! ```
 
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -390,6 +392,82 @@ impl Mlp {
         }
     }
 
+    /// The forward pass of many inputs at once: `x` holds them row-major (`input_dim()` each),
+    /// `out` receives the outputs row-major (`output_dim()` each). Each layer is one matrix
+    /// product H_{l−1} W_lᵀ (faer's, on this thread), then the bias and the activation: the
+    /// function of [`Mlp::forward`], its sums in another order (so equal up to rounding), and
+    /// far faster over many rows.
+    pub fn forward_rows(&self, x: &[f64], out: &mut [f64]) {
+        let rows = x.len() / self.input_dim();
+        let layers = self.sizes.len() - 1;
+        let mut input = x.to_vec();
+        let mut p_off = 0;
+        for l in 0..layers {
+            let (nin, nout) = (self.sizes[l], self.sizes[l + 1]);
+            let (w, rest) = self.params[p_off..].split_at(nin * nout);
+            let mut output = vec![0.0; rows * nout];
+            // W_l is row-major nout × nin, so W_lᵀ is the same slice read column-major.
+            matmul(
+                MatMut::from_row_major_slice_mut(&mut output, rows, nout),
+                Accum::Replace,
+                MatRef::from_row_major_slice(&input, rows, nin),
+                MatRef::from_column_major_slice(w, nin, nout),
+                1.0,
+                Par::Seq,
+            );
+            self.bias_activation(&mut output, &rest[..nout], l + 1 < layers);
+            input = output;
+            p_off += nin * nout + nout;
+        }
+        out.copy_from_slice(&input);
+    }
+
+    /// Adds `bias` to every row of `output` and, when `activate`, applies the activation,
+    /// compiled for AVX-512F or AVX2 where the CPU has it (the activation is most of a batched
+    /// pass; the same operations either way, so the same bits).
+    fn bias_activation(&self, output: &mut [f64], bias: &[f64], activate: bool) {
+        #[inline(always)]
+        fn run(activation: Activation, output: &mut [f64], bias: &[f64], activate: bool) {
+            for row in output.chunks_exact_mut(bias.len()) {
+                row.iter_mut().zip(bias).for_each(|(o, b)| *o += b);
+                if activate {
+                    activation.apply(row);
+                }
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn run_avx2(
+            activation: Activation,
+            output: &mut [f64],
+            bias: &[f64],
+            activate: bool,
+        ) {
+            run(activation, output, bias, activate);
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        unsafe fn run_avx512(
+            activation: Activation,
+            output: &mut [f64],
+            bias: &[f64],
+            activate: bool,
+        ) {
+            run(activation, output, bias, activate);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F, checked just above.
+            unsafe { run_avx512(self.activation, output, bias, activate) };
+            return;
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { run_avx2(self.activation, output, bias, activate) };
+            return;
+        }
+        run(self.activation, output, bias, activate);
+    }
+
     /// Backpropagates `grad_output` = ∂J/∂y through the network whose forward pass left `acts`,
     /// writing ∂J/∂θ into `grad` (`grad.len() == params().len()`); `deltas` is a work buffer of
     /// `deltas_len()`.
@@ -480,6 +558,29 @@ mod tests {
 
     use super::*;
     use crate::policies::test_support::random_vec;
+
+    /// Many rows at once give the outputs of one row at a time, up to rounding.
+    #[test]
+    fn forward_rows_equals_forward() {
+        let mut rng = crate::domains::env::EnvRng::seed_from_u64(8);
+        for sizes in [vec![6, 32, 32, 1], vec![4, 5, 3], vec![3, 2]] {
+            let net = Mlp::glorot(&sizes, Activation::Tanh, &mut rng).unwrap();
+            let (nin, nout, rows) = (sizes[0], *sizes.last().unwrap(), 37);
+            let x = random_vec(&mut rng, rows * nin, 3.0);
+            let mut batched = vec![0.0; rows * nout];
+            net.forward_rows(&x, &mut batched);
+            let mut one = vec![0.0; nout];
+            for (xi, got) in x.chunks_exact(nin).zip(batched.chunks_exact(nout)) {
+                net.forward(xi, &mut one);
+                for (g, w) in got.iter().zip(&one) {
+                    assert!(
+                        (g - w).abs() <= 1e-13 * (1.0 + w.abs()),
+                        "{sizes:?}: {g} vs {w}"
+                    );
+                }
+            }
+        }
+    }
 
     /// J(θ) = c·net_θ(x): its gradient by backprop against central differences.
     fn check_backprop(net: &mut Mlp, x: &[f64], c: &[f64]) {

@@ -50,6 +50,24 @@ pub trait Policy: Send + Sync {
     }
     /// ∂ ln π(a|s) / ∂θ, written into `grad` (`grad.len() == num_params()`).
     fn grad_log_prob(&self, observation: &Point, action: &Point, grad: &mut [f64]);
+    /// π(a_i|s_i) for `rows` real observations and actions, row-major (`observations.len() /
+    /// rows` and `actions.len() / rows` numbers a row), appended to `out`: what
+    /// [`Policy::prob`] gives row by row, which is what this provided method does. A network
+    /// policy evaluates its layers for many rows at once (the same numbers up to rounding).
+    fn prob_rows(&self, rows: usize, observations: &[f64], actions: &[f64], out: &mut Vec<f64>) {
+        if rows == 0 {
+            return;
+        }
+        let (ds, da) = (observations.len() / rows, actions.len() / rows);
+        let (mut s, mut a) = (Point::Vector(vec![0.0; ds]), Point::Vector(vec![0.0; da]));
+        out.extend((0..rows).map(|i| {
+            s.vector_mut(ds)
+                .copy_from_slice(&observations[i * ds..(i + 1) * ds]);
+            a.vector_mut(da)
+                .copy_from_slice(&actions[i * da..(i + 1) * da]);
+            self.prob(&s, &a)
+        }));
+    }
     /// Draws A ~ π(·|s) into `out`.
     fn sample(&self, observation: &Point, rng: &mut EnvRng, out: &mut Point);
     /// Draws A ~ π(·|s) into `out` and returns π(A|s), the same number [`Policy::prob`] gives,
