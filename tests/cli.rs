@@ -913,3 +913,38 @@ fn several_files_a_glob_and_a_folder_give_the_same_estimates() {
     assert_eq!(f64s(&split, "rho"), f64s(&whole, "rho"));
     assert_eq!(i64s(&split, "step"), i64s(&whole, "step"));
 }
+
+/// The README's Fig. 7.6 command: a negative `--command` is a value, not a flag, and the
+/// plot follows it.
+#[test]
+fn plot_rollout_takes_a_negative_command() {
+    let dir = TempDir::new().unwrap();
+    let svg = |degrees: &str| {
+        let out = dir.path().join(format!("arm{degrees}.svg"));
+        let run = ripe()
+            .args([
+                "plot-rollout",
+                "--joint",
+                "LShoulderPitch",
+                "--command",
+                degrees,
+                "-o",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read_to_string(&out).unwrap()
+    };
+    let (down, up) = (svg("-15"), svg("10"));
+    assert!(
+        down.starts_with("<svg") || down.starts_with("<?xml"),
+        "{}",
+        &down[..50]
+    );
+    assert_ne!(down, up);
+}

@@ -21,7 +21,13 @@ pub struct PlotRolloutArgs {
     pub worlds: Vec<String>,
 
     /// A constant target for the joint, in degrees (every other joint stands).
-    #[arg(long, default_value_t = -15.0, value_name = "DEGREES", conflicts_with = "policy")]
+    #[arg(
+        long,
+        default_value_t = -15.0,
+        value_name = "DEGREES",
+        conflicts_with = "policy",
+        allow_negative_numbers = true
+    )]
     pub command: f64,
 
     /// Drive the robot with a linear walk policy file (JSON: w, b, c) instead.

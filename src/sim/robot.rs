@@ -145,9 +145,7 @@ impl Robot {
     /// One control cycle with joint targets `command` (rad, [`Joint::ALL`] order).
     pub fn step(&mut self, command: &[f64; NUM_JOINTS], rng: &mut EnvRng) {
         let s = &mut self.state;
-        for ((a, js), &c) in self.actuators.iter().zip(s.joints.iter_mut()).zip(command) {
-            a.step(js, c);
-        }
+        Actuator::step_all(&self.actuators, &mut s.joints, command);
         let q: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.joints[i].link);
         s.body.update(&pose(&q, &self.torso), &self.body, self.dt);
         let mut gyro = [

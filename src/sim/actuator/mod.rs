@@ -108,6 +108,48 @@ impl Actuator {
 
     /// One control cycle with `command` (rad): every stage in order.
     pub fn step(&self, s: &mut ActuatorState, command: f64) {
+        let mut cycle = self.begin(s, command);
+        for _ in 0..self.substeps {
+            self.substep(s, &mut cycle);
+        }
+        self.finish(s, &cycle);
+    }
+
+    /// One control cycle of several joints at once, `commands[i]` to `actuators[i]` and
+    /// `states[i]`: what [`Actuator::step`] does to each, the same bits, with the joints'
+    /// servo sub-steps interleaved so that their chains of dependent divisions overlap. Every
+    /// actuator must run the same number of sub-steps (one world's).
+    pub fn step_all(actuators: &[Actuator], states: &mut [ActuatorState], commands: &[f64]) {
+        const MAX: usize = 32;
+        assert!(
+            actuators.len() <= MAX
+                && states.len() == actuators.len()
+                && commands.len() == actuators.len()
+        );
+        let substeps = actuators.first().map_or(0, |a| a.substeps);
+        assert!(actuators.iter().all(|a| a.substeps == substeps));
+        let mut cycles = [Cycle::default(); MAX];
+        for ((a, s), (c, &command)) in actuators
+            .iter()
+            .zip(&mut *states)
+            .zip(cycles.iter_mut().zip(commands))
+        {
+            *c = a.begin(s, command);
+        }
+        for _ in 0..substeps {
+            for ((a, s), c) in actuators.iter().zip(&mut *states).zip(&mut cycles) {
+                a.substep(s, c);
+            }
+        }
+        for ((a, s), c) in actuators.iter().zip(states).zip(&cycles) {
+            a.finish(s, c);
+        }
+    }
+
+    /// The stages before the servo: calibration, delay, rate limit; the cycle's servo
+    /// constants.
+    #[inline(always)]
+    fn begin(&self, s: &mut ActuatorState, command: f64) -> Cycle {
         let p = &self.params;
         let (lo, hi) = self.limits;
         let calibrated = calibration::apply(command, p.gain, p.offset);
@@ -115,22 +157,48 @@ impl Actuator {
         s.target = rate_limit::limit(s.target, delayed, p.max_rate, self.dt).clamp(lo, hi);
         let h = self.dt / self.substeps as f64;
         let k = heating::gain_factor(s.heat, p.heat_drift);
-        let start = s.link;
-        let mut tau = 0.0;
-        for _ in 0..self.substeps {
-            let (q, v, t) = p.servo.step(s.link, s.motor_velocity, s.target, k, h);
-            // The servo moves the motor by what it would move the link; the link follows
-            // through the backlash band. Hitting a joint stop zeroes the velocity.
-            let motor = (s.motor + (q - s.link)).clamp(lo, hi);
-            s.motor_velocity = if motor == lo || motor == hi { 0.0 } else { v };
-            s.motor = motor;
-            s.link = backlash::follow(s.link, motor, p.backlash);
-            tau = t;
+        Cycle {
+            h,
+            k,
+            start: s.link,
+            tau: 0.0,
         }
-        let load = tau / (p.servo.stiffness * p.servo.max_torque).max(f64::MIN_POSITIVE);
-        s.heat = heating::update(s.heat, load, self.heat_decay);
-        s.link_velocity = (s.link - start) / self.dt;
     }
+
+    /// One servo sub-step. The servo moves the motor by what it would move the link; the
+    /// link follows through the backlash band. Hitting a joint stop zeroes the velocity.
+    #[inline(always)]
+    fn substep(&self, s: &mut ActuatorState, cycle: &mut Cycle) {
+        let p = &self.params;
+        let (lo, hi) = self.limits;
+        let (q, v, t) = p
+            .servo
+            .step(s.link, s.motor_velocity, s.target, cycle.k, cycle.h);
+        let motor = (s.motor + (q - s.link)).clamp(lo, hi);
+        s.motor_velocity = if motor == lo || motor == hi { 0.0 } else { v };
+        s.motor = motor;
+        s.link = backlash::follow(s.link, motor, p.backlash);
+        cycle.tau = t;
+    }
+
+    /// The stages after the servo: heating and the link's velocity over the cycle.
+    #[inline(always)]
+    fn finish(&self, s: &mut ActuatorState, cycle: &Cycle) {
+        let p = &self.params;
+        let load = cycle.tau / (p.servo.stiffness * p.servo.max_torque).max(f64::MIN_POSITIVE);
+        s.heat = heating::update(s.heat, load, self.heat_decay);
+        s.link_velocity = (s.link - cycle.start) / self.dt;
+    }
+}
+
+/// A control cycle in progress: the sub-step h, the heating gain factor, the link angle at the
+/// start and the last sub-step's torque.
+#[derive(Debug, Clone, Copy, Default)]
+struct Cycle {
+    h: f64,
+    k: f64,
+    start: f64,
+    tau: f64,
 }
 
 #[cfg(test)]
@@ -212,6 +280,54 @@ mod tests {
             a.step(&mut s, 1.0);
         }
         assert!((s.link - 0.5).abs() < 1e-9);
+    }
+
+    /// Stepping joints together gives each joint the bits of stepping it alone.
+    #[test]
+    fn stepping_joints_together_equals_stepping_each() {
+        let variants = [
+            ideal(),
+            ActuatorParams {
+                delay_steps: 2,
+                max_rate: Some(3.0),
+                backlash: 0.02,
+                heat_drift: 0.3,
+                ..ideal()
+            },
+            ActuatorParams {
+                servo: Servo {
+                    kp: 5.0,
+                    kd: 0.2,
+                    inertia: 0.01,
+                    max_torque: 0.5,
+                    stiffness: 0.8,
+                    viscous: 0.05,
+                    coulomb: 0.02,
+                },
+                gain: 0.95,
+                offset: 0.01,
+                ..ideal()
+            },
+        ];
+        let actuators = variants.map(|p| Actuator::new(p, (-1.0, 1.0), 0.01, 4));
+        let mut together = [0.1, -0.2, 0.3].map(ActuatorState::at_rest);
+        let mut alone = together;
+        for t in 0..80 {
+            let commands = [0.9, -1.5, 0.4].map(|c| c * (t as f64 * 0.2).sin());
+            Actuator::step_all(&actuators, &mut together, &commands);
+            for ((a, s), &c) in actuators.iter().zip(&mut alone).zip(&commands) {
+                a.step(s, c);
+            }
+            assert_eq!(together, alone, "cycle {t}");
+        }
+        // The joints moved, and the heating one heated.
+        assert!(
+            alone
+                .iter()
+                .zip([0.1, -0.2, 0.3])
+                .all(|(s, q0)| s.link != q0)
+        );
+        assert!(alone[1].heat != 0.0);
     }
 
     #[test]
