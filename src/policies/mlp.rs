@@ -435,26 +435,18 @@ impl Mlp {
                 }
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        unsafe fn run_avx2(
-            activation: Activation,
-            output: &mut [f64],
-            bias: &[f64],
-            activate: bool,
-        ) {
-            run(activation, output, bias, activate);
+        // `run` compiled for one instruction set.
+        macro_rules! compiled_for {
+            ($name:ident, $feature:literal) => {
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = $feature)]
+                unsafe fn $name(a: Activation, output: &mut [f64], bias: &[f64], activate: bool) {
+                    run(a, output, bias, activate);
+                }
+            };
         }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f")]
-        unsafe fn run_avx512(
-            activation: Activation,
-            output: &mut [f64],
-            bias: &[f64],
-            activate: bool,
-        ) {
-            run(activation, output, bias, activate);
-        }
+        compiled_for!(run_avx2, "avx2");
+        compiled_for!(run_avx512, "avx512f");
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F, checked just above.
