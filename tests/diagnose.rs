@@ -125,18 +125,7 @@ fn arm(real: &World, plan: &Excitation, seed: u64) -> Diagnosis<World> {
 
 fn assert_shrinks<M>(d: &Diagnosis<M>, share: f64, what: &str) {
     let (b, a) = (&d.held_out_before, &d.held_out_after);
-    assert!(
-        a.one_step_rms <= (1.0 - share) * b.one_step_rms,
-        "{what}: one-step {} -> {}",
-        b.one_step_rms,
-        a.one_step_rms
-    );
-    assert!(
-        a.open_loop_rms <= (1.0 - share) * b.open_loop_rms,
-        "{what}: open-loop {} -> {}",
-        b.open_loop_rms,
-        a.open_loop_rms
-    );
+    common::assert_errors_shrink(b, a, share, what);
     assert!(a.distribution_distance < b.distribution_distance, "{what}");
 }
 
@@ -436,6 +425,13 @@ fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
         stdout.contains("ΔBIC") && stdout.contains("held out (2 episodes)"),
         "{stdout}"
     );
+    // The log's own walk engine, run again in sim and in the corrected world.
+    assert!(
+        stdout.contains("Closed loop: the log's walk engine, run again on its 8 episodes"),
+        "{stdout}"
+    );
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("Closed loop:") && md.contains("walk velocity (m/s) gap"));
     for f in [
         "report.md",
         "report.html",

@@ -7,9 +7,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use ripe::diagnose::cartpole::{CartPoleModel, CartPoleReplay};
-use ripe::diagnose::nao;
 use ripe::diagnose::{DiagnoseOptions, Replay, diagnose, report};
+use ripe::diagnose::{nao, nao_body};
 use ripe::io::{ColumnMap, LogSet, Needs};
+use ripe::sim::walk_rollouts::LoggedWalk;
 use ripe::sim::world::World;
 
 use super::output::{create_dir, put};
@@ -18,7 +19,8 @@ use super::output::{create_dir, put};
 #[derive(Debug, Args)]
 #[command(
     after_help = "Logs: nao-arm and nao-walk-engine logs (ripe gat, ripe generate \
-nao-walk) are diagnosed joint by joint against a NAO world; cartpole logs against the cart-pole \
+nao-walk) are diagnosed joint by joint against a NAO world, and on a walk log the body too \
+(gyroscope bias and noise, ground friction, the torso's mass); cartpole logs against the cart-pole \
 model (--sim gym, or a model file this command wrote). Writes DIR/report.md, DIR/report.html, \
 DIR/findings.json, SVG plots, and the corrected model (DIR/world.json or DIR/model.json)."
 )]
@@ -66,12 +68,6 @@ pub fn run(args: DiagnoseArgs) -> anyhow::Result<()> {
         ..Needs::default()
     };
     let log = LogSet::open(&args.real, ColumnMap::parse(&args.columns)?, needs)?;
-    let options = DiagnoseOptions {
-        min_delta_bic: args.min_delta_bic,
-        min_explained: args.min_explained,
-        max_rounds: args.max_rounds,
-        holdout: args.holdout,
-    };
     match log.metadata.domain.as_deref() {
         Some("cartpole") => {
             let model = if args.sim == "gym" {
@@ -85,20 +81,22 @@ pub fn run(args: DiagnoseArgs) -> anyhow::Result<()> {
             let episodes = ripe::diagnose::cartpole::read_log(&log)?;
             finish(
                 &args,
-                &options,
                 &CartPoleReplay,
                 &model,
                 &episodes,
                 "model.json",
                 |m| Ok(serde_json::to_string_pretty(m)? + "\n"),
+                |_| Vec::new(),
             )
         }
         _ => {
             let world = World::named_or_read(&args.sim)?;
             let (joints, episodes) = nao::read_log(&log)?;
+            let walk = (log.files.len() == 1)
+                .then(|| LoggedWalk::from_metadata(&log.metadata.all))
+                .flatten();
             finish(
                 &args,
-                &options,
                 &joints,
                 &world,
                 &episodes,
@@ -108,6 +106,11 @@ pub fn run(args: DiagnoseArgs) -> anyhow::Result<()> {
                     w.name = format!("{}-diagnosed", w.name);
                     Ok(w.to_json()? + "\n")
                 },
+                |corrected| {
+                    walk.iter()
+                        .map(|w| nao_body::closed_loop_note(w, &world, corrected))
+                        .collect()
+                },
             )
         }
     }
@@ -116,14 +119,21 @@ pub fn run(args: DiagnoseArgs) -> anyhow::Result<()> {
 /// Diagnoses, writes the report and the corrected model, prints the findings.
 fn finish<R: Replay>(
     args: &DiagnoseArgs,
-    options: &DiagnoseOptions,
     sim: &R,
     model: &R::Model,
     episodes: &[R::Episode],
     model_file: &str,
     write_model: impl Fn(&R::Model) -> anyhow::Result<String>,
+    notes: impl Fn(&R::Model) -> Vec<String>,
 ) -> anyhow::Result<()> {
-    let d = diagnose(sim, model, episodes, options)?;
+    let options = DiagnoseOptions {
+        min_delta_bic: args.min_delta_bic,
+        min_explained: args.min_explained,
+        max_rounds: args.max_rounds,
+        holdout: args.holdout,
+    };
+    let d = diagnose(sim, model, episodes, &options)?;
+    let notes = notes(&d.model);
     create_dir(&args.out)?;
     let held_out = &episodes[d.episodes.0..];
     let title = format!(
@@ -131,7 +141,7 @@ fn finish<R: Replay>(
         logs(&args.real),
         args.sim
     );
-    for (name, text) in report::render(sim, model, &d, held_out, &title)? {
+    for (name, text) in report::render(sim, model, &d, held_out, &title, &notes)? {
         put(&args.out, &name, &text)?;
     }
     put(&args.out, model_file, &write_model(&d.model)?)?;
@@ -151,7 +161,17 @@ fn finish<R: Replay>(
     super::say(format!(
         "held out ({} episodes): one-step RMS {:.4e} -> {:.4e}, open-loop RMS {:.4e} -> {:.4e}",
         d.episodes.1, b.one_step_rms, a.one_step_rms, b.open_loop_rms, a.open_loop_rms
-    ))
+    ))?;
+    if let (Some(gb), Some(ga)) = (b.value_gap, a.value_gap) {
+        super::say(format!(
+            "held out: {} gap v(π, real) - v(π, sim) {gb:.4e} -> {ga:.4e}",
+            sim.value_name()
+        ))?;
+    }
+    for n in notes {
+        super::say(n)?;
+    }
+    Ok(())
 }
 
 fn logs(paths: &[PathBuf]) -> String {

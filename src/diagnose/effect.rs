@@ -34,6 +34,9 @@ pub struct Param {
     /// The same quantity in a unit readers think in: the factor to it and its name (a delay
     /// of control cycles also in ms).
     pub also: Option<(f64, String)>,
+    /// Grid points its fit searches, where the objective is too rough for the default
+    /// (`fit`'s 13 for one parameter, 7 per parameter of several).
+    pub points: Option<usize>,
 }
 
 impl Param {
@@ -48,6 +51,7 @@ impl Param {
             scale,
             current,
             also: None,
+            points: None,
         }
     }
 
@@ -55,6 +59,14 @@ impl Param {
     pub fn also(self, factor: f64, unit: &str) -> Param {
         Param {
             also: Some((factor, unit.into())),
+            ..self
+        }
+    }
+
+    /// The parameter searched on a grid of `points` points.
+    pub fn dense(self, points: usize) -> Param {
+        Param {
+            points: Some(points),
             ..self
         }
     }

@@ -98,7 +98,7 @@ pub fn fit_with<R: Replay>(
             if i < own {
                 vec![p.current]
             } else {
-                p.grid(grid_size(candidate.params.len()))
+                p.grid(p.points.unwrap_or(grid_size(candidate.params.len())))
             }
         })
         .collect();
@@ -126,7 +126,11 @@ pub fn fit_with<R: Replay>(
     }
     starts.truncate(if others.is_empty() { 1 } else { starts.len() });
     let (mut params, mut rss) = (points[order[0]].clone(), scored[order[0]].0);
-    let step = 1.0 / (grid_size(candidate.params.len()) - 1) as f64;
+    let step = candidate
+        .params
+        .iter()
+        .map(|p| 1.0 / (p.points.unwrap_or(grid_size(candidate.params.len())).max(2) - 1) as f64)
+        .fold(1.0, f64::min);
     if !free.is_empty() {
         let refined: Vec<(Vec<f64>, f64, usize)> = starts
             .par_iter()

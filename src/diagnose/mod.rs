@@ -18,6 +18,7 @@
 //! - [`verify`]: errors on held-out episodes before and after.
 //! - [`report`]: `report.md`, a self-contained `report.html` and SVG plots.
 //! - [`nao`]: the bundled NAO simulator's joints as a [`Replay`] (actuator effects per joint).
+//! - [`nao_body`]: the body on a walk log (gyroscope bias and noise, ground friction).
 //! - [`cartpole`]: cart-pole as a [`Replay`] (motor force, cart and pole friction, pole length).
 //! - [`arm_log`]: exciting step-command measurements of the arm written as a log to diagnose.
 
@@ -28,6 +29,7 @@ pub mod effect;
 pub mod fit;
 pub mod localise;
 pub mod nao;
+pub mod nao_body;
 pub mod replay;
 pub mod report;
 pub mod search;

@@ -6,8 +6,10 @@
 //! on the servos), so a joint replays alone: open loop from the logged start at rest, or one
 //! step from each logged angle with the actuator's hidden state (motor velocity, backlash
 //! side, rate-limited target, heat; the delay line holds the logged commands) carried by the
-//! replay. World-level effects (ground friction, gyroscope bias and noise, the torso's mass)
-//! act on the body, not on the joints, and are not in this library.
+//! replay. On a walk log the body's variables follow the joints' ([`super::nao_body`]: the
+//! gyroscope, the torso's tilt and the pelvis' travel replayed from the measured angles), with
+//! the world-level effects — gyroscope bias and noise, ground friction, the torso's mass
+//! placement.
 //!
 //! Logs: `nao-arm` (Section 7.4.1.2: the two shoulder pitches, observation (x_t, x_{t−1}),
 //! action their targets) and `nao-walk-engine` (`ripe generate nao-walk`: the first 15 state
@@ -19,6 +21,7 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 
 use super::effect::{Candidate, Param, Scale};
+use super::nao_body;
 use super::replay::{Mode, Replay, Trace};
 use crate::domains::env::EnvRng;
 use crate::domains::noise::standard_normal;
@@ -44,23 +47,50 @@ pub struct JointEpisode {
     pub commands: Trace,
     /// T × J measured angles after each command (rad).
     pub angles: Trace,
+    /// T × 5 measured values of the body's variables after each command, on a walk log
+    /// ([`nao_body::VARIABLES`]).
+    pub body: Option<Trace>,
 }
 
 /// How much more bent (rad) a knee's command must be than the other's for its leg to count as
 /// swinging.
 pub const SWING_MARGIN: f64 = 0.05;
 
-/// The joints diagnosed.
+/// The joints diagnosed, and the body with them on a walk log.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NaoJoints {
     /// The joints, in trace order.
     pub joints: Vec<Joint>,
+    /// Whether the body's variables follow the joints' (all 15 joints, in [`Joint::ALL`]
+    /// order, drive the body).
+    pub body: bool,
 }
 
 impl NaoJoints {
     /// Diagnoses `joints`.
     pub fn new(joints: Vec<Joint>) -> Self {
-        NaoJoints { joints }
+        NaoJoints {
+            joints,
+            body: false,
+        }
+    }
+
+    /// Diagnoses all 15 joints and the body they drive (a walk log).
+    pub fn walk() -> Self {
+        NaoJoints {
+            joints: Joint::ALL.to_vec(),
+            body: true,
+        }
+    }
+
+    /// The trace's width: the joints, and the body's variables after them.
+    fn width(&self) -> usize {
+        self.joints.len()
+            + if self.body {
+                nao_body::VARIABLES.len()
+            } else {
+                0
+            }
     }
 
     fn actuator(&self, world: &World, j: usize) -> Actuator {
@@ -231,19 +261,39 @@ impl Replay for NaoJoints {
     type Model = World;
 
     fn variables(&self) -> Vec<String> {
-        self.joints.iter().map(|j| j.name().to_string()).collect()
+        let mut names: Vec<String> = self.joints.iter().map(|j| j.name().to_string()).collect();
+        if self.body {
+            names.extend(nao_body::VARIABLES.map(String::from));
+        }
+        names
     }
 
     fn library(&self, world: &World) -> Vec<Candidate> {
-        self.joints
+        let mut library: Vec<Candidate> = self
+            .joints
             .iter()
             .enumerate()
             .flat_map(|(v, &j)| joint_library(world.joint(j), world.control_dt, j.name(), v))
-            .collect()
+            .collect();
+        if self.body {
+            library.extend(nao_body::library(world, self.joints.len()));
+        }
+        library
+    }
+
+    fn noise_library(&self, world: &World) -> Vec<Candidate> {
+        if self.body {
+            nao_body::noise_library(world, self.joints.len())
+        } else {
+            Vec::new()
+        }
     }
 
     fn apply(&self, world: &World, candidate: &Candidate, params: &[f64]) -> World {
         let mut w = world.clone();
+        if nao_body::apply(&mut w, candidate, params) {
+            return w;
+        }
         let Some(joint) = Joint::from_name(&candidate.site) else {
             return w;
         };
@@ -265,15 +315,20 @@ impl Replay for NaoJoints {
     }
 
     fn measured(&self, episode: &JointEpisode) -> Trace {
-        episode.angles.clone()
+        match (&episode.body, self.body) {
+            (Some(body), true) => side_by_side(&episode.angles, body),
+            _ => episode.angles.clone(),
+        }
     }
 
     fn replay(&self, world: &World, episode: &JointEpisode, mode: Mode) -> Trace {
-        let all: Vec<usize> = (0..self.joints.len()).collect();
+        let all: Vec<usize> = (0..self.width()).collect();
         self.replay_some(world, episode, mode, &all)
     }
 
-    /// Replays only `variables`' joints (the others read 0): joints do not interact.
+    /// Replays only `variables`' joints, and the body where one of its variables is asked
+    /// for (the others read 0): joints do not interact, and the body follows the measured
+    /// angles.
     fn replay_some(
         &self,
         world: &World,
@@ -281,13 +336,25 @@ impl Replay for NaoJoints {
         mode: Mode,
         variables: &[usize],
     ) -> Trace {
-        let joints = self.joints.len();
+        let (joints, width) = (self.joints.len(), self.width());
         let steps = episode.commands.steps();
         let mut out = Trace {
-            variables: joints,
-            values: vec![0.0; steps * joints],
+            variables: width,
+            values: vec![0.0; steps * width],
         };
-        for &j in variables {
+        if let Some(body) = episode.body.as_ref().filter(|_| self.body)
+            && variables.iter().any(|&v| v >= joints)
+        {
+            let predicted = nao_body::replay(world, &episode.start, &episode.angles, body, mode);
+            for (row, p) in out
+                .values
+                .chunks_mut(width)
+                .zip(predicted.chunks(nao_body::VARIABLES.len()))
+            {
+                row[joints..].copy_from_slice(p);
+            }
+        }
+        for &j in variables.iter().filter(|&&v| v < joints) {
             let actuator = self.actuator(world, j);
             let mut s = ActuatorState::at_rest(episode.start[j]);
             for t in 0..steps {
@@ -302,21 +369,23 @@ impl Replay for NaoJoints {
                     s.motor += shift;
                 }
                 actuator.step(&mut s, episode.commands.at(t, j));
-                out.values[t * joints + j] = s.link;
+                out.values[t * width + j] = s.link;
             }
         }
         out
     }
 
     fn drive(&self, episode: &JointEpisode, v: usize) -> Option<Vec<f64>> {
-        Some(episode.commands.column(v))
+        (v < self.joints.len()).then(|| episode.commands.column(v))
     }
 
     /// A leg joint's stance and swing, where both knees are diagnosed: its leg swings while
     /// its knee is commanded more than [`SWING_MARGIN`] more bent than the other knee, and
     /// bears weight otherwise (double support included).
     fn phases(&self, episode: &JointEpisode, v: usize) -> Vec<(String, Vec<bool>)> {
-        let joint = self.joints[v];
+        let Some(&joint) = self.joints.get(v) else {
+            return Vec::new();
+        };
         let name = joint.name();
         let leg = ["Hip", "Knee", "Ankle"].iter().any(|p| name.contains(p));
         let (own, other) = match name.as_bytes().first() {
@@ -343,8 +412,20 @@ impl Replay for NaoJoints {
         ]
     }
 
-    /// The Arm Control reward (Section 7.4.1.2), when the joints are the two shoulder pitches.
+    fn value_name(&self) -> String {
+        if self.body {
+            "walk velocity (m/s)".into()
+        } else {
+            "Arm Control return".into()
+        }
+    }
+
+    /// The Arm Control reward (Section 7.4.1.2), when the joints are the two shoulder pitches;
+    /// the walk's average forward velocity (Section 7.4.1.4) on a walk log.
     fn value(&self, _episode: &JointEpisode, trace: &Trace) -> Option<f64> {
+        if self.body {
+            return nao_body::velocity(trace, self.joints.len());
+        }
         (self.joints == ARM_JOINTS).then(|| {
             (0..trace.steps())
                 .map(|t| {
@@ -353,6 +434,19 @@ impl Replay for NaoJoints {
                 })
                 .sum()
         })
+    }
+}
+
+/// Two traces of the same steps as one, `a`'s variables first.
+fn side_by_side(a: &Trace, b: &Trace) -> Trace {
+    Trace {
+        variables: a.variables + b.variables,
+        values: a
+            .values
+            .chunks(a.variables.max(1))
+            .zip(b.values.chunks(b.variables.max(1)))
+            .flat_map(|(x, y)| x.iter().chain(y).copied())
+            .collect(),
     }
 }
 
@@ -430,6 +524,7 @@ pub fn excite(world: &World, joints: &[Joint], plan: &Excitation, seed: u64) -> 
                 start,
                 commands,
                 angles,
+                body: None,
             }
         })
         .collect()
@@ -445,6 +540,9 @@ struct Layout {
     start: Vec<usize>,
     state_dim: usize,
     action_dim: usize,
+    /// State components of the gyroscope's and the torso's pitch and roll, on a walk log
+    /// (the body's variables; its forward travel is the reward).
+    body: Option<[usize; 4]>,
 }
 
 impl Layout {
@@ -456,6 +554,7 @@ impl Layout {
                 start: vec![2, 3],
                 state_dim: 4,
                 action_dim: 2,
+                body: None,
             }),
             Some("nao-walk-engine") => Ok(Layout {
                 joints: Joint::ALL.to_vec(),
@@ -463,6 +562,7 @@ impl Layout {
                 start: (0..NUM_JOINTS).collect(),
                 state_dim: crate::sim::walk_rollouts::STATE_DIM,
                 action_dim: NUM_JOINTS,
+                body: Some(std::array::from_fn(|i| 2 * NUM_JOINTS + i)),
             }),
             other => Err(Error::usage(format!(
                 "ripe diagnose reads NAO joint logs (ripe.domain nao-arm or nao-walk-engine), \
@@ -522,22 +622,32 @@ impl Visitor for JointPass<'_> {
             let start: Vec<f64> = l.start.iter().map(|&c| row(0)[c]).collect();
             let mut commands = Trace::with_capacity(l.joints.len(), rows - 1);
             let mut angles = Trace::with_capacity(l.joints.len(), rows - 1);
+            let mut body = l
+                .body
+                .map(|_| Trace::with_capacity(nao_body::VARIABLES.len(), rows - 1));
+            let mut forward = 0.0;
             for t in 0..rows - 1 {
                 let act = &a[(r.start + t) * da..(r.start + t + 1) * da];
                 commands.values.extend_from_slice(&act[..l.joints.len()]);
                 angles
                     .values
                     .extend(l.angles.iter().map(|&c| row(t + 1)[c]));
+                if let (Some(b), Some(columns)) = (body.as_mut(), l.body) {
+                    forward += steps.reward[r.start + t];
+                    b.values.extend(columns.iter().map(|&c| row(t + 1)[c]));
+                    b.values.push(forward);
+                }
             }
             if commands
                 .values
                 .iter()
                 .chain(&angles.values)
+                .chain(body.iter().flat_map(|b| &b.values))
                 .any(|x| !x.is_finite())
             {
                 return Err(Error::data(
                     here(i, "state"),
-                    "a joint angle or target is not finite",
+                    "a joint angle, target, gyroscope or torso reading or reward is not finite",
                 ));
             }
             out.insert(
@@ -546,6 +656,7 @@ impl Visitor for JointPass<'_> {
                     start,
                     commands,
                     angles,
+                    body,
                 },
             );
         }
@@ -579,10 +690,12 @@ pub fn read_log(log: &LogSet) -> Result<(NaoJoints, Vec<JointEpisode>)> {
             log,
         },
     )?;
-    Ok((
-        NaoJoints::new(layout.joints.clone()),
-        episodes.into_values().collect(),
-    ))
+    let joints = if layout.body.is_some() {
+        NaoJoints::walk()
+    } else {
+        NaoJoints::new(layout.joints.clone())
+    };
+    Ok((joints, episodes.into_values().collect()))
 }
 
 #[cfg(test)]
@@ -622,6 +735,7 @@ mod tests {
             start: vec![0.0; 4],
             angles: commands.clone(),
             commands,
+            body: None,
         };
         let phases = sim.phases(&episode, 2);
         assert_eq!(phases.len(), 2);

@@ -71,6 +71,13 @@ pub trait Replay: Sync {
     /// their values in `model` (where the effect is off, or as `model` already has it).
     fn library(&self, model: &Self::Model) -> Vec<Candidate>;
 
+    /// Noise effects: candidates whose one parameter is the standard deviation of noise on
+    /// their variables, which changes no prediction and is named from the residuals' spread
+    /// (a sensor's noise).
+    fn noise_library(&self, _model: &Self::Model) -> Vec<Candidate> {
+        Vec::new()
+    }
+
     /// `model` with `candidate`'s parameters set to `params`.
     fn apply(&self, model: &Self::Model, candidate: &Candidate, params: &[f64]) -> Self::Model;
 
@@ -110,6 +117,11 @@ pub trait Replay: Sync {
     /// logged commands is then the mean of this over measured minus open-loop traces.
     fn value(&self, _episode: &Self::Episode, _trace: &Trace) -> Option<f64> {
         None
+    }
+
+    /// What [`Replay::value`] measures, for the report (e.g. "walk velocity (m/s)").
+    fn value_name(&self) -> String {
+        "value".into()
     }
 }
 
@@ -200,6 +212,23 @@ pub fn noise_std(traces: &[Trace], variables: &[usize]) -> f64 {
     }
 }
 
+/// The lag-1 autocorrelation Σ r_t·r_{t−1} / Σ r_t² of the residuals of `variables` over
+/// `traces` (0 without any): near 0 for white noise, near 1 for a slow, systematic error.
+pub fn autocorrelation(traces: &[Trace], variables: &[usize]) -> f64 {
+    let (mut lagged, mut total) = (0.0, 0.0);
+    for r in traces {
+        for t in 0..r.steps() {
+            for &v in variables {
+                total += r.at(t, v).powi(2);
+                if t > 0 {
+                    lagged += r.at(t, v) * r.at(t - 1, v);
+                }
+            }
+        }
+    }
+    if total > 0.0 { lagged / total } else { 0.0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -216,6 +245,14 @@ mod tests {
         // Differences of variable 0: −2, 2 → Σ = 8 over 2 → σ̂² = 8/4 = 2.
         assert!((noise_std(&r, &[0]) - 2.0f64.sqrt()).abs() < 1e-12);
         assert_eq!(r[0].column(1), vec![0.0, 0.0, 3.0]);
+        // Variable 0 alternates 1, −1, 1: (−1·1 + 1·(−1)) / 3.
+        assert!((autocorrelation(&r, &[0]) + 2.0 / 3.0).abs() < 1e-12);
+        let slow = vec![Trace {
+            variables: 1,
+            values: vec![1.0, 1.0, 1.0, 1.0],
+        }];
+        // 3 lagged products of 1 over Σ r² = 4.
+        assert!((autocorrelation(&slow, &[0]) - 0.75).abs() < 1e-12);
         assert_eq!(Trace::default().steps(), 0);
     }
 }

@@ -166,7 +166,7 @@ fn round_table(round: &Round) -> Block {
     )
 }
 
-fn verification_table(before: &Errors, after: &Errors) -> Block {
+fn verification_table(before: &Errors, after: &Errors, value: &str) -> Block {
     let mut rows = vec![
         (
             "one-step RMS error",
@@ -184,8 +184,9 @@ fn verification_table(before: &Errors, after: &Errors) -> Block {
             after.distribution_distance,
         ),
     ];
+    let gap = format!("{value} gap v(π, real) − v(π, sim)");
     if let (Some(b), Some(a)) = (before.value_gap, after.value_gap) {
-        rows.push(("value gap v(π, real) − v(π, sim)", b, a));
+        rows.push((&gap, b, a));
     }
     Block::Table(
         [
@@ -209,6 +210,7 @@ fn blocks<R: Replay>(
     d: &Diagnosis<R::Model>,
     held_out: &[R::Episode],
     title: &str,
+    notes: &[String],
 ) -> Vec<Block> {
     let names = sim.variables();
     let (b, a) = (&d.held_out_before, &d.held_out_after);
@@ -268,7 +270,8 @@ fn blocks<R: Replay>(
         change(b.open_loop_rms, a.open_loop_rms)
     )));
     out.push(Block::Heading("Verification on held-out episodes".into()));
-    out.push(verification_table(b, a));
+    out.push(verification_table(b, a, &sim.value_name()));
+    out.extend(notes.iter().map(|n| Block::Text(n.clone())));
     let mut residual_bars = Vec::new();
     for (v, name) in names.iter().enumerate() {
         for (errors, label, highlight) in [(b, "original", false), (a, "corrected", true)] {
@@ -463,7 +466,8 @@ fn html(blocks: &[Block], title: &str) -> String {
 }
 
 /// The report's files as (name, contents): `report.md`, `report.html`, `findings.json` and
-/// the plots; `held_out` are the episodes the diagnosis verified on.
+/// the plots; `held_out` are the episodes the diagnosis verified on, `notes` paragraphs that
+/// follow the verification table (a closed-loop check the caller ran).
 ///
 /// # Errors
 /// An internal error if the findings cannot be serialised.
@@ -473,8 +477,9 @@ pub fn render<R: Replay>(
     d: &Diagnosis<R::Model>,
     held_out: &[R::Episode],
     title: &str,
+    notes: &[String],
 ) -> Result<Vec<(String, String)>> {
-    let blocks = blocks(sim, original, d, held_out, title);
+    let blocks = blocks(sim, original, d, held_out, title, notes);
     let mut files = vec![
         ("report.md".to_string(), markdown(&blocks)),
         ("report.html".to_string(), html(&blocks, title)),

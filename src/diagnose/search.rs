@@ -6,24 +6,33 @@
 //! A round fits every candidate against the current model (the previous rounds' effects in
 //! place) and scores it by ΔBIC ([`Evidence`]) over the variables it can change, and by the
 //! share of those variables' structured residual it explains,
-//! (RSS_without − RSS_with) / (RSS_without − n·σ̂²), σ̂ the white-noise level of
-//! [`noise_std`]. The effects already named at the candidate's site are refitted with it
+//! (RSS_without − RSS_with) / (RSS_without − min(n·σ̂², RSS_with)), σ̂ the white-noise level
+//! of [`noise_std`] (a fit that leaves less than n·σ̂² shows that the "noise" was a model
+//! error that changes from one step to the next — a gyroscope's spikes at touchdowns — and
+//! explains all of it). The effects already named on the candidate's variables (at its joint,
+//! or on the walking body) are refitted with it
 //! (forward stepwise selection with re-estimation, [`fit_with`]): an effect named early stands
 //! in for those not yet named — a much softer servo for a delay — and only a joint refit lets
 //! it give that part back. Ranges are always those of the original model. Going down the
 //! scores by ΔBIC, a candidate whose variables no better one claimed this round is named when
-//! ΔBIC > `min_delta_bic` and it explains at least `min_explained`: an effect outside the
+//! ΔBIC > `min_delta_bic`, it explains at least `min_explained` and its variables' residual
+//! RMS is above rounding and the fits' precision (see below): an effect outside the
 //! library is not forced into a name that removes a sliver of it. (Effects on disjoint
 //! variables do not interact, so naming the best of each in one round is the sequential
-//! greedy search, done faster.) Candidates within 2 of a named one's ΔBIC at the same site
-//! are reported as alternatives the data cannot tell apart. A candidate named again refines
+//! greedy search, done faster.) Candidates within 2 of a named one's ΔBIC on shared
+//! variables are reported as alternatives the data cannot tell apart. A candidate named again refines
 //! the earlier finding. The search stops when a round names nothing, or after `max_rounds`;
-//! then each finding is refitted jointly with the others at its site, its integer parameters
+//! then each finding is refitted jointly with the others on its variables, its integer parameters
 //! searched again (backfitting), and scored against the final model without it. A clean log
 //! names nothing.
 //!
+//! Then each noise candidate ([`Replay::noise_library`], a sensor's noise, which moves no
+//! prediction) is named where its variables' residuals are white and spread unlike the model
+//! says ([`Evidence::noise`]).
+//!
 //! A variable whose remaining open-loop residual RMS exceeds twice its white-noise level is
-//! reported [`Unexplained`], with where its residuals live (RMS below 10⁻⁹ is rounding).
+//! reported [`Unexplained`], with where its residuals live (RMS below 10⁻⁹, or below 10⁻⁵ of
+//! what it was before the diagnosis, is rounding and the fits' precision).
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -32,12 +41,26 @@ use super::criterion::Evidence;
 use super::effect::Candidate;
 use super::fit::{Fit, fit_with};
 use super::localise::{VariableResiduals, localise};
-use super::replay::{Mode, Replay, noise_std, residuals, sum_of_squares};
+use super::replay::{Mode, Replay, Trace, autocorrelation, noise_std, residuals, sum_of_squares};
 use super::verify::{Errors, errors};
 use crate::error::{Error, Result};
 
 /// Residual RMS below this is rounding, not a model error.
 const ROUNDING: f64 = 1e-9;
+
+/// The share of a variable's residual RMS before the diagnosis under which what remains is
+/// the fits' precision (their simplex stops at 10⁻⁷ of a range), not a model error.
+const FIT_PRECISION: f64 = 1e-5;
+
+/// The residual RMS of `variables` under which nothing is left to explain: rounding, or the
+/// fits' precision on the largest of their RMS `before` the diagnosis.
+fn precision(before: &[VariableResiduals], variables: &[usize]) -> f64 {
+    variables
+        .iter()
+        .filter_map(|&v| before.get(v))
+        .map(|b| FIT_PRECISION * b.open_loop_rms)
+        .fold(ROUNDING, f64::max)
+}
 
 /// The diagnosis' settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -74,7 +97,8 @@ pub struct Score {
     pub evidence: Evidence,
     /// The share of the structured residual it explains.
     pub explained: f64,
-    /// The effects already named at its site, refitted with it: their labels and parameters.
+    /// The effects already named on its variables, refitted with it: their labels and
+    /// parameters.
     pub refitted: Vec<(String, Fit)>,
 }
 
@@ -98,7 +122,7 @@ pub struct Finding {
     pub evidence: Evidence,
     /// The share of the structured residual it explained when named.
     pub explained: f64,
-    /// Candidates at the same site the data could not tell from it when it was named (ΔBIC
+    /// Candidates on shared variables the data could not tell from it when it was named (ΔBIC
     /// within 2).
     pub alternatives: Vec<String>,
 }
@@ -175,7 +199,11 @@ pub fn diagnose<R: Replay>(
                 continue;
             }
             taken.extend(&s.candidate.variables);
-            if s.evidence.delta_bic > options.min_delta_bic && s.explained >= options.min_explained
+            let e = &s.evidence;
+            let left = (e.rss_without / e.n.max(1) as f64).sqrt();
+            if e.delta_bic > options.min_delta_bic
+                && s.explained >= options.min_explained
+                && left > precision(&before, &s.candidate.variables)
             {
                 round.named.push(i);
             }
@@ -197,7 +225,7 @@ pub fn diagnose<R: Replay>(
                 .scores
                 .iter()
                 .filter(|s| {
-                    s.candidate.site == best.candidate.site
+                    interacts(&s.candidate, &best.candidate)
                         && s.candidate.effect != best.candidate.effect
                         && best.evidence.delta_bic - s.evidence.delta_bic < 2.0
                 })
@@ -221,7 +249,8 @@ pub fn diagnose<R: Replay>(
         rounds.push(round);
     }
     current = backfit(sim, model, current, &mut findings, train);
-    let unexplained = unexplained(sim, &current, train);
+    current = name_noise(sim, current, &mut findings, train, options);
+    let unexplained = unexplained(sim, &current, train, &before);
     Ok(Diagnosis {
         options: *options,
         episodes: (train.len(), test.len()),
@@ -238,7 +267,7 @@ pub fn diagnose<R: Replay>(
 /// Sweeps of [`backfit`].
 const BACKFIT_SWEEPS: usize = 2;
 
-/// Refits each named effect jointly with the others at its site (effects named early were
+/// Refits each named effect jointly with the others on its variables (effects named early were
 /// fitted while later ones were missing, and a joint refit in a later round holds their
 /// integer parameters), then scores each against the final model without it.
 fn backfit<R: Replay>(
@@ -290,9 +319,88 @@ fn backfit<R: Replay>(
     model
 }
 
-/// Whether two candidates act at one site on shared variables (and so are refitted together).
+/// The lag-1 autocorrelation under which residuals count as white noise.
+const WHITE: f64 = 0.2;
+
+/// The most |kurtosis − 3| of residuals that count as Gaussian noise: the spikes a model
+/// error leaves where it goes wrong for a cycle are white too, but heavy-tailed.
+const MAX_EXCESS_KURTOSIS: f64 = 1.0;
+
+/// The kurtosis m₄/m₂² of the residuals of `variables` over `traces` about zero (3 for
+/// Gaussian noise; 0 without any).
+fn kurtosis(traces: &[Trace], variables: &[usize]) -> f64 {
+    let (mut m2, mut m4, mut n) = (0.0, 0.0, 0usize);
+    for r in traces {
+        for t in 0..r.steps() {
+            for &v in variables {
+                let x2 = r.at(t, v).powi(2);
+                m2 += x2;
+                m4 += x2 * x2;
+                n += 1;
+            }
+        }
+    }
+    if m2 > 0.0 {
+        n as f64 * m4 / (m2 * m2)
+    } else {
+        0.0
+    }
+}
+
+/// Names each noise candidate of `sim` whose variables' open-loop residuals under `model` (every
+/// other finding in place) are white, Gaussian (kurtosis within [`MAX_EXCESS_KURTOSIS`] of 3)
+/// and spread unlike the model's noise level: σ̂ is their
+/// white-noise level ([`noise_std`], which a slow model error barely moves), with standard
+/// error σ̂/√(2n); the evidence is [`Evidence::noise`], and it is named when ΔBIC >
+/// `min_delta_bic`, the lag-1 autocorrelation is under [`WHITE`] and the white part is at
+/// least `min_explained` of the residuals' mean square.
+fn name_noise<R: Replay>(
+    sim: &R,
+    mut model: R::Model,
+    findings: &mut Vec<Finding>,
+    episodes: &[R::Episode],
+    options: &DiagnoseOptions,
+) -> R::Model {
+    let open = residuals(sim, &model, episodes, Mode::OpenLoop);
+    for candidate in sim.noise_library(&model) {
+        let (rss, n) = sum_of_squares(&open, &candidate.variables);
+        let sigma = noise_std(&open, &candidate.variables);
+        let evidence = Evidence::noise(n, 1, rss, candidate.params[0].current, sigma);
+        let explained = if rss > 0.0 {
+            (n as f64 * sigma * sigma / rss).min(1.0)
+        } else {
+            0.0
+        };
+        let white = autocorrelation(&open, &candidate.variables).abs() < WHITE;
+        let gaussian = (kurtosis(&open, &candidate.variables) - 3.0).abs() < MAX_EXCESS_KURTOSIS;
+        if evidence.delta_bic > options.min_delta_bic
+            && white
+            && gaussian
+            && explained >= options.min_explained
+        {
+            model = sim.apply(&model, &candidate, &[sigma]);
+            findings.push(Finding {
+                fit: Fit {
+                    params: vec![sigma],
+                    std_errors: vec![Some(sigma / (2.0 * n as f64).sqrt())],
+                    rss,
+                    n,
+                    evaluations: 0,
+                },
+                candidate,
+                evidence,
+                explained,
+                alternatives: Vec::new(),
+            });
+        }
+    }
+    model
+}
+
+/// Whether two candidates change shared variables (and so are refitted together): the
+/// effects at one joint, or the body's effects on a walk.
 fn interacts(a: &Candidate, b: &Candidate) -> bool {
-    a.site == b.site && a.variables.iter().any(|v| b.variables.contains(v))
+    a.variables.iter().any(|v| b.variables.contains(v))
 }
 
 /// The library with `original`'s ranges and `current`'s values: a refit searches the ranges
@@ -312,7 +420,7 @@ fn library_at<R: Replay>(sim: &R, original: &R::Model, current: &R::Model) -> Ve
         .collect()
 }
 
-/// Every candidate fitted against `model` with the `findings` at its site refitted with it,
+/// Every candidate fitted against `model` with the `findings` on its variables refitted with it,
 /// best ΔBIC first.
 fn score_round<R: Replay>(
     sim: &R,
@@ -340,7 +448,7 @@ fn score_round<R: Replay>(
             let (fit, parts) = fit_with(sim, model, candidate, &others, episodes);
             let rss_with = fit.rss.min(rss_without);
             let evidence = Evidence::new(n, candidate.params.len(), rss_without, rss_with);
-            let structured = rss_without - n as f64 * noise * noise;
+            let structured = rss_without - (n as f64 * noise * noise).min(rss_with);
             let explained = if structured > 0.0 {
                 ((rss_without - rss_with) / structured).clamp(0.0, 1.0)
             } else {
@@ -363,28 +471,24 @@ fn score_round<R: Replay>(
 }
 
 /// The variables whose open-loop residuals under `model` remain structured.
-fn unexplained<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> Vec<Unexplained> {
+fn unexplained<R: Replay>(
+    sim: &R,
+    model: &R::Model,
+    episodes: &[R::Episode],
+    before: &[VariableResiduals],
+) -> Vec<Unexplained> {
     let open = residuals(sim, model, episodes, Mode::OpenLoop);
     localise(sim, model, episodes)
         .into_iter()
         .enumerate()
         .filter_map(|(v, residuals)| {
             let noise = noise_std(&open, &[v]);
-            let (mut lagged, mut total) = (0.0, 0.0);
-            for r in &open {
-                for t in 0..r.steps() {
-                    total += r.at(t, v).powi(2);
-                    if t > 0 {
-                        lagged += r.at(t, v) * r.at(t - 1, v);
-                    }
-                }
-            }
-            let structured =
-                residuals.open_loop_rms > 2.0 * noise && residuals.open_loop_rms > ROUNDING;
+            let structured = residuals.open_loop_rms > 2.0 * noise
+                && residuals.open_loop_rms > precision(before, &[v]);
             structured.then(|| Unexplained {
                 residuals,
                 noise,
-                autocorrelation: if total > 0.0 { lagged / total } else { 0.0 },
+                autocorrelation: autocorrelation(&open, &[v]),
             })
         })
         .collect()

@@ -142,7 +142,8 @@ pub fn run(
         ),
     ];
     let held_out = &measured[d.episodes.0..];
-    for (name, text) in report::render(&joints, &sim, &d, held_out, "Diagnosis of sim (arm)")? {
+    for (name, text) in report::render(&joints, &sim, &d, held_out, "Diagnosis of sim (arm)", &[])?
+    {
         files.push((format!("diagnosis_{name}"), text));
     }
     let notes = vec![

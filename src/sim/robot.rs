@@ -108,21 +108,11 @@ impl Robot {
                 world.substeps,
             )
         });
-        let torso = TorsoMass {
-            com_x: world.torso.com_x,
-            com_z: world.torso.com_z,
-            payload: world.torso.payload,
-        };
-        let body = BodyParams {
-            friction: world.ground.friction,
-            contact_height: world.ground.contact_height,
-            max_tilt: world.fall.max_tilt,
-            max_tip: world.fall.max_tip,
-        };
+        let torso = torso_mass(world);
         Robot {
             actuators,
             torso,
-            body,
+            body: body_params(world),
             gyro: world.gyro,
             dt: world.control_dt,
             reset_noise: world.reset_noise,
@@ -148,10 +138,7 @@ impl Robot {
         Actuator::step_all(&self.actuators, &mut s.joints, command);
         let q: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.joints[i].link);
         s.body.update(&pose(&q, &self.torso), &self.body, self.dt);
-        let mut gyro = [
-            s.body.tilt_rate[0] + self.gyro.bias[0],
-            s.body.tilt_rate[1] + self.gyro.bias[1],
-        ];
+        let mut gyro = self.gyro.mean_reading(s.body.tilt_rate);
         if self.gyro.noise_std > 0.0 {
             for g in &mut gyro {
                 *g += self.gyro.noise_std * standard_normal(rng);
@@ -196,6 +183,25 @@ impl Robot {
     /// The control cycle Δt (s).
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+}
+
+/// The torso's mass placement in `world`.
+pub fn torso_mass(world: &World) -> TorsoMass {
+    TorsoMass {
+        com_x: world.torso.com_x,
+        com_z: world.torso.com_z,
+        payload: world.torso.payload,
+    }
+}
+
+/// The ground and fall constants of `world`.
+pub fn body_params(world: &World) -> BodyParams {
+    BodyParams {
+        friction: world.ground.friction,
+        contact_height: world.ground.contact_height,
+        max_tilt: world.fall.max_tilt,
+        max_tip: world.fall.max_tip,
     }
 }
 

@@ -176,6 +176,68 @@ pub fn generate_walk_log(
     })
 }
 
+/// A walk log's policy and episodes as its metadata records them, to run them again in another
+/// world: the closed-loop v(π, world) − v(π, real) of the policy that wrote the log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggedWalk {
+    /// θ of the walk engine.
+    pub params: WalkParams,
+    /// The seed the episodes were drawn from (one stream per episode).
+    pub seed: u64,
+    /// The episodes logged.
+    pub episodes: u64,
+    /// The episodes' time limit (s): the log's horizon of control cycles.
+    pub time_limit: f64,
+    /// The mean velocity v of the logged episodes (m/s).
+    pub velocity: f64,
+}
+
+impl LoggedWalk {
+    /// The walk of a log `ripe generate nao-walk` wrote, from its metadata pairs; `None` when
+    /// a key is missing or does not parse (a walk log from elsewhere).
+    pub fn from_metadata(pairs: &[(String, String)]) -> Option<LoggedWalk> {
+        let get = |key: &str| {
+            pairs
+                .iter()
+                .find(|(k, _)| k == key)
+                .map(|(_, v)| v.as_str())
+        };
+        let theta: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(get("ripe.nao.theta")?).ok()?;
+        let vector: Option<Vec<f64>> = WalkParams::keys()
+            .iter()
+            .map(|k| theta.get(*k)?.as_f64())
+            .collect();
+        let records: Vec<serde_json::Value> = serde_json::from_str(get(EPISODES)?).ok()?;
+        let velocities: Option<Vec<f64>> = records
+            .iter()
+            .map(|r| r.get("velocity")?.as_f64())
+            .collect();
+        let velocities = velocities.filter(|v| !v.is_empty())?;
+        let horizon: f64 = get(metadata::HORIZON)?.parse().ok()?;
+        Some(LoggedWalk {
+            params: WalkParams::from_vector(&vector?).ok()?,
+            seed: get("ripe.seed")?.parse().ok()?,
+            episodes: velocities.len() as u64,
+            time_limit: horizon * super::walk_engine::CYCLE,
+            velocity: velocities.iter().sum::<f64>() / velocities.len() as f64,
+        })
+    }
+
+    /// The mean velocity of the same episodes (the same streams) run in `world`.
+    pub fn velocity_in(&self, world: &World) -> f64 {
+        let task = NaoWalkEngine::new(world).with_time_limit(self.time_limit);
+        let velocities: Vec<f64> = (0..self.episodes)
+            .into_par_iter()
+            .map(|e| {
+                task.run(&self.params, &mut episode_rng(self.seed, e), |_, _| {})
+                    .velocity
+            })
+            .collect();
+        velocities.iter().sum::<f64>() / velocities.len().max(1) as f64
+    }
+}
+
 /// One episode as log rows.
 fn rollout(task: &NaoWalkEngine, params: &WalkParams, seed: u64, episode: u64) -> (Steps, Outcome) {
     let mut state = Vec::with_capacity(task.max_cycles() * STATE_DIM);
@@ -285,6 +347,33 @@ mod tests {
         .unwrap()
     }
 
+    /// A log written on 2 threads into a fresh folder (kept while the first value lives),
+    /// what was written, and the log opened.
+    fn written() -> (tempfile::TempDir, WalkLogSummary, LogSet) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("walk.parquet");
+        let summary = write_log(2, &path);
+        let log = LogSet::open(&[&path], ColumnMap::new(), Needs::default()).unwrap();
+        (dir, summary, log)
+    }
+
+    #[test]
+    fn a_logged_walk_runs_again_to_its_logged_velocity() {
+        let (_dir, summary, log) = written();
+        let walk = LoggedWalk::from_metadata(&log.metadata.all).unwrap();
+        assert_eq!((walk.seed, walk.episodes), (11, 3));
+        assert_eq!(walk.params, WalkParams::default());
+        assert!((walk.time_limit - 7.5).abs() < 1e-9);
+        assert!((walk.velocity - summary.mean_velocity).abs() < 1e-15);
+        // The same streams in the same world walk the same; a slipperier ground slows them.
+        let sim = World::bundled("sim").unwrap();
+        assert!((walk.velocity_in(&sim) - summary.mean_velocity).abs() < 1e-15);
+        let mut slippery = sim.clone();
+        slippery.ground.friction = 0.6;
+        assert!(walk.velocity_in(&slippery) < walk.velocity - 1e-3);
+        assert_eq!(LoggedWalk::from_metadata(&[]), None);
+    }
+
     #[test]
     fn names_match_the_vectors() {
         let s = state_names();
@@ -297,10 +386,7 @@ mod tests {
 
     #[test]
     fn the_log_holds_fixed_size_vectors_names_and_outcomes() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("walk.parquet");
-        let summary = write_log(2, &path);
-        let log = LogSet::open(&[&path], ColumnMap::new(), Needs::default()).unwrap();
+        let (_dir, summary, log) = written();
         let file = &log.files[0];
         assert_eq!(file.rows, summary.steps);
         let field = |name: &str| {

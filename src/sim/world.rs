@@ -47,6 +47,14 @@ pub struct GyroParams {
     pub bias: [f64; 2],
 }
 
+impl GyroParams {
+    /// The reading's mean for the torso's pitch and roll rates `rate`: the rate plus the bias
+    /// (the noise is drawn on top).
+    pub fn mean_reading(&self, rate: [f64; 2]) -> [f64; 2] {
+        [rate[0] + self.bias[0], rate[1] + self.bias[1]]
+    }
+}
+
 /// When the robot has fallen.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -177,3 +177,19 @@ pub fn gridworld(
     let s = generate_gridworld(&options, &out).unwrap();
     (s.log, s.behavior_policy, s.eval_policy, s.true_value)
 }
+
+/// A diagnosis' held-out one-step and open-loop errors shrink by at least `share` from
+/// `before` (the original model's) to `after` (the corrected one's).
+pub fn assert_errors_shrink(
+    before: &ripe::diagnose::verify::Errors,
+    after: &ripe::diagnose::verify::Errors,
+    share: f64,
+    what: &str,
+) {
+    for (name, b, a) in [
+        ("one-step", before.one_step_rms, after.one_step_rms),
+        ("open-loop", before.open_loop_rms, after.open_loop_rms),
+    ] {
+        assert!(a <= (1.0 - share) * b, "{what}: {name} {b} -> {a}");
+    }
+}
