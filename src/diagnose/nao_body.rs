@@ -187,13 +187,13 @@ pub fn replay(
 ) -> Vec<f64> {
     let torso = torso_mass(world);
     let params = body_params(world);
-    let joints = |at: &dyn Fn(usize) -> f64| -> [f64; NUM_JOINTS] { std::array::from_fn(at) };
-    let mut body = BodyState::standing(&pose(&joints(&|i| start[i]), &torso));
+    let joints = |row: &[f64]| -> [f64; NUM_JOINTS] { std::array::from_fn(|i| row[i]) };
+    let mut body = BodyState::standing(&pose(&joints(start), &torso));
     let x0 = body.pelvis()[0];
     let steps = angles.steps();
     let mut out = Vec::with_capacity(steps * VARIABLES.len());
     let mut travelled = 0.0;
-    for t in 0..steps {
+    for (t, row) in angles.values.chunks(angles.variables).enumerate() {
         if t > 0 {
             if mode == Mode::OneStep {
                 body.tilt = [measured.at(t - 1, 2), measured.at(t - 1, 3)];
@@ -203,11 +203,7 @@ pub fn replay(
             shift_forward(&mut body, dx);
         }
         let before = body.pelvis()[0];
-        body.update(
-            &pose(&joints(&|i| angles.at(t, i)), &torso),
-            &params,
-            world.control_dt,
-        );
+        body.update(&pose(&joints(row), &torso), &params, world.control_dt);
         let travel = body.pelvis()[0] - before;
         travelled += travel;
         let forward = match mode {

@@ -229,6 +229,27 @@ pub fn autocorrelation(traces: &[Trace], variables: &[usize]) -> f64 {
     if total > 0.0 { lagged / total } else { 0.0 }
 }
 
+/// The kurtosis m₄/m₂² of the residuals of `variables` over `traces` about zero (3 for
+/// Gaussian noise; 0 without any).
+pub fn kurtosis(traces: &[Trace], variables: &[usize]) -> f64 {
+    let (mut m2, mut m4, mut n) = (0.0, 0.0, 0usize);
+    for r in traces {
+        for t in 0..r.steps() {
+            for &v in variables {
+                let x2 = r.at(t, v).powi(2);
+                m2 += x2;
+                m4 += x2 * x2;
+                n += 1;
+            }
+        }
+    }
+    if m2 > 0.0 {
+        n as f64 * m4 / (m2 * m2)
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -253,6 +274,9 @@ mod tests {
         }];
         // 3 lagged products of 1 over Σ r² = 4.
         assert!((autocorrelation(&slow, &[0]) - 0.75).abs() < 1e-12);
+        // Variable 1 (0, 0, 3): 3 · 81 / 9² = 3; a constant has kurtosis 1.
+        assert!((kurtosis(&r, &[1]) - 3.0).abs() < 1e-12);
+        assert!((kurtosis(&slow, &[0]) - 1.0).abs() < 1e-12);
         assert_eq!(Trace::default().steps(), 0);
     }
 }

@@ -41,7 +41,9 @@ use super::criterion::Evidence;
 use super::effect::Candidate;
 use super::fit::{Fit, fit_with};
 use super::localise::{VariableResiduals, localise};
-use super::replay::{Mode, Replay, Trace, autocorrelation, noise_std, residuals, sum_of_squares};
+use super::replay::{
+    Mode, Replay, autocorrelation, kurtosis, noise_std, residuals, sum_of_squares,
+};
 use super::verify::{Errors, errors};
 use crate::error::{Error, Result};
 
@@ -325,27 +327,6 @@ const WHITE: f64 = 0.2;
 /// The most |kurtosis − 3| of residuals that count as Gaussian noise: the spikes a model
 /// error leaves where it goes wrong for a cycle are white too, but heavy-tailed.
 const MAX_EXCESS_KURTOSIS: f64 = 1.0;
-
-/// The kurtosis m₄/m₂² of the residuals of `variables` over `traces` about zero (3 for
-/// Gaussian noise; 0 without any).
-fn kurtosis(traces: &[Trace], variables: &[usize]) -> f64 {
-    let (mut m2, mut m4, mut n) = (0.0, 0.0, 0usize);
-    for r in traces {
-        for t in 0..r.steps() {
-            for &v in variables {
-                let x2 = r.at(t, v).powi(2);
-                m2 += x2;
-                m4 += x2 * x2;
-                n += 1;
-            }
-        }
-    }
-    if m2 > 0.0 {
-        n as f64 * m4 / (m2 * m2)
-    } else {
-        0.0
-    }
-}
 
 /// Names each noise candidate of `sim` whose variables' open-loop residuals under `model` (every
 /// other finding in place) are white, Gaussian (kurtosis within [`MAX_EXCESS_KURTOSIS`] of 3)

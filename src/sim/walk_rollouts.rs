@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::joints::{Joint, NUM_JOINTS};
 use super::nao_walk_engine::{GOAL_DISTANCE, NaoWalkEngine, Outcome};
@@ -67,7 +67,7 @@ pub fn action_names() -> Vec<String> {
 }
 
 /// One episode's outcome as the metadata records it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRecord {
     /// The episode id.
     pub episode: u64,
@@ -208,12 +208,11 @@ impl LoggedWalk {
             .iter()
             .map(|k| theta.get(*k)?.as_f64())
             .collect();
-        let records: Vec<serde_json::Value> = serde_json::from_str(get(EPISODES)?).ok()?;
-        let velocities: Option<Vec<f64>> = records
-            .iter()
-            .map(|r| r.get("velocity")?.as_f64())
-            .collect();
-        let velocities = velocities.filter(|v| !v.is_empty())?;
+        let records: Vec<EpisodeRecord> = serde_json::from_str(get(EPISODES)?).ok()?;
+        let velocities: Vec<f64> = records.iter().map(|r| r.velocity).collect();
+        if velocities.is_empty() {
+            return None;
+        }
         let horizon: f64 = get(metadata::HORIZON)?.parse().ok()?;
         Some(LoggedWalk {
             params: WalkParams::from_vector(&vector?).ok()?,
