@@ -216,4 +216,8 @@ fn the_bundled_real_worlds_body_findings_are_in_its_file() {
     }
     // The slipperier ground is the body's largest difference for π_0's walk.
     assert_named(&d, "ground friction", &[real.ground.friction], &[0.06]);
+    // The gyroscope, checked against the logged rotation, shows its bias and its noise (each
+    // within two of its standard errors on these 8 short episodes: 2 and 1.2 mrad/s).
+    assert_named(&d, "gyroscope bias", &real.gyro.bias, &[0.004, 0.004]);
+    assert_named(&d, "gyroscope noise", &[real.gyro.noise_std], &[0.0025]);
 }

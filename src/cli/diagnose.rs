@@ -158,10 +158,19 @@ fn finish<R: Replay>(
         ))?;
     }
     let (b, a) = (&d.held_out_before, &d.held_out_after);
-    super::say(format!(
-        "held out ({} episodes): one-step RMS {:.4e} -> {:.4e}, open-loop RMS {:.4e} -> {:.4e}",
-        d.episodes.1, b.one_step_rms, a.one_step_rms, b.open_loop_rms, a.open_loop_rms
-    ))?;
+    for (b, a) in b.by_unit.iter().zip(&a.by_unit) {
+        super::say(format!(
+            "held out ({} episodes), in {} ({} of the variables): one-step RMS {:.4e} -> \
+             {:.4e}, open-loop RMS {:.4e} -> {:.4e}",
+            d.episodes.1,
+            b.unit,
+            b.variables,
+            b.one_step_rms,
+            a.one_step_rms,
+            b.open_loop_rms,
+            a.open_loop_rms
+        ))?;
+    }
     if let (Some(gb), Some(ga)) = (b.value_gap, a.value_gap) {
         super::say(format!(
             "held out: {} gap v(π, real) - v(π, sim) {gb:.4e} -> {ga:.4e}",

@@ -99,6 +99,9 @@ pub struct CartPoleReplay;
 
 const VARIABLES: [&str; 4] = ["x", "x_dot", "theta", "theta_dot"];
 
+/// The units of [`VARIABLES`].
+const UNITS: [&str; 4] = ["m", "m/s", "rad", "rad/s"];
+
 fn state(t: &Trace, i: usize) -> [f64; 4] {
     std::array::from_fn(|v| t.at(i, v))
 }
@@ -109,6 +112,10 @@ impl Replay for CartPoleReplay {
 
     fn variables(&self) -> Vec<String> {
         VARIABLES.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn units(&self) -> Vec<&'static str> {
+        UNITS.to_vec()
     }
 
     fn library(&self, m: &CartPoleModel) -> Vec<Candidate> {

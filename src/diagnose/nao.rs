@@ -31,6 +31,7 @@ use crate::io::{Episodes, LogSet, Needs, ScanOptions, ValuesRef, Visitor, scan};
 use crate::sim::actuator::{Actuator, ActuatorParams, ActuatorState, MAX_DELAY_STEPS};
 use crate::sim::nao_arm::{ARM_JOINTS, GOAL, MIN_SQUARED_ERROR};
 use crate::sim::robot::{Robot, STAND};
+use crate::sim::walk_engine::CYCLE;
 use crate::sim::world::World;
 use crate::sim::{Joint, NUM_JOINTS};
 use rand::RngExt;
@@ -47,8 +48,9 @@ pub struct JointEpisode {
     pub commands: Trace,
     /// T × J measured angles after each command (rad).
     pub angles: Trace,
-    /// T × 5 measured values of the body's variables after each command, on a walk log
-    /// ([`nao_body::VARIABLES`]).
+    /// T × 7 measured values of the body's variables after each command, on a walk log
+    /// ([`nao_body::VARIABLES`]; the torso's rates are its logged tilt differenced over the
+    /// control cycle).
     pub body: Option<Trace>,
 }
 
@@ -266,6 +268,14 @@ impl Replay for NaoJoints {
             names.extend(nao_body::VARIABLES.map(String::from));
         }
         names
+    }
+
+    fn units(&self) -> Vec<&'static str> {
+        let mut units = vec!["rad"; self.joints.len()];
+        if self.body {
+            units.extend(nao_body::UNITS);
+        }
+        units
     }
 
     fn library(&self, world: &World) -> Vec<Candidate> {
@@ -635,6 +645,11 @@ impl Visitor for JointPass<'_> {
                 if let (Some(b), Some(columns)) = (body.as_mut(), l.body) {
                     forward += steps.reward[r.start + t];
                     b.values.extend(columns.iter().map(|&c| row(t + 1)[c]));
+                    b.values.extend(
+                        columns[2..]
+                            .iter()
+                            .map(|&c| (row(t + 1)[c] - row(t)[c]) / CYCLE),
+                    );
                     b.values.push(forward);
                 }
             }

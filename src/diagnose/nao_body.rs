@@ -19,10 +19,18 @@
 //! centre of mass' velocity, the tipping, the settling) is carried on by the replay.
 //!
 //! # Variables
-//! `gyro.pitch_rate`, `gyro.roll_rate` (rad/s: the torso's rates plus the bias), `torso.pitch`,
-//! `torso.roll` (rad) and `pelvis.forward` (m: x_t − x_0, the running sum of the log's rewards
-//! R_t = x_{t+1} − x_t). The bias changes only the gyroscope; friction and the torso's mass
-//! change all five, so they are fitted with each other and with a named bias.
+//! `gyro.pitch_rate`, `gyro.roll_rate` (rad/s), `torso.pitch`, `torso.roll` (rad),
+//! `torso.pitch_rate`, `torso.roll_rate` (rad/s: the logged tilt differenced over the control
+//! cycle, the rate the gyroscope measures) and `pelvis.forward` (m: x_t − x_0, the running sum
+//! of the log's rewards R_t = x_{t+1} − x_t).
+//!
+//! The gyroscope is replayed as the sensor it is: its reading is predicted from the logged
+//! rotation (the torso's logged rates plus the bias), so its residual is the sensor's own
+//! error and not the body model's. Were it predicted from the replayed rotation, a tip that
+//! came a cycle early would swamp a bias of a few mrad/s. The body model's rotation is judged
+//! on the torso's tilt and rates instead. So the bias and the noise change only the
+//! gyroscope; friction and the torso's mass change the tilt, its rates and the pelvis, and
+//! are fitted with each other.
 //!
 //! Gyroscope noise changes no prediction, only the spread of the residuals about them, so it
 //! is a noise candidate ([`noise_library`]) named from the residuals' white-noise level.
@@ -31,8 +39,8 @@
 //! Where π_0's stance foot slides into a stumble (grip μ below about 0.6 in `sim`) or the walk
 //! tips over (the bundled `real` world, where it falls after 1–1.5 s), a little more or less
 //! grip or torso mass changes when the replay tips, and least squares has narrow valleys
-//! rather than one: friction is then found within a few per cent, and the torso's mass and a
-//! small gyroscope bias not at all, their residual reported unexplained.
+//! rather than one: friction is then found within a few per cent, and the torso's mass not at
+//! all, the tilt's residual reported unexplained.
 
 use super::effect::{Candidate, Param, Scale};
 use super::replay::{Mode, Trace};
@@ -46,16 +54,27 @@ use crate::sim::walk_rollouts::LoggedWalk;
 use crate::sim::world::World;
 
 /// The body's variables, in trace order after the joints.
-pub const VARIABLES: [&str; 5] = [
+pub const VARIABLES: [&str; 7] = [
     "gyro.pitch_rate",
     "gyro.roll_rate",
     "torso.pitch",
     "torso.roll",
+    "torso.pitch_rate",
+    "torso.roll_rate",
     "pelvis.forward",
 ];
 
+/// The units of [`VARIABLES`].
+pub const UNITS: [&str; 7] = ["rad/s", "rad/s", "rad", "rad", "rad/s", "rad/s", "m"];
+
+/// Index of `torso.pitch`, the first of the body model's own variables, among [`VARIABLES`].
+const TILT: usize = 2;
+
+/// Index of `torso.pitch_rate` among [`VARIABLES`].
+const RATE: usize = 4;
+
 /// Index of `pelvis.forward` among [`VARIABLES`].
-const FORWARD: usize = 4;
+const FORWARD: usize = 6;
 
 /// Grid points of the friction's fit: the pelvis' travel jumps where a little more or less
 /// grip turns a slide of the stance foot into a stumble, so its least squares has many
@@ -117,7 +136,7 @@ pub fn library(world: &World, first: usize) -> Vec<Candidate> {
                 )
                 .dense(TORSO_POINTS),
             ],
-            variables: (first..first + VARIABLES.len()).collect(),
+            variables: (first + TILT..first + VARIABLES.len()).collect(),
         },
         Candidate {
             effect: "ground friction".into(),
@@ -133,7 +152,7 @@ pub fn library(world: &World, first: usize) -> Vec<Candidate> {
                 )
                 .dense(FRICTION_POINTS),
             ],
-            variables: (first..first + VARIABLES.len()).collect(),
+            variables: (first + TILT..first + VARIABLES.len()).collect(),
         },
     ]
 }
@@ -176,8 +195,9 @@ pub fn apply(world: &mut World, candidate: &Candidate, params: &[f64]) -> bool {
 }
 
 /// The body replayed under `world` from the joint angles `start` and `angles` (T × 15, after
-/// each command) in `mode`; `measured` (T × 5, [`VARIABLES`]) gives the logged values a
-/// one-step replay starts each cycle from. T × 5 predictions, step-major.
+/// each command) in `mode`; `measured` (T × 7, [`VARIABLES`]) gives the logged values a
+/// one-step replay starts each cycle from, and the logged rotation the gyroscope reads.
+/// T × 7 predictions, step-major.
 pub fn replay(
     world: &World,
     start: &[f64],
@@ -196,7 +216,7 @@ pub fn replay(
     for (t, row) in angles.values.chunks(angles.variables).enumerate() {
         if t > 0 {
             if mode == Mode::OneStep {
-                body.tilt = [measured.at(t - 1, 2), measured.at(t - 1, 3)];
+                body.tilt = [measured.at(t - 1, TILT), measured.at(t - 1, TILT + 1)];
             }
             let logged = x0 + measured.at(t - 1, FORWARD);
             let dx = logged - body.pelvis()[0];
@@ -210,8 +230,14 @@ pub fn replay(
             Mode::OneStep => before - x0 + travel,
             Mode::OpenLoop => travelled,
         };
-        let gyro = world.gyro.mean_reading(body.tilt_rate);
-        out.extend([gyro[0], gyro[1], body.tilt[0], body.tilt[1], forward]);
+        let gyro = world
+            .gyro
+            .mean_reading([measured.at(t, RATE), measured.at(t, RATE + 1)]);
+        let [pitch, roll] = body.tilt;
+        let [pitch_rate, roll_rate] = body.tilt_rate;
+        out.extend([
+            gyro[0], gyro[1], pitch, roll, pitch_rate, roll_rate, forward,
+        ]);
     }
     out
 }
@@ -288,7 +314,7 @@ mod tests {
         let trace = Trace {
             variables: VARIABLES.len(),
             values: (0..steps)
-                .flat_map(|t| [0.0, 0.0, 0.0, 0.0, 0.002 * t as f64])
+                .flat_map(|t| [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.002 * t as f64])
                 .collect(),
         };
         assert!((velocity(&trace, 0).unwrap() - 0.2).abs() < 1e-12);

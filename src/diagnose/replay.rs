@@ -67,6 +67,9 @@ pub trait Replay: Sync {
     /// The measured variables' names, in trace order.
     fn variables(&self) -> Vec<String>;
 
+    /// Each variable's unit, in trace order: errors are summed only within a unit.
+    fn units(&self) -> Vec<&'static str>;
+
     /// The effect library: every candidate effect at every site, its parameters' ranges, and
     /// their values in `model` (where the effect is off, or as `model` already has it).
     fn library(&self, model: &Self::Model) -> Vec<Candidate>;

@@ -167,26 +167,32 @@ fn round_table(round: &Round) -> Block {
 }
 
 fn verification_table(before: &Errors, after: &Errors, value: &str) -> Block {
-    let mut rows = vec![
-        (
-            "one-step RMS error",
-            before.one_step_rms,
-            after.one_step_rms,
-        ),
-        (
-            "open-loop RMS error",
-            before.open_loop_rms,
-            after.open_loop_rms,
-        ),
-        (
-            "distribution distance (mean W₁)",
-            before.distribution_distance,
-            after.distribution_distance,
-        ),
-    ];
-    let gap = format!("{value} gap v(π, real) − v(π, sim)");
+    let mut rows: Vec<(String, f64, f64)> = before
+        .by_unit
+        .iter()
+        .zip(&after.by_unit)
+        .flat_map(|(b, a)| {
+            [
+                (
+                    format!("one-step RMS error, {}", b.unit),
+                    b.one_step_rms,
+                    a.one_step_rms,
+                ),
+                (
+                    format!("open-loop RMS error, {}", b.unit),
+                    b.open_loop_rms,
+                    a.open_loop_rms,
+                ),
+            ]
+        })
+        .collect();
+    rows.push((
+        "distribution distance (mean W₁)".into(),
+        before.distribution_distance,
+        after.distribution_distance,
+    ));
     if let (Some(b), Some(a)) = (before.value_gap, after.value_gap) {
-        rows.push((&gap, b, a));
+        rows.push((format!("{value} gap v(π, real) − v(π, sim)"), b, a));
     }
     Block::Table(
         [
@@ -198,7 +204,7 @@ fn verification_table(before: &Errors, after: &Errors, value: &str) -> Block {
         .map(String::from)
         .to_vec(),
         rows.into_iter()
-            .map(|(name, b, a)| vec![name.into(), num(b), num(a), change(b.abs(), a.abs())])
+            .map(|(name, b, a)| vec![name, num(b), num(a), change(b.abs(), a.abs())])
             .collect(),
     )
 }
@@ -259,15 +265,27 @@ fn blocks<R: Replay>(
             )),
         )));
     }
+    let clauses: Vec<String> = b
+        .by_unit
+        .iter()
+        .zip(&a.by_unit)
+        .map(|(b, a)| {
+            format!(
+                "over the variables in {} the one-step error goes from {} to {} ({}) and the \
+                 open-loop error from {} to {} ({})",
+                b.unit,
+                num(b.one_step_rms),
+                num(a.one_step_rms),
+                change(b.one_step_rms, a.one_step_rms),
+                num(b.open_loop_rms),
+                num(a.open_loop_rms),
+                change(b.open_loop_rms, a.open_loop_rms)
+            )
+        })
+        .collect();
     out.push(Block::Text(format!(
-        "On held-out episodes the one-step error goes from {} to {} ({}) and the open-loop \
-         error from {} to {} ({}).",
-        num(b.one_step_rms),
-        num(a.one_step_rms),
-        change(b.one_step_rms, a.one_step_rms),
-        num(b.open_loop_rms),
-        num(a.open_loop_rms),
-        change(b.open_loop_rms, a.open_loop_rms)
+        "On held-out episodes, {}.",
+        clauses.join("; ")
     )));
     out.push(Block::Heading("Verification on held-out episodes".into()));
     out.push(verification_table(b, a, &sim.value_name()));

@@ -332,7 +332,7 @@ const MAX_EXCESS_KURTOSIS: f64 = 1.0;
 /// other finding in place) are white, Gaussian (kurtosis within [`MAX_EXCESS_KURTOSIS`] of 3)
 /// and spread unlike the model's noise level: σ̂ is their
 /// white-noise level ([`noise_std`], which a slow model error barely moves), with standard
-/// error σ̂/√(2n); the evidence is [`Evidence::noise`], and it is named when ΔBIC >
+/// error σ̂·√(3/(4n)) (see [`noise_floor`]); the evidence is [`Evidence::noise`], and it is named when ΔBIC >
 /// `min_delta_bic`, the lag-1 autocorrelation is under [`WHITE`] and the white part is at
 /// least `min_explained` of the residuals' mean square.
 fn name_noise<R: Replay>(
@@ -363,7 +363,7 @@ fn name_noise<R: Replay>(
             findings.push(Finding {
                 fit: Fit {
                     params: vec![sigma],
-                    std_errors: vec![Some(sigma / (2.0 * n as f64).sqrt())],
+                    std_errors: vec![Some(sigma * (3.0 / (4.0 * n as f64)).sqrt())],
                     rss,
                     n,
                     evaluations: 0,
@@ -401,6 +401,19 @@ fn library_at<R: Replay>(sim: &R, original: &R::Model, current: &R::Model) -> Ve
         .collect()
 }
 
+/// The residual sum of squares of `n` residuals that white noise of level `noise` ([`noise_std`])
+/// can account for: n·σ̂², raised by two of the estimate's standard errors. For white residuals
+/// the differences' estimate has Var(σ̂²) ≈ 3σ⁴/n (d_t = e_t − e_{t−1} has Var(d_t²) = 8σ⁴ and
+/// Cov(d_t², d_{t+1}²) = 2σ⁴), so a fit that leaves only noise is not judged to have left
+/// structure because σ̂ came out a few per cent low.
+fn noise_floor(n: usize, noise: f64) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    let n = n as f64;
+    n * noise * noise * (1.0 + 2.0 * (3.0 / n).sqrt())
+}
+
 /// Every candidate fitted against `model` with the `findings` on its variables refitted with it,
 /// best ΔBIC first.
 fn score_round<R: Replay>(
@@ -429,7 +442,7 @@ fn score_round<R: Replay>(
             let (fit, parts) = fit_with(sim, model, candidate, &others, episodes);
             let rss_with = fit.rss.min(rss_without);
             let evidence = Evidence::new(n, candidate.params.len(), rss_without, rss_with);
-            let structured = rss_without - (n as f64 * noise * noise).min(rss_with);
+            let structured = rss_without - noise_floor(n, noise).min(rss_with);
             let explained = if structured > 0.0 {
                 ((rss_without - rss_with) / structured).clamp(0.0, 1.0)
             } else {
@@ -473,4 +486,47 @@ fn unexplained<R: Replay>(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::replay::Trace;
+    use super::*;
+    use crate::domains::noise::standard_normal;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_noise_levels_spread_is_the_floors_allowance() {
+        // White unit-variance residuals: σ̂² from their differences scatters about 1 with
+        // variance 3/n, so the floor's two standard errors cover it about 97.5% of the time.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (n, trials) = (1000, 400);
+        let estimates: Vec<f64> = (0..trials)
+            .map(|_| {
+                let trace = Trace {
+                    variables: 1,
+                    values: (0..n).map(|_| standard_normal(&mut rng)).collect(),
+                };
+                noise_std(&[trace], &[0]).powi(2)
+            })
+            .collect();
+        let mean = estimates.iter().sum::<f64>() / trials as f64;
+        let var = estimates.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (trials - 1) as f64;
+        assert!((mean - 1.0).abs() < 0.01, "mean {mean}");
+        assert!(
+            (var * n as f64 / 3.0 - 1.0).abs() < 0.2,
+            "n·Var = {}",
+            var * n as f64
+        );
+        let covered = estimates
+            .iter()
+            .filter(|&&e| noise_floor(n, e.sqrt()) >= n as f64)
+            .count();
+        assert!(
+            covered as f64 >= 0.95 * trials as f64,
+            "{covered} of {trials}"
+        );
+        assert_eq!(noise_floor(0, 1.0), 0.0);
+    }
 }

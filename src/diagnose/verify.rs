@@ -9,10 +9,13 @@ use super::replay::{Mode, Replay, Trace, difference, residuals, rms};
 /// A model's errors on held-out episodes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Errors {
-    /// One-step residual RMS over every variable.
+    /// One-step residual RMS over every variable (of mixed units where [`Errors::by_unit`]
+    /// has more than one).
     pub one_step_rms: f64,
     /// Open-loop residual RMS over every variable.
     pub open_loop_rms: f64,
+    /// The same two over the variables of each unit, in the order the units first appear.
+    pub by_unit: Vec<UnitErrors>,
     /// Per variable: (one-step RMS, open-loop RMS).
     pub per_variable: Vec<(f64, f64)>,
     /// The mean over variables of the Wasserstein-1 distance between the measured values and
@@ -22,6 +25,31 @@ pub struct Errors {
     /// minus that of the open-loop replays, where the task's reward is a function of the
     /// measured variables.
     pub value_gap: Option<f64>,
+}
+
+/// One-step and open-loop residual RMS over the variables of one unit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UnitErrors {
+    /// The variables' unit.
+    pub unit: String,
+    /// How many variables have it.
+    pub variables: usize,
+    /// One-step residual RMS over them.
+    pub one_step_rms: f64,
+    /// Open-loop residual RMS over them.
+    pub open_loop_rms: f64,
+}
+
+/// The variables of each of `units`, grouped by unit in order of first appearance.
+fn by_unit(units: &[&str]) -> Vec<(String, Vec<usize>)> {
+    let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
+    for (v, &u) in units.iter().enumerate() {
+        match groups.iter_mut().find(|(name, _)| name == u) {
+            Some((_, members)) => members.push(v),
+            None => groups.push((u.to_string(), vec![v])),
+        }
+    }
+    groups
 }
 
 /// `model`'s errors on `episodes`.
@@ -54,6 +82,15 @@ pub fn errors<R: Replay>(sim: &R, model: &R::Model, episodes: &[R::Episode]) -> 
     Errors {
         one_step_rms: rms(&one, &all),
         open_loop_rms: rms(&open, &all),
+        by_unit: by_unit(&sim.units())
+            .into_iter()
+            .map(|(unit, members)| UnitErrors {
+                unit,
+                variables: members.len(),
+                one_step_rms: rms(&one, &members),
+                open_loop_rms: rms(&open, &members),
+            })
+            .collect(),
         per_variable: (0..v)
             .map(|j| (rms(&one, &[j]), rms(&open, &[j])))
             .collect(),
@@ -78,6 +115,16 @@ pub fn wasserstein1(mut a: Vec<f64>, mut b: Vec<f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn variables_group_by_unit_in_order_of_first_appearance() {
+        let groups = by_unit(&["rad", "m", "rad", "rad/s", "m"]);
+        let expected = [("rad", vec![0, 2]), ("m", vec![1, 4]), ("rad/s", vec![3])];
+        assert_eq!(groups.len(), expected.len());
+        for ((unit, members), (u, m)) in groups.iter().zip(&expected) {
+            assert_eq!((unit.as_str(), members), (*u, m));
+        }
+    }
 
     #[test]
     fn wasserstein_is_hand_computed() {
