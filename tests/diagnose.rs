@@ -70,11 +70,17 @@ fn draw(k: usize, rng: &mut ChaCha8Rng) -> Hidden {
             0.05,
         ),
         8 => ("backlash", vec!["backlash"], vec![u(0.02, 0.05)], 0.05),
-        _ => (
+        9 => (
             "heating gain drift",
             vec!["heat_drift", "heat_time_constant"],
             vec![u(0.6, 0.9), u(2.0, 4.0)],
             0.25,
+        ),
+        _ => (
+            "first-order lag",
+            vec!["lag_time_constant"],
+            vec![u(0.02, 0.08)],
+            0.05,
         ),
     };
     Hidden {
@@ -90,6 +96,7 @@ fn set(p: &mut ActuatorParams, name: &str, v: f64) {
         "delay_steps" => p.delay_steps = v as usize,
         "gain" => p.gain = v,
         "offset" => p.offset = v,
+        "lag_time_constant" => p.lag_time_constant = v,
         "max_rate" => p.max_rate = Some(v),
         "servo.kp" => p.servo.kp = v,
         "servo.max_torque" => p.servo.max_torque = v,
@@ -132,7 +139,7 @@ fn assert_shrinks<M>(d: &Diagnosis<M>, share: f64, what: &str) {
 #[test]
 fn every_hidden_actuator_effect_is_named_on_its_joint_with_its_parameters() {
     let sim = World::bundled("sim").unwrap();
-    for k in 0..10 {
+    for k in 0..11 {
         for draw_seed in [11u64, 12] {
             let mut rng = ChaCha8Rng::seed_from_u64(100 * k as u64 + draw_seed);
             let h = draw(k, &mut rng);

@@ -214,6 +214,10 @@ fn the_bundled_real_worlds_body_findings_are_in_its_file() {
             f.candidate.label()
         );
     }
+    // Backward elimination leaves only effects the final model still needs.
+    for f in &d.findings {
+        assert!(f.evidence.delta_bic > 10.0, "{}", f.candidate.label());
+    }
     // The slipperier ground is the body's largest difference for π_0's walk.
     assert_named(&d, "ground friction", &[real.ground.friction], &[0.06]);
     // The gyroscope, checked against the logged rotation, shows its bias and its noise (each

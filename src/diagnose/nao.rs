@@ -111,6 +111,7 @@ fn field<'a>(p: &'a mut ActuatorParams, name: &str) -> Option<&'a mut f64> {
     Some(match name {
         "gain" => &mut p.gain,
         "offset" => &mut p.offset,
+        "lag_time_constant" => &mut p.lag_time_constant,
         "servo.kp" => &mut p.servo.kp,
         "servo.kd" => &mut p.servo.kd,
         "servo.max_torque" => &mut p.servo.max_torque,
@@ -146,6 +147,20 @@ fn joint_library(
                     p.delay_steps as f64,
                 )
                 .also(1e3 * control_dt, "ms"),
+            ],
+        ),
+        (
+            "first-order lag",
+            vec![
+                Param::new(
+                    "lag_time_constant",
+                    "s",
+                    0.0,
+                    0.2,
+                    Scale::Linear,
+                    p.lag_time_constant,
+                )
+                .also(1e3, "ms"),
             ],
         ),
         (

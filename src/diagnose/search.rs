@@ -197,7 +197,7 @@ pub fn diagnose<R: Replay>(
         let mut taken: Vec<usize> = Vec::new();
         for (i, s) in round.scores.iter().enumerate() {
             let free = !s.candidate.variables.iter().any(|v| taken.contains(v));
-            if !free {
+            if !free || !identified(&s.candidate, &s.fit) {
                 continue;
             }
             taken.extend(&s.candidate.variables);
@@ -251,6 +251,13 @@ pub fn diagnose<R: Replay>(
         rounds.push(round);
     }
     current = backfit(sim, model, current, &mut findings, train);
+    prune(
+        sim,
+        &mut current,
+        &mut findings,
+        train,
+        options.min_delta_bic,
+    );
     current = name_noise(sim, current, &mut findings, train, options);
     let unexplained = unexplained(sim, &current, train, &before);
     Ok(Diagnosis {
@@ -310,15 +317,62 @@ fn backfit<R: Replay>(
             }
         }
     }
-    let with = residuals(sim, &model, episodes, Mode::OpenLoop);
+    score_each(sim, &model, findings, episodes);
+    model
+}
+
+/// Scores each of `findings` against `model` without it: its evidence in the final model.
+fn score_each<R: Replay>(
+    sim: &R,
+    model: &R::Model,
+    findings: &mut [Finding],
+    episodes: &[R::Episode],
+) {
+    let with = residuals(sim, model, episodes, Mode::OpenLoop);
     for f in findings.iter_mut() {
-        let without = sim.apply(&model, &f.candidate, &f.candidate.current());
+        let without = sim.apply(model, &f.candidate, &f.candidate.current());
         let r = residuals(sim, &without, episodes, Mode::OpenLoop);
         let (rss_without, n) = sum_of_squares(&r, &f.candidate.variables);
         let (rss_with, _) = sum_of_squares(&with, &f.candidate.variables);
         f.evidence = Evidence::new(n, f.candidate.params.len(), rss_without, rss_with);
     }
-    model
+}
+
+/// Backward elimination after the refit: while the weakest finding's ΔBIC in the final model
+/// is at most `min_delta_bic` (the others, refitted with it, took over what it explained when
+/// it was named), it is removed — its parameters set back to the model's — and the rest are
+/// scored again.
+fn prune<R: Replay>(
+    sim: &R,
+    model: &mut R::Model,
+    findings: &mut Vec<Finding>,
+    episodes: &[R::Episode],
+    min_delta_bic: f64,
+) {
+    while let Some((weakest, f)) = findings
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.evidence.delta_bic.total_cmp(&b.1.evidence.delta_bic))
+    {
+        if f.evidence.delta_bic > min_delta_bic {
+            break;
+        }
+        let dropped = findings.remove(weakest);
+        *model = sim.apply(model, &dropped.candidate, &dropped.candidate.current());
+        score_each(sim, model, findings, episodes);
+    }
+}
+
+/// Whether `fit` moved at least one of `candidate`'s parameters two standard errors or more
+/// from its value in the model (a Wald test at about 95%; an integer parameter's half-unit
+/// error makes any step of one count): an effect whose every parameter the data leave within
+/// reach of "off" is not identified, whatever its ΔBIC, and another candidate is named instead.
+fn identified(candidate: &Candidate, fit: &Fit) -> bool {
+    candidate
+        .params
+        .iter()
+        .zip(fit.params.iter().zip(&fit.std_errors))
+        .any(|(p, (&value, se))| se.is_some_and(|se| (value - p.current).abs() >= 2.0 * se))
 }
 
 /// The lag-1 autocorrelation under which residuals count as white noise.
@@ -330,9 +384,9 @@ const MAX_EXCESS_KURTOSIS: f64 = 1.0;
 
 /// Names each noise candidate of `sim` whose variables' open-loop residuals under `model` (every
 /// other finding in place) are white, Gaussian (kurtosis within [`MAX_EXCESS_KURTOSIS`] of 3)
-/// and spread unlike the model's noise level: σ̂ is their
-/// white-noise level ([`noise_std`], which a slow model error barely moves), with standard
-/// error σ̂·√(3/(4n)) (see [`noise_floor`]); the evidence is [`Evidence::noise`], and it is named when ΔBIC >
+/// and spread unlike the model's noise level: σ̂ is their white-noise level ([`noise_std`],
+/// which a slow model error barely moves), with standard error σ̂·√(3/(4n)) (see
+/// [`noise_floor`]); the evidence is [`Evidence::noise`], and it is named when ΔBIC >
 /// `min_delta_bic`, the lag-1 autocorrelation is under [`WHITE`] and the white part is at
 /// least `min_explained` of the residuals' mean square.
 fn name_noise<R: Replay>(
@@ -490,11 +544,43 @@ fn unexplained<R: Replay>(
 
 #[cfg(test)]
 mod tests {
+    use super::super::effect::{Param, Scale};
     use super::super::replay::Trace;
     use super::*;
     use crate::domains::noise::standard_normal;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn an_effect_is_identified_when_a_parameter_moved_two_standard_errors() {
+        let param = |name: &str, current| Param::new(name, "", 0.0, 10.0, Scale::Linear, current);
+        let candidate = Candidate {
+            effect: "PD-gain change".into(),
+            site: "joint".into(),
+            params: vec![param("kp", 5.0), param("kd", 1.0)],
+            variables: vec![0],
+        };
+        let fit = |params: Vec<f64>, std_errors: Vec<Option<f64>>| Fit {
+            params,
+            std_errors,
+            rss: 0.0,
+            n: 10,
+            evaluations: 0,
+        };
+        // k_p 3 ± 1 is two errors from 5: identified, whatever k_d does.
+        let moved = fit(vec![3.0, 1.1], vec![Some(1.0), Some(1.0)]);
+        assert!(identified(&candidate, &moved));
+        // k_p 4 ± 0.6 is within two errors of 5, and the residuals do not depend on k_d: not
+        // identified.
+        let vague = fit(vec![4.0, 9.0], vec![Some(0.6), None]);
+        assert!(!identified(&candidate, &vague));
+        // A step of one in an integer parameter (error half a unit) counts.
+        let delay = Candidate {
+            params: vec![param("delay_steps", 0.0)],
+            ..candidate.clone()
+        };
+        assert!(identified(&delay, &fit(vec![1.0], vec![Some(0.5)])));
+    }
 
     #[test]
     fn the_noise_levels_spread_is_the_floors_allowance() {

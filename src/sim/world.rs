@@ -202,6 +202,12 @@ fn check_actuator(at: &str, a: &ActuatorParams) -> std::result::Result<(), Strin
             a.delay_steps
         ));
     }
+    check(
+        &format!("{at}.lag_time_constant"),
+        a.lag_time_constant,
+        a.lag_time_constant >= 0.0,
+        ">= 0 (0: off)",
+    )?;
     if let Some(r) = a.max_rate {
         check(&format!("{at}.max_rate"), r, r > 0.0, "> 0 or null (off)")?;
     }

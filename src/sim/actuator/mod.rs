@@ -1,9 +1,10 @@
-//! One joint's actuator: command → calibration → delay → rate limit → servo (with friction and
-//! heating) → backlash → link angle. Each stage is its own module with an explicit "off" value,
+//! One joint's actuator: command → calibration → delay → lag → rate limit → servo (with
+//! friction and heating) → backlash → link angle. Each stage is its own module with an explicit "off" value,
 //! usable alone (issue 9 fits each effect by replaying logs through it).
 //!
 //! - [`calibration`]: gain and offset error. Off: gain 1, offset 0.
 //! - [`delay`]: command delay in control cycles. Off: 0.
+//! - [`lag`]: a first-order low-pass filter on the command. Off: time constant 0.
 //! - [`rate_limit`]: the target's slew limit. Off: `None`.
 //! - [`servo`]: the PD servo with torque limit, stiffness, viscous and Coulomb friction.
 //! - [`heating`]: slow gain drift under load. Off: drift 0.
@@ -16,6 +17,7 @@ pub mod backlash;
 pub mod calibration;
 pub mod delay;
 pub mod heating;
+pub mod lag;
 pub mod rate_limit;
 pub mod servo;
 
@@ -34,6 +36,9 @@ pub struct ActuatorParams {
     pub offset: f64,
     /// Command delay d in control cycles (0 = off, at most [`MAX_DELAY_STEPS`]).
     pub delay_steps: usize,
+    /// First-order lag time constant τ (s, 0 = off; absent from older world files).
+    #[serde(default)]
+    pub lag_time_constant: f64,
     /// Target slew limit r (rad/s, `null` = off).
     pub max_rate: Option<f64>,
     /// The servo's constants and friction.
@@ -51,6 +56,8 @@ pub struct ActuatorParams {
 pub struct ActuatorState {
     /// The delay line's commands.
     pub delay: DelayLine,
+    /// The lag filter's output of the previous cycle (rad).
+    pub lagged: f64,
     /// The rate-limited target of the previous cycle (rad).
     pub target: f64,
     /// The motor's angle (rad).
@@ -70,6 +77,7 @@ impl ActuatorState {
     pub fn at_rest(q: f64) -> Self {
         ActuatorState {
             delay: DelayLine::filled(q),
+            lagged: q,
             target: q,
             motor: q,
             motor_velocity: 0.0,
@@ -91,6 +99,7 @@ pub struct Actuator {
     pub dt: f64,
     /// Integration sub-steps per cycle.
     pub substeps: usize,
+    lag: Option<f64>,
     heat_decay: f64,
 }
 
@@ -102,6 +111,7 @@ impl Actuator {
             limits,
             dt,
             substeps: substeps.max(1),
+            lag: lag::factor(params.lag_time_constant, dt),
             heat_decay: heating::decay(params.heat_time_constant, dt),
         }
     }
@@ -146,7 +156,7 @@ impl Actuator {
         }
     }
 
-    /// The stages before the servo: calibration, delay, rate limit; the cycle's servo
+    /// The stages before the servo: calibration, delay, lag, rate limit; the cycle's servo
     /// constants.
     #[inline(always)]
     fn begin(&self, s: &mut ActuatorState, command: f64) -> Cycle {
@@ -154,7 +164,8 @@ impl Actuator {
         let (lo, hi) = self.limits;
         let calibrated = calibration::apply(command, p.gain, p.offset);
         let delayed = s.delay.push(calibrated, p.delay_steps);
-        s.target = rate_limit::limit(s.target, delayed, p.max_rate, self.dt).clamp(lo, hi);
+        s.lagged = lag::filter(s.lagged, delayed, self.lag);
+        s.target = rate_limit::limit(s.target, s.lagged, p.max_rate, self.dt).clamp(lo, hi);
         let h = self.dt / self.substeps as f64;
         let k = heating::gain_factor(s.heat, p.heat_drift);
         Cycle {
@@ -211,6 +222,7 @@ mod tests {
             gain: 1.0,
             offset: 0.0,
             delay_steps: 0,
+            lag_time_constant: 0.0,
             max_rate: None,
             servo: Servo {
                 kp: 1.0,
@@ -282,6 +294,23 @@ mod tests {
         assert!((s.link - 0.5).abs() < 1e-9);
     }
 
+    #[test]
+    fn the_lag_filters_the_command_before_the_servo_tracks_it() {
+        // τ = 30 ms, Δt = 10 ms: the target after t cycles of a unit step is 1 − e^{−t/3}.
+        let lagged = ActuatorParams {
+            lag_time_constant: 0.03,
+            ..ideal()
+        };
+        let a = Actuator::new(lagged, (-2.0, 2.0), 0.01, 10);
+        let mut s = ActuatorState::at_rest(0.0);
+        for t in 1..=10 {
+            a.step(&mut s, 1.0);
+            let expect = 1.0 - (-(t as f64) / 3.0).exp();
+            assert!((s.target - expect).abs() < 1e-12, "t = {t}");
+        }
+        assert!(s.link < response(ideal(), 10)[9]);
+    }
+
     /// Stepping joints together gives each joint the bits of stepping it alone.
     #[test]
     fn stepping_joints_together_equals_stepping_each() {
@@ -334,6 +363,7 @@ mod tests {
     fn replay_from_a_copied_state_is_exact() {
         let params = ActuatorParams {
             delay_steps: 2,
+            lag_time_constant: 0.02,
             max_rate: Some(3.0),
             backlash: 0.02,
             heat_drift: 0.3,
