@@ -12,6 +12,11 @@
 //! - `gaussian_mlp`: `observation_dim`, `hidden` sizes, `activation`, `layers` (each
 //!   `weights[i][j]` and `bias[i]`), `log_std` and `learn_std`, with A ~ N(net(s), diag exp(2λ))
 //!   ([`crate::policies::gaussian_mlp`]).
+//! - `gaussian_controller`: `controller` π_d and `log_std` λ, with A ~ N(π_d(s), diag exp(2λ))
+//!   ([`crate::policies::controller`]).
+//! - `linear_walk`: `w` (8 rows of 3), `b` (8), `c` and `log_std` (15), with
+//!   A ~ N(π(x, y, t), diag exp(2λ)) around the linear walk policy of Section 7.4.1.3
+//!   ([`crate::policies::linear_walk`]).
 //!
 //! Features are `{"kind": "identity", "dim": d}`, `{"kind": "polynomial", "dim": d, "degree": k}`
 //! or `{"kind": "one_hot", "n": n}` ([`crate::policies::features`]).
@@ -43,9 +48,11 @@ use crate::policies::features::{FeatureMap, FeatureSpec};
 use crate::policies::gaussian::GaussianLinearPolicy;
 use crate::policies::gaussian_mlp::GaussianMlpPolicy;
 use crate::policies::linear_softmax::LinearSoftmaxPolicy;
+use crate::policies::linear_walk::GaussianLinearWalkPolicy;
 use crate::policies::mlp::{Activation, LayerSpec, Mlp};
 use crate::policies::softmax::SoftmaxPolicy;
 use crate::policies::softmax_mlp::SoftmaxMlpPolicy;
+use crate::sim::nao_walk_linear::LinearWalkPolicy;
 
 /// How far a tabular row may sum from 1.
 pub const ROW_SUM_TOLERANCE: f64 = 1e-6;
@@ -98,6 +105,17 @@ pub enum PolicySpec {
         /// Which controller.
         controller: Controller,
         /// λ_j = ln σ_j, one per action coordinate.
+        log_std: Vec<f64>,
+    },
+    /// Gaussian around the linear walk policy of Section 7.4.1.3 (`nao-walk-linear`).
+    LinearWalk {
+        /// w, one row ⟨w_x, w_y, w_sin⟩ per left joint (8 rows).
+        w: Vec<[f64; 3]>,
+        /// b per left joint (rad), also the reflection point ψ of the right side (8).
+        b: Vec<f64>,
+        /// c, the sine's angular frequency (rad/s).
+        c: f64,
+        /// λ_j = ln σ_j, one per joint (15).
         log_std: Vec<f64>,
     },
     /// Gaussian over real action vectors with a neural-network mean.
@@ -361,6 +379,7 @@ impl PolicySpec {
             PolicySpec::GaussianLinear { .. } => "gaussian_linear",
             PolicySpec::GaussianMlp { .. } => "gaussian_mlp",
             PolicySpec::GaussianController { .. } => "gaussian_controller",
+            PolicySpec::LinearWalk { .. } => "linear_walk",
             PolicySpec::SoftmaxMlp { .. } => "softmax_mlp",
         }
     }
@@ -378,6 +397,17 @@ impl PolicySpec {
                 controller,
                 log_std,
             } => Box::new(GaussianControllerPolicy::new(*controller, log_std)?),
+            PolicySpec::LinearWalk { w, b, c, log_std } => {
+                let rows = |name: &str, n: usize| {
+                    format!("{name} has {n} entries, the walk policy drives 8 left joints")
+                };
+                let walk = LinearWalkPolicy {
+                    w: w.as_slice().try_into().map_err(|_| rows("w", w.len()))?,
+                    b: b.as_slice().try_into().map_err(|_| rows("b", b.len()))?,
+                    c: *c,
+                };
+                Box::new(GaussianLinearWalkPolicy::new(walk, log_std)?)
+            }
             PolicySpec::Softmax { theta, temperature } => {
                 Box::new(SoftmaxPolicy::new(theta, *temperature)?)
             }
@@ -624,6 +654,8 @@ mod tests {
         let p = GaussianControllerPolicy::new(Controller::CliffWorld, &random_vec(rng, 2, 0.5))
             .unwrap();
         out.push((Box::new(p), vectors(rng, 4)));
+        let walk = crate::grounding::family::nao_walk_linear().policy(&random_vec(rng, 33, 0.3));
+        out.push((Box::new(walk), vectors(rng, 3)));
         out
     }
 
@@ -693,7 +725,8 @@ mod tests {
                 "gaussian_linear",
                 "gaussian_mlp",
                 "gaussian_mlp",
-                "gaussian_controller"
+                "gaussian_controller",
+                "linear_walk"
             ]
         );
     }
@@ -897,7 +930,8 @@ mod tests {
                 "linear_softmax",
                 "gaussian_linear",
                 "gaussian_mlp",
-                "gaussian_controller"
+                "gaussian_controller",
+                "linear_walk"
             ]
         );
     }

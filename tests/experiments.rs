@@ -241,3 +241,45 @@ fn bounds_cliff_world_lr_is_tight_and_valid_while_pr_biases_mb() {
         "IS is left out of Fig. 8.2b"
     );
 }
+
+/// `gat-walk-linear` at a small scale (2 trials of one GSL iteration): one row per trial and
+/// method, π₀ standing still in real, every method's best policy walking forward.
+#[test]
+fn gat_walk_linear_reports_each_method_against_pi0() {
+    let config = ExperimentConfig {
+        sizes: vec![10],
+        trials: 2,
+        seed: 0,
+        truth_episodes: 0,
+        iterations: Some(1),
+    };
+    let result = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {})
+        .expect("the experiment runs");
+    let file = |name: &str| {
+        result
+            .files
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("{name}"))
+            .1
+            .clone()
+    };
+    let csv = file("gat_walk_linear.csv");
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2 * 3, "{csv}");
+    for row in &rows {
+        let (distance, falls): (f64, f64) = (row[2].parse().unwrap(), row[3].parse().unwrap());
+        assert!(distance > 0.02, "{row:?}: the best policy walks forward");
+        assert!(
+            (0.0..=20.0).contains(&falls) && falls.fract() == 0.0,
+            "{row:?}"
+        );
+    }
+    let table = &result.sections[0];
+    assert!(table.contains("| π₀ | -0.59 | 0.0 |"), "{table}");
+    assert!(file("walk_linear.svg").starts_with("<svg"));
+}

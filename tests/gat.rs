@@ -1,5 +1,5 @@
-//! The GSL loop of Algorithm 5 (`ripe::grounding::gsl`) on the Arm Control task, and
-//! `ripe gat`'s handling of bad input.
+//! The GSL loop of Algorithm 5 (`ripe::grounding::gsl`) on the Arm Control and Linear Walk
+//! tasks, and `ripe gat`'s handling of bad input.
 
 mod common;
 
@@ -9,7 +9,9 @@ use ripe::grounding::gsl::{GslOptions, GslResult, Method};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
 use ripe::grounding::{Grounding, GroundingOptions, record_log};
+use ripe::policy::{PolicySpec, load_policy};
 use ripe::sim::nao_arm::NaoArm;
+use ripe::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
 use ripe::sim::world::World;
 
 fn world(name: &str) -> World {
@@ -118,6 +120,93 @@ fn a_short_gat_run_improves_real_performance_over_pi0() {
             gat.real_trajectories,
             options.eval_episodes + per_iteration * gat.iterations.len() as u64
         );
+    }
+}
+
+/// The Linear Walk task (Section 7.4.1.3): π₀ steps in place in both worlds, and one GSL
+/// iteration of each method finds a policy that moves the robot forward in real.
+#[test]
+fn one_gsl_iteration_on_the_linear_walk_moves_the_robot_forward_in_real() {
+    let real = world("real");
+    let real_walk = NaoWalkLinear::new(&real, FallPenalty::ZeroDistance);
+    let start = family::nao_walk_linear();
+    let pi0 = monte_carlo_value(&real_walk, &start.policy(start.initial()), 10, 0xFEED).0;
+    assert!(pi0.abs() < 0.01, "π₀ travels {pi0} m");
+    for method in Method::ALL {
+        let options = GslOptions {
+            method,
+            iterations: 1,
+            sim_episodes: 20,
+            generations: 6,
+            seed: 3,
+            ..Task::NaoWalkLinear.default_options()
+        };
+        let (result, spec) = Task::NaoWalkLinear
+            .run((&real, &world("sim")), &options, &mut |_, _| Ok(()))
+            .unwrap();
+        assert_eq!(spec.kind(), "linear_walk");
+        let policy = spec.to_policy().unwrap();
+        assert_eq!(policy.params(), result.best);
+        let fresh = monte_carlo_value(&real_walk, policy.as_ref(), 10, 0xFEED).0;
+        println!(
+            "{method}: best in real {:.3} m on the loop's evaluations, {fresh:.3} m on 10 fresh",
+            result.best_real
+        );
+        assert!(
+            result.best_real > pi0 + 0.03,
+            "{method}: {}",
+            result.best_real
+        );
+        assert!(fresh > pi0 + 0.01, "{method}: {fresh}");
+    }
+}
+
+#[test]
+fn ripe_gat_on_the_linear_walk_writes_a_walk_policy_file_and_the_logs() {
+    let out = common::temp_dir("gat_walk_cli");
+    let o = common::ripe()
+        .args([
+            "gat",
+            "--task",
+            "nao-walk-linear",
+            "--real",
+            "real",
+            "--sim",
+            "sim",
+        ])
+        .args([
+            "--iterations",
+            "1",
+            "--generations",
+            "2",
+            "--population",
+            "4",
+        ])
+        .args([
+            "--real-episodes",
+            "3",
+            "--sim-episodes",
+            "3",
+            "--eval-episodes",
+            "2",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let policy = load_policy(&out.join("policy.json")).unwrap();
+    assert!(matches!(policy.to_spec(), PolicySpec::LinearWalk { .. }));
+    assert_eq!(policy.num_params(), 33);
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2, "{csv}");
+    // π₀'s evaluation, 3 data trajectories and 2 evaluations per generation: 2 + 3 + 4.
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results[0]["result"]["real_trajectories"], 9, "{results}");
+    for log in ["real_trial0.parquet", "sim_trial0.parquet"] {
+        assert!(std::fs::metadata(out.join(log)).unwrap().len() > 0, "{log}");
     }
 }
 

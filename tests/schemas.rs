@@ -117,7 +117,8 @@ fn bundled_policy_files_are_valid_and_of_documented_kinds() {
             "gaussian_linear",
             "gaussian_mlp",
             "softmax_mlp",
-            "gaussian_controller"
+            "gaussian_controller",
+            "linear_walk"
         ]
     );
     // Every policy file shipped in sample_data/ and sample_data/policies/ loads and is of a

@@ -46,9 +46,9 @@ pub struct GatArgs {
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
 
-    /// α, the smoothing of g (GAT).
-    #[arg(long, default_value_t = GslOptions::default().alpha, value_name = "ALPHA")]
-    pub alpha: f64,
+    /// α, the smoothing of g (GAT) [default: 1 on nao-arm, 0.5 on nao-walk-linear].
+    #[arg(long, value_name = "ALPHA")]
+    pub alpha: Option<f64>,
 
     /// k, the steps of history in the grounding models' input (GAT).
     #[arg(long, default_value_t = GslOptions::default().grounding.history, value_name = "K")]
@@ -64,13 +64,14 @@ pub struct GatArgs {
     )]
     pub models: Vec<ModelSpec>,
 
-    /// n: real trajectories of the current policy per grounding (GAT).
-    #[arg(long, default_value_t = GslOptions::default().real_episodes, value_name = "N")]
-    pub real_episodes: u64,
+    /// n: real trajectories of the current policy per grounding (GAT) [default: 50 on
+    /// nao-arm, 10 on nao-walk-linear as on the robot].
+    #[arg(long, value_name = "N")]
+    pub real_episodes: Option<u64>,
 
-    /// Simulator trajectories of the current policy per grounding (GAT).
-    #[arg(long, default_value_t = GslOptions::default().sim_episodes, value_name = "N")]
-    pub sim_episodes: u64,
+    /// Simulator trajectories of the current policy per grounding (GAT) [default: 50].
+    #[arg(long, value_name = "N")]
+    pub sim_episodes: Option<u64>,
 
     /// Real trajectories per evaluation of a generation's best policy.
     #[arg(long, default_value_t = GslOptions::default().eval_episodes, value_name = "N")]
@@ -88,9 +89,10 @@ pub struct GatArgs {
     #[arg(long, default_value_t = GslOptions::default().rollouts, value_name = "M")]
     pub rollouts: u64,
 
-    /// σ of NOISE-ENVELOPE's action noise (rad).
-    #[arg(long, default_value_t = GslOptions::default().noise_std, value_name = "SIGMA")]
-    pub noise_std: f64,
+    /// σ of NOISE-ENVELOPE's action noise (rad) [default: 0.02 on nao-arm, 0.005 on
+    /// nao-walk-linear].
+    #[arg(long, value_name = "SIGMA")]
+    pub noise_std: Option<f64>,
 
     /// The folder for results.json, results.csv, policy.json, real_return.svg and the logs
     /// real_trial{k}.parquet and (GAT) sim_trial{k}.parquet.
@@ -104,18 +106,19 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         World::named_or_read(w).with_context(|| format!("reading --{flag} {w}"))
     };
     let (real, sim) = (world(&args.real, "real")?, world(&args.sim, "sim")?);
+    let defaults = args.task.default_options();
     let options = GslOptions {
         method: args.method,
-        alpha: args.alpha,
-        noise_std: args.noise_std,
+        alpha: args.alpha.unwrap_or(defaults.alpha),
+        noise_std: args.noise_std.unwrap_or(defaults.noise_std),
         grounding: GroundingOptions {
             history: args.history,
             candidates: args.models.clone(),
             ..GroundingOptions::default()
         },
         iterations: args.iterations,
-        real_episodes: args.real_episodes,
-        sim_episodes: args.sim_episodes,
+        real_episodes: args.real_episodes.unwrap_or(defaults.real_episodes),
+        sim_episodes: args.sim_episodes.unwrap_or(defaults.sim_episodes),
         eval_episodes: args.eval_episodes,
         rollouts: args.rollouts,
         generations: args.generations,
@@ -162,7 +165,7 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
             finish_log(sim_log, &sim_path)?;
         }
         eprintln!(
-            "trial {k}: {} real v̂ π₀ {:.1} → best {:.1}, {} real trajectories, {} iterations",
+            "trial {k}: {} real v̂ π₀ {:.4} → best {:.4}, {} real trajectories, {} iterations",
             args.method,
             result.initial_real,
             result.best_real,

@@ -1,13 +1,16 @@
-//! `ripe experiment gat-arm` (Fig. 7.5, Section 7.4.2.1): the Arm Control task learned in
-//! the `sim` world and transferred to `real`, with GAT, No Ground ("No Modification") and
-//! NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]).
+//! `ripe experiment gat-arm` (Fig. 7.5, Section 7.4.2.1) and `gat-walk-linear`
+//! (Section 7.4.2.2): a NAO task learned in the `sim` world and transferred to `real`, with
+//! GAT, No Ground ("No Modification") and NOISE-ENVELOPE, K trials each
+//! ([`crate::grounding::gsl`]).
 //!
 //! Per trial and method: the GSL loop at [`GslOptions::default`]'s reduced scale (the
 //! dissertation: 50 CMA-ES generations of 150 candidates, 20 rollouts each, 10 trials), from
-//! the trial's seed, the same for every method; then the best policy's real return and its
-//! mean distance to the target ‖x_t − p*‖ (Fig. 7.5's y axis), both on [`FINAL_EPISODES`]
-//! real trajectories of streams no run uses. `--iterations` sets the GSL iterations, the
-//! dataset size m the real trajectories per grounding.
+//! the trial's seed, the same for every method; then the best policy's real return and one
+//! more measure on [`FINAL_EPISODES`] real trajectories of streams no run uses: on the arm the
+//! mean distance to the target ‖x_t − p*‖ (Fig. 7.5's y axis), on the walk the falls (its
+//! return is the forward distance, 0 for a fall). `--iterations` sets the GSL iterations, the
+//! dataset size m the real trajectories per grounding; the other settings are
+//! [`Task::default_options`] (on the walk: 50 simulator trajectories for f_sim⁻¹, α = 0.5).
 
 use std::fmt::Write as _;
 
@@ -18,10 +21,12 @@ use super::{Experiment, ExperimentResult};
 use crate::domains::truth::monte_carlo_value;
 use crate::error::Result;
 use crate::grounding::family;
-use crate::grounding::gsl::{GslOptions, Method};
+use crate::grounding::gsl::{GslOptions, GslResult, Method};
 use crate::grounding::record_log;
 use crate::grounding::task::{Task, generations_csv, real_curve_svg, trial_seed};
+use crate::grounding::transform::JointEnvironment;
 use crate::sim::nao_arm::{GOAL, HORIZON, NaoArm};
+use crate::sim::nao_walk_linear::{self, FallPenalty, NaoWalkLinear};
 use crate::sim::world::World;
 
 /// Real trajectories of each final evaluation.
@@ -31,9 +36,9 @@ pub(crate) const FINAL_SEED: u64 = 0x6A7_F1AA;
 
 /// One trial's outcome for one method.
 struct Outcome {
-    result: crate::grounding::gsl::GslResult,
+    result: GslResult,
     real_return: f64,
-    distance: f64,
+    measure: f64,
 }
 
 /// The mean over real trajectories of `theta`'s policy of (return, mean ‖x_t − p*‖).
@@ -54,6 +59,35 @@ pub(crate) fn final_evaluation(real: &NaoArm, theta: &[f64]) -> Result<(f64, f64
     Ok((value, distance))
 }
 
+/// The mean over real trajectories of `theta`'s walk policy of (forward distance, 0 for a
+/// fall; the number of falls): an episode falls where it ends before the horizon.
+fn walk_evaluation(real: &NaoWalkLinear, theta: &[f64]) -> Result<(f64, f64)> {
+    let policy = family::nao_walk_linear().policy(theta);
+    let value = monte_carlo_value(real, &policy, FINAL_EPISODES, FINAL_SEED).0;
+    let horizon = nao_walk_linear::HORIZON;
+    let log = record_log(real, &policy, horizon, FINAL_SEED, (0, FINAL_EPISODES))?;
+    let falls = (0..log.episodes())
+        .filter(|&e| log.episode(e).1.len() < horizon * real.joints())
+        .count();
+    Ok((value, falls as f64))
+}
+
+/// How one task's comparison is run and reported.
+struct Study {
+    experiment: Experiment,
+    task: Task,
+    /// The return's header and (scale, decimals) in the table.
+    return_label: &'static str,
+    return_format: (f64, usize),
+    /// The second measure's header, CSV column and decimals.
+    measure: (&'static str, &'static str, usize),
+    /// The figure's file, title and y label; its bars show the measure, or the return.
+    figure: (&'static str, &'static str, &'static str),
+    figure_of_return: bool,
+    /// The first note.
+    setting: &'static str,
+}
+
 /// Runs `gat-arm`.
 ///
 /// # Errors
@@ -63,90 +97,161 @@ pub fn run(
     iterations: Option<usize>,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
+    let real_arm = NaoArm::new(&World::bundled("real")?);
+    let study = Study {
+        experiment: Experiment::GatArm,
+        task: Task::NaoArm,
+        return_label: "real return (mean ± 95%)",
+        return_format: (1.0, 0),
+        measure: ("distance to target, rad (mean ± 95%)", "distance", 4),
+        figure: (
+            "fig7_5.svg",
+            "Arm Control, sim → real: mean distance to the target of the best policy",
+            "mean distance to target (rad)",
+        ),
+        figure_of_return: false,
+        setting: "task `nao-arm` (Section 7.4.1.2), learned in world `sim`, evaluated in world `real`; lower distance is better (Fig. 7.5)",
+    };
+    compare(&study, scale, iterations, progress, |theta| {
+        final_evaluation(&real_arm, theta)
+    })
+}
+
+/// Runs `gat-walk-linear`.
+///
+/// # Errors
+/// Any error of the GSL loop.
+pub fn run_walk(
+    scale: &Scale,
+    iterations: Option<usize>,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ExperimentResult> {
+    let real = World::bundled("real")?;
+    let real_walk = NaoWalkLinear::new(&real, FallPenalty::for_world(&real));
+    let study = Study {
+        experiment: Experiment::GatWalkLinear,
+        task: Task::NaoWalkLinear,
+        return_label: "forward distance in real, cm (mean ± 95%; 0 for a fall)",
+        return_format: (100.0, 2),
+        measure: ("falls of the final episodes (mean ± 95%)", "falls", 1),
+        figure: (
+            "walk_linear.svg",
+            "Linear Walk, sim → real: forward distance of the best policy",
+            "forward distance in real (m; 0 for a fall)",
+        ),
+        figure_of_return: true,
+        setting: "task `nao-walk-linear` (Section 7.4.1.3), learned in world `sim` (a fall costs 25), evaluated in world `real` (a fall scores 0)",
+    };
+    compare(&study, scale, iterations, progress, |theta| {
+        walk_evaluation(&real_walk, theta)
+    })
+}
+
+/// Runs the GSL loop for every method on K trials and reports the final evaluations.
+fn compare(
+    study: &Study,
+    scale: &Scale,
+    iterations: Option<usize>,
+    progress: &mut dyn FnMut(&str),
+    evaluate: impl Fn(&[f64]) -> Result<(f64, f64)> + Sync,
+) -> Result<ExperimentResult> {
     let (real, sim) = (World::bundled("real")?, World::bundled("sim")?);
-    let real_arm = NaoArm::new(&real);
     let n = scale.sizes[0];
+    let task = study.task;
+    let defaults = task.default_options();
     let mut outcomes = Vec::new();
     for method in Method::ALL {
-        let label = format!("gat-arm {method}");
+        let label = format!("{} {method}", study.experiment);
         let runs = parallel_trials(scale, &label, progress, |k| {
             let options = GslOptions {
                 method,
                 real_episodes: n,
-                iterations: iterations.unwrap_or(GslOptions::default().iterations),
+                iterations: iterations.unwrap_or(defaults.iterations),
                 seed: trial_seed(scale.seed, k),
-                ..GslOptions::default()
+                ..defaults.clone()
             };
-            let (result, _) = Task::NaoArm.run((&real, &sim), &options, &mut |_, _| Ok(()))?;
-            let (real_return, distance) = final_evaluation(&real_arm, &result.best)?;
+            let (result, _) = task.run((&real, &sim), &options, &mut |_, _| Ok(()))?;
+            let (real_return, measure) = evaluate(&result.best)?;
             Ok(Outcome {
                 result,
                 real_return,
-                distance,
+                measure,
             })
         })?;
         outcomes.push((method, runs));
     }
-    let (start_return, start_distance) = final_evaluation(&real_arm, family::nao_arm().initial())?;
-    let mut table = String::from(
-        "| method | real return (mean ± 95%) | distance to target, rad (mean ± 95%) | real trajectories per trial |\n|---|---|---|---|\n",
+    let initial = match task {
+        Task::NaoArm => family::nao_arm().initial().to_vec(),
+        Task::NaoWalkLinear => family::nao_walk_linear().initial().to_vec(),
+    };
+    let (start_return, start_measure) = evaluate(&initial)?;
+    let (measure_label, measure_column, md) = study.measure;
+    let (rs, rd) = study.return_format;
+    let mut table = format!(
+        "| method | {} | {measure_label} | real trajectories per trial |\n|---|---|---|---|\n",
+        study.return_label
     );
     let _ = writeln!(
         table,
-        "| π₀ | {start_return:.0} | {start_distance:.4} | {FINAL_EPISODES} |"
+        "| π₀ | {:.rd$} | {start_measure:.md$} | {FINAL_EPISODES} |",
+        start_return * rs
     );
-    let mut csv = String::from("method,trial,real_return,distance,real_trajectories,iterations\n");
+    let mut csv =
+        format!("method,trial,real_return,{measure_column},real_trajectories,iterations\n");
     let mut figure = Vec::new();
     let mut rows = Vec::new();
     for (method, runs) in &outcomes {
         let returns: Vec<f64> = runs.iter().map(|o| o.real_return).collect();
-        let distances: Vec<f64> = runs.iter().map(|o| o.distance).collect();
+        let measures: Vec<f64> = runs.iter().map(|o| o.measure).collect();
         let used =
             runs.iter().map(|o| o.result.real_trajectories).sum::<u64>() as f64 / runs.len() as f64;
         let (r, r_ci) = mean_and_ci(&returns);
-        let (d, d_ci) = mean_and_ci(&distances);
+        let (m, m_ci) = mean_and_ci(&measures);
         let _ = writeln!(
             table,
-            "| {method} | {r:.0} ± {r_ci:.0} | {d:.4} ± {d_ci:.4} | {used:.0} |"
+            "| {method} | {:.rd$} ± {:.rd$} | {m:.md$} ± {m_ci:.md$} | {used:.0} |",
+            r * rs,
+            r_ci * rs
         );
         for (k, o) in runs.iter().enumerate() {
             let _ = writeln!(
                 csv,
                 "{method},{k},{},{},{},{}",
                 o.real_return,
-                o.distance,
+                o.measure,
                 o.result.real_trajectories,
                 o.result.iterations.len()
             );
             rows.push((k, &o.result));
         }
+        let (value, ci95) = if study.figure_of_return {
+            (r, r_ci)
+        } else {
+            (m, m_ci)
+        };
         figure.push(Bar {
             label: method.to_string(),
-            value: d,
-            ci95: d_ci,
+            value,
+            ci95,
             highlight: *method == Method::Gat,
         });
     }
+    let (figure_file, figure_title, y_label) = study.figure;
+    let name = study.experiment.name();
     let files = vec![
-        ("gat_arm.csv".to_string(), csv),
+        (format!("{}.csv", name.replace('-', "_")), csv),
         ("generations.csv".to_string(), generations_csv(&rows)),
         (
-            "fig7_5.svg".to_string(),
-            bars(
-                "Arm Control, sim → real: mean distance to the target of the best policy",
-                "mean distance to target (rad)",
-                &figure,
-            ),
+            figure_file.to_string(),
+            bars(figure_title, y_label, &figure),
         ),
         (
             "real_return.svg".to_string(),
-            real_curve_svg("Arm Control: real return per CMA-ES generation", &rows),
+            real_curve_svg(&format!("{task}: real return per CMA-ES generation"), &rows),
         ),
     ];
-    let defaults = GslOptions::default();
     let notes = vec![
-        "task `nao-arm` (Section 7.4.1.2), learned in world `sim`, evaluated in world `real`"
-            .into(),
+        study.setting.into(),
         format!(
             "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models; NOISE-ENVELOPE σ = {} rad",
             iterations.unwrap_or(defaults.iterations),
@@ -158,12 +263,10 @@ pub fn run(
             defaults.grounding.history,
             defaults.noise_std
         ),
-        format!(
-            "final values: {FINAL_EPISODES} real trajectories on streams no run uses; lower distance is better (Fig. 7.5)"
-        ),
+        format!("final values: {FINAL_EPISODES} real trajectories on streams no run uses"),
     ];
     Ok(ExperimentResult::of_files(
-        Experiment::GatArm,
+        study.experiment,
         scale,
         notes,
         vec![table],

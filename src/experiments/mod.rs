@@ -14,8 +14,9 @@
 //!   and `rare-event`, Figs. 3.1–3.5 (Chapter 3's behavior policy gradient against MC and ASE).
 //! - [`nn`]: `ris-nn`, Figs. 5.7–5.8 (IS and PDIS with MLP π_D of 0–3 hidden layers; the
 //!   estimate along the gradient steps of the fit).
-//! - [`gat`]: `gat-arm`, Fig. 7.5 (Chapter 7's grounded action transformation against No
-//!   Ground and NOISE-ENVELOPE on the NAO's Arm Control task, sim → real).
+//! - [`gat`]: `gat-arm`, Fig. 7.5, and `gat-walk-linear`, Section 7.4.2.2 (Chapter 7's
+//!   grounded action transformation against No Ground and NOISE-ENVELOPE on the NAO's Arm
+//!   Control and Linear Walk tasks, sim → real).
 //! - [`diagnose`]: `diagnose-arm` (issue 9): the `sim` world diagnosed from measured `real`
 //!   arm episodes, and policies learned in the original and the corrected simulator compared
 //!   in `real`.
@@ -93,13 +94,15 @@ pub enum Experiment {
     RareEvent,
     /// Fig. 7.5: GAT against No Ground and NOISE-ENVELOPE on the NAO's Arm Control task.
     GatArm,
+    /// Section 7.4.2.2: GAT against No Ground and NOISE-ENVELOPE on the NAO's Linear Walk task.
+    GatWalkLinear,
     /// Issue 9: transfer from the original and the diagnosed simulator on Arm Control.
     DiagnoseArm,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 19] = [
+    pub const ALL: [Experiment; 20] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -118,6 +121,7 @@ impl Experiment {
         Experiment::DrBpg,
         Experiment::RareEvent,
         Experiment::GatArm,
+        Experiment::GatWalkLinear,
         Experiment::DiagnoseArm,
     ];
 
@@ -142,6 +146,7 @@ impl Experiment {
             Experiment::DrBpg => "dr-bpg",
             Experiment::RareEvent => "rare-event",
             Experiment::GatArm => "gat-arm",
+            Experiment::GatWalkLinear => "gat-walk-linear",
             Experiment::DiagnoseArm => "diagnose-arm",
         }
     }
@@ -158,6 +163,7 @@ impl Experiment {
     /// `bpg-continuous`), and the dissertation's trials: 100, 5 for `bpg-step-size`, 300 for
     /// `dr-bpg`; their iterations default to the dissertation's (1000, 250, 200, 500, 500).
     /// `gat-arm`: 10 trials (Fig. 7.5), m = 50 real trajectories per grounding;
+    /// `gat-walk-linear`: 5 trials (Section 7.4.2.2), m = 10 as on the robot;
     /// `diagnose-arm`: 10 trials, m = 16 measured episodes.
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
@@ -177,6 +183,7 @@ impl Experiment {
             Experiment::Pps => sizes = vec![50],
             Experiment::BpgContinuous => sizes = vec![500],
             Experiment::GatArm => sizes = vec![50],
+            Experiment::GatWalkLinear => sizes = vec![10],
             Experiment::DiagnoseArm => sizes = vec![16],
             Experiment::BpgGridworld
             | Experiment::BpgStepSize
@@ -197,7 +204,7 @@ impl Experiment {
             Experiment::OffPolicyPg => 50,
             Experiment::Pps => 25,
             Experiment::BpgGridworld | Experiment::BpgContinuous | Experiment::RareEvent => 100,
-            Experiment::BpgStepSize => 5,
+            Experiment::BpgStepSize | Experiment::GatWalkLinear => 5,
             Experiment::DrBpg => 300,
             Experiment::GatArm | Experiment::DiagnoseArm => 10,
         };
@@ -402,6 +409,7 @@ pub fn run(
         Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
         Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
         Experiment::GatArm => gat::run(&scale, config.iterations, progress),
+        Experiment::GatWalkLinear => gat::run_walk(&scale, config.iterations, progress),
         Experiment::DiagnoseArm => diagnose::run(&scale, config.iterations, progress),
     }
 }

@@ -5,12 +5,18 @@
 //! - [`nao_arm`]: the Arm Control task's linear policy (Section 7.4.1.2),
 //!   a_t = W (x_t, x_{t−1}) + b, 10 parameters, as a Gaussian of a small fixed deviation
 //!   [`ARM_EXPLORATION_STD`] so that the grounding data explore around the mean.
+//! - [`nao_walk_linear`]: the Linear Walk task's policy (Section 7.4.1.3), 33 parameters, as
+//!   a Gaussian of deviation [`WALK_EXPLORATION_STD`].
 
 use crate::error::{Error, Result};
 use crate::policies::Policy;
 use crate::policies::features::FeatureMap;
 use crate::policies::gaussian::GaussianLinearPolicy;
+use crate::policies::linear_walk::{GaussianLinearWalkPolicy, NUM_PARAMS};
+use crate::sim::joints::{Joint, NUM_JOINTS};
 use crate::sim::nao_arm::ARM_JOINTS;
+use crate::sim::nao_walk_linear::{LEFT_JOINTS, LinearWalkPolicy};
+use crate::sim::robot::STAND;
 
 /// σ of the Arm Control policy's actions (rad): small against the arm's travel of π/4.
 pub const ARM_EXPLORATION_STD: f64 = 0.005;
@@ -19,6 +25,20 @@ pub const ARM_EXPLORATION_STD: f64 = 0.005;
 pub const ARM_INITIAL_TARGET: f64 = 1.0;
 /// CMA-ES's initial deviation of every Arm Control parameter.
 pub const ARM_SIGMA: f64 = 0.1;
+
+/// σ of the Linear Walk policy's joint targets (rad).
+pub const WALK_EXPLORATION_STD: f64 = 0.005;
+/// π₀'s step frequency: c = 2π · 1.25 Hz (rad/s).
+pub const WALK_INITIAL_FREQUENCY: f64 = 2.0 * std::f64::consts::PI * 1.25;
+/// π₀'s sway: the amplitude (rad) of the sine on the hip roll, and against it on the ankle
+/// roll, which rocks the robot from foot to foot with its soles flat.
+pub const WALK_INITIAL_SWAY: f64 = 0.06;
+/// π₀'s stepping: the amplitude (rad) of the sine on the hip pitch, and against it on the ankle
+/// pitch, which the reflection turns into the other leg's opposite swing.
+pub const WALK_INITIAL_STEP: f64 = 0.03;
+/// CMA-ES's initial deviations of the Linear Walk parameters: the gyroscope weights (rad per
+/// rad/s), the sine's weights and the offsets (rad), and the frequency (rad/s).
+pub const WALK_SIGMA: (f64, f64, f64, f64) = (0.002, 0.03, 0.03, 0.5);
 
 /// A family of policies of one class: a template whose parameters θ are replaced.
 #[derive(Debug, Clone)]
@@ -98,6 +118,45 @@ pub fn nao_arm() -> PolicyFamily<GaussianLinearPolicy> {
     PolicyFamily::new(template, vec![ARM_SIGMA; n]).expect("n positive deviations")
 }
 
+/// The Linear Walk family: A ~ N(π(x, y, t), σ² I) of
+/// [`crate::sim::nao_walk_linear`]'s observation, θ = (w row by row, b, c) as in
+/// [`crate::policies::linear_walk`]; θ₀ a gentle walk in place: b the standing pose of the
+/// left side, a sine of [`WALK_INITIAL_FREQUENCY`] that sways the hips and ankles in roll by
+/// [`WALK_INITIAL_SWAY`] and swings the legs in pitch by [`WALK_INITIAL_STEP`], no gyroscope
+/// feedback (the dissertation's π₀ steps in place: "its feet never break the friction of the
+/// carpet", Section 7.4.2.2); deviations [`WALK_SIGMA`], σ = [`WALK_EXPLORATION_STD`].
+pub fn nao_walk_linear() -> PolicyFamily<GaussianLinearWalkPolicy> {
+    let mut walk = LinearWalkPolicy {
+        w: [[0.0; 3]; 8],
+        b: [0.0; 8],
+        c: WALK_INITIAL_FREQUENCY,
+    };
+    for (i, j) in LEFT_JOINTS.iter().enumerate() {
+        walk.b[i] = STAND[j.index()];
+    }
+    let mut sine = |joint: Joint, amplitude: f64| {
+        let i = LEFT_JOINTS
+            .iter()
+            .position(|j| *j == joint)
+            .expect("a left joint");
+        walk.w[i][2] = amplitude;
+    };
+    sine(Joint::LHipRoll, WALK_INITIAL_SWAY);
+    sine(Joint::LAnkleRoll, -WALK_INITIAL_SWAY);
+    sine(Joint::LHipPitch, WALK_INITIAL_STEP);
+    sine(Joint::LAnklePitch, -WALK_INITIAL_STEP);
+    let template = GaussianLinearWalkPolicy::new(walk, &[WALK_EXPLORATION_STD.ln(); NUM_JOINTS])
+        .expect("finite parameters, one deviation per joint");
+    let (gyro, sine, offset, frequency) = WALK_SIGMA;
+    let mut sigma = Vec::with_capacity(NUM_PARAMS);
+    for _ in LEFT_JOINTS {
+        sigma.extend([gyro, gyro, sine]);
+    }
+    sigma.extend([offset; LEFT_JOINTS.len()]);
+    sigma.push(frequency);
+    PolicyFamily::new(template, sigma).expect("33 positive deviations")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,5 +179,34 @@ mod tests {
         assert_eq!(family.policy(family.initial()).params(), family.initial());
         assert!(PolicyFamily::new(p.clone(), vec![0.1; 3]).is_err());
         assert!(PolicyFamily::new(p, vec![0.0; 10]).is_err());
+    }
+
+    #[test]
+    fn the_walk_family_starts_from_the_standing_pose_and_a_sine() {
+        let family = nao_walk_linear();
+        assert_eq!((family.initial().len(), family.sigma().len()), (33, 33));
+        let walk = family.policy(family.initial()).walk().clone();
+        // At t = 0 (sin = 0) every joint stands; a quarter period later both hips roll by
+        // the sway, the ankles against it, and the hips pitch by ± the step.
+        assert_eq!(walk.act(&[0.0, 0.0, 0.0]), STAND);
+        let quarter = 0.25 * std::f64::consts::TAU / WALK_INITIAL_FREQUENCY;
+        let a = walk.act(&[0.0, 0.0, quarter]);
+        let moved = |j: Joint| a[j.index()] - STAND[j.index()];
+        for (j, want) in [
+            (Joint::LHipRoll, WALK_INITIAL_SWAY),
+            (Joint::RHipRoll, WALK_INITIAL_SWAY),
+            (Joint::LAnkleRoll, -WALK_INITIAL_SWAY),
+            (Joint::RAnkleRoll, -WALK_INITIAL_SWAY),
+            (Joint::LHipPitch, WALK_INITIAL_STEP),
+            (Joint::RHipPitch, -WALK_INITIAL_STEP),
+            (Joint::LKneePitch, 0.0),
+        ] {
+            assert!(
+                (moved(j) - want).abs() < 1e-12,
+                "{}: {}",
+                j.name(),
+                moved(j)
+            );
+        }
     }
 }

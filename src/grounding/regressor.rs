@@ -23,7 +23,7 @@ use serde::Serialize;
 use super::history::Samples;
 use crate::domains::env::EnvRng;
 use crate::error::{Error, Result};
-use crate::learn::train::{MlpTraining, Split, Trainable, held_out, mean_over_rows, train};
+use crate::learn::train::{MlpTraining, Split, Trainable, mean_over_rows, split_rows, train};
 use crate::policies::mlp::{Activation, Mlp};
 use crate::ris::mlp::MlpArchitecture;
 
@@ -238,11 +238,11 @@ pub fn select(
             "the validation share must lie strictly between 0 and 1",
         ));
     }
-    let (train_rows, validation_rows): (Vec<usize>, Vec<usize>) = (0..samples.len())
-        .partition(|&i| !held_out(training.seed, samples.episode[i], training.validation));
+    let (train_rows, validation_rows) =
+        split_rows(training.seed, &samples.episode, training.validation);
     if train_rows.is_empty() || validation_rows.is_empty() {
         return Err(Error::usage(format!(
-            "{} rows are too few to hold out {:.0}% of the episodes for validation",
+            "{} rows of fewer than 2 episodes cannot hold out {:.0}% of them for validation",
             samples.len(),
             training.validation * 100.0
         )));

@@ -5,8 +5,9 @@
 use std::fmt::Write as _;
 use std::str::FromStr;
 
-use super::family;
+use super::family::{self, PolicyFamily};
 use super::gsl::{self, BatchSink, GslOptions, GslResult};
+use super::transform::JointEnvironment;
 use crate::domains::env::EnvInfo;
 use crate::error::{Error, Result};
 use crate::experiments::svg::{Series, time_series};
@@ -15,6 +16,18 @@ use crate::policy::PolicySpec;
 use crate::sim::nao_arm::NaoArm;
 use crate::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
 use crate::sim::world::World;
+
+/// α of g on the walk: the dissertation sets α "as high as keeps the walk stable"
+/// (Section 7.3); on `nao-walk-linear` (5 trials of seed 0, 10 + 50 grounding trajectories,
+/// k = 6) the best policies' real distance averaged 0.22 m at α = 1 and 0.45 m at α = 0.5,
+/// as GAT's candidates fell in real far more often at α = 1.
+pub const WALK_ALPHA: f64 = 0.5;
+
+/// NOISE-ENVELOPE's σ on the walk (rad): the arm's 0.02 made nearly every candidate fall in
+/// the noisy simulator (its mean training value −24.9 of a possible −25), and 0.01 left the best
+/// policies' real distance at 0.09 m (5 trials of seed 0); 0.005, the policy's own exploration
+/// σ, gave 0.35 m.
+pub const WALK_NOISE_STD: f64 = 0.005;
 
 /// A task of Section 7.4.1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,6 +50,23 @@ impl Task {
         }
     }
 
+    /// The GSL settings this task runs with unless told otherwise: [`GslOptions::default`] on
+    /// `nao-arm`; on `nao-walk-linear` the robot's data budget of Section 7.4.1.3 (10 real
+    /// trajectories for f, 50 simulator ones for f_sim⁻¹), α = [`WALK_ALPHA`] and
+    /// NOISE-ENVELOPE's σ = [`WALK_NOISE_STD`].
+    pub fn default_options(self) -> GslOptions {
+        match self {
+            Task::NaoArm => GslOptions::default(),
+            Task::NaoWalkLinear => GslOptions {
+                real_episodes: 10,
+                sim_episodes: 50,
+                alpha: WALK_ALPHA,
+                noise_std: WALK_NOISE_STD,
+                ..GslOptions::default()
+            },
+        }
+    }
+
     /// The task's spaces, horizon and constants in `world`.
     pub fn info(self, world: &World) -> EnvInfo {
         use crate::domains::env::Environment;
@@ -50,8 +80,7 @@ impl Task {
     /// the best policy's file.
     ///
     /// # Errors
-    /// As [`gsl::run`]; a usage error for `nao-walk-linear`, whose linear walk policy is not
-    /// yet a [`Policy`] the loop can search.
+    /// As [`gsl::run`].
     pub fn run(
         self,
         (real, sim): (&World, &World),
@@ -59,19 +88,36 @@ impl Task {
         on_batch: &mut BatchSink<'_>,
     ) -> Result<(GslResult, PolicySpec)> {
         match self {
-            Task::NaoArm => {
-                let family = family::nao_arm();
-                let envs = (&NaoArm::new(real), &NaoArm::new(sim));
-                let result = gsl::run(envs, &family, options, on_batch)?;
-                let spec = family.policy(&result.best).to_spec();
-                Ok((result, spec))
-            }
-            Task::NaoWalkLinear => Err(Error::usage(
-                "the GSL loop on nao-walk-linear needs the linear walk policy as a searchable \
-                 policy family, which ripe does not have yet: use --task nao-arm",
-            )),
+            Task::NaoArm => search(
+                (&NaoArm::new(real), &NaoArm::new(sim)),
+                &family::nao_arm(),
+                options,
+                on_batch,
+            ),
+            Task::NaoWalkLinear => search(
+                (&walk(real), &walk(sim)),
+                &family::nao_walk_linear(),
+                options,
+                on_batch,
+            ),
         }
     }
+}
+
+/// [`gsl::run`] and the best policy's file.
+fn search<E, P>(
+    envs: (&E, &E),
+    family: &PolicyFamily<P>,
+    options: &GslOptions,
+    on_batch: &mut BatchSink<'_>,
+) -> Result<(GslResult, PolicySpec)>
+where
+    E: JointEnvironment + Clone,
+    P: Policy + Clone,
+{
+    let result = gsl::run(envs, family, options, on_batch)?;
+    let spec = family.policy(&result.best).to_spec();
+    Ok((result, spec))
 }
 
 /// The seed of trial `k` of a run seeded `seed` (trial 0 included: no trial reuses `seed`).

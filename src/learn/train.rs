@@ -96,12 +96,44 @@ pub struct Trained {
 
 /// Whether episode `ordinal` is held out: a fixed, seeded share of the episodes.
 pub fn held_out(seed: u64, ordinal: u64, share: f64) -> bool {
+    split_score(seed, ordinal) < share
+}
+
+/// The uniform number in [0, 1) of episode `ordinal` that [`held_out`] compares with the share.
+fn split_score(seed: u64, ordinal: u64) -> f64 {
     let mut z =
         (seed ^ 0x6d6c_705f_7370_6c74).wrapping_add(ordinal.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^= z >> 31;
-    ((z >> 11) as f64) / ((1u64 << 53) as f64) < share
+    ((z >> 11) as f64) / ((1u64 << 53) as f64)
+}
+
+/// Rows of `episode` (each row's episode ordinal) split into (training, held-out) by
+/// [`held_out`]; where that leaves a side empty and the rows hold two or more episodes, the
+/// episode of the lowest score is held out (or the one of the highest kept for training)
+/// instead, so that a handful of episodes (10 on the robot, Section 7.4.1.3) can still be
+/// split. One episode, or none, leaves a side empty.
+pub fn split_rows(seed: u64, episode: &[u64], share: f64) -> (Vec<usize>, Vec<usize>) {
+    let mut held: Vec<bool> = episode.iter().map(|&e| held_out(seed, e, share)).collect();
+    if episode.iter().any(|&e| e != episode[0]) {
+        let key = |i: usize| (split_score(seed, episode[i]), episode[i]);
+        let order = |a: &usize, b: &usize| key(*a).partial_cmp(&key(*b)).expect("finite scores");
+        let rows = 0..episode.len();
+        let flip = if !held.contains(&true) {
+            rows.min_by(order)
+        } else if !held.contains(&false) {
+            rows.max_by(order)
+        } else {
+            None
+        };
+        if let Some(e) = flip.map(|i| episode[i]) {
+            for (h, _) in held.iter_mut().zip(episode).filter(|(_, x)| **x == e) {
+                *h = !*h;
+            }
+        }
+    }
+    (0..episode.len()).partition(|&i| !held[i])
 }
 
 /// Rows per chunk of a loss sum (fixed, so sums do not depend on the thread count).
@@ -277,5 +309,50 @@ mod tests {
         let held = (0..10_000).filter(|&e| held_out(3, e, 0.2)).count();
         // Binomial(10⁴, 0.2): sd 40, so ±200 is 5 sd.
         assert!((held as i64 - 2000).abs() < 200, "{held}");
+    }
+
+    #[test]
+    fn a_split_of_a_few_episodes_leaves_neither_side_empty() {
+        // Two rows per episode. Over seeds, 3 episodes at a share of 0.2 hold none out about
+        // half the time (0.8³) and 3 at 0.9 hold all out about 73% of the time: each side then
+        // gets the episode of the extreme score, both of its rows.
+        let episode: Vec<u64> = [4, 4, 7, 7, 9, 9].to_vec();
+        let (mut moved_in, mut moved_out) = (0, 0);
+        for seed in 0..40 {
+            for share in [0.2, 0.9] {
+                let (train, validation) = split_rows(seed, &episode, share);
+                assert!(
+                    !train.is_empty() && !validation.is_empty(),
+                    "{seed} {share}"
+                );
+                assert_eq!(train.len() + validation.len(), 6);
+                for rows in [&train, &validation] {
+                    assert!(rows.windows(2).all(|w| w[0] < w[1]));
+                    assert!(rows.iter().all(|&i| rows.contains(&(i ^ 1))), "{rows:?}");
+                }
+                let natural = episode
+                    .iter()
+                    .filter(|&&e| held_out(seed, e, share))
+                    .count();
+                moved_in += usize::from(natural == 0);
+                moved_out += usize::from(natural == 6);
+                if natural == 0 {
+                    let lowest = [4, 7, 9]
+                        .into_iter()
+                        .min_by(|a, b| split_score(seed, *a).total_cmp(&split_score(seed, *b)))
+                        .unwrap();
+                    assert!(validation.iter().all(|&i| episode[i] == lowest));
+                } else if natural < 6 {
+                    let want: Vec<usize> = (0..6)
+                        .filter(|&i| held_out(seed, episode[i], share))
+                        .collect();
+                    assert_eq!(validation, want);
+                }
+            }
+        }
+        assert!(moved_in > 5 && moved_out > 5, "{moved_in} {moved_out}");
+        // One episode cannot be split.
+        let (train, validation) = split_rows(1, &[3, 3, 3], 0.2);
+        assert!(train.is_empty() || validation.is_empty());
     }
 }

@@ -7,6 +7,8 @@
 //! - [`linear_softmax`]: π(a|s) ∝ exp(θ_a·φ(s) / τ) over the [`features`] φ of an observation.
 //! - [`gaussian`]: A ~ N(W φ(s), diag σ²), σ state-independent (learned or fixed).
 //! - [`gaussian_mlp`]: A ~ N(μ_θ(s), diag σ²) with μ_θ an [`mlp`] (tanh hidden layers).
+//! - [`linear_walk`]: A ~ N(π(x, y, t), diag σ²) around the linear walk policy of
+//!   Section 7.4.1.3 (`nao-walk-linear`).
 //! - [`softmax_mlp`]: π(a|s) = softmax(net_θ(s))_a with net_θ an [`mlp`].
 //!
 //! [`crate::policy::PolicySpec::to_policy`] turns any policy file into a `Box<dyn Policy>`.
@@ -23,6 +25,7 @@ pub mod features;
 pub mod gaussian;
 pub mod gaussian_mlp;
 pub mod linear_softmax;
+pub mod linear_walk;
 pub mod mlp;
 mod scratch;
 pub mod softmax;

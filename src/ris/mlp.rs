@@ -15,7 +15,7 @@ use crate::domains::env::EnvRng;
 use crate::error::{Error, Result};
 use crate::io::{Episodes, ValuesRef};
 pub use crate::learn::train::{LossPoint, MlpTraining};
-use crate::learn::train::{Split, Trainable, held_out, mean_over_rows, train as train_adam};
+use crate::learn::train::{Split, Trainable, mean_over_rows, split_rows, train as train_adam};
 use crate::policies::Policy;
 use crate::policies::gaussian_mlp::GaussianMlpPolicy;
 use crate::policies::mlp::{Activation, Mlp};
@@ -230,17 +230,10 @@ pub fn fit_mlp(
     let (ds, da) = data
         .dims
         .ok_or_else(|| Error::usage("the log has no steps to fit π_D on"))?;
-    let (mut train, mut validation) = (Vec::new(), Vec::new());
-    for (i, &e) in data.episode.iter().enumerate() {
-        if held_out(training.seed, e, training.validation) {
-            validation.push(i);
-        } else {
-            train.push(i);
-        }
-    }
+    let (train, validation) = split_rows(training.seed, &data.episode, training.validation);
     if train.is_empty() || validation.is_empty() {
         return Err(Error::usage(format!(
-            "{} episodes are too few to hold out {:.0}% for validation",
+            "{} episode(s) cannot hold out {:.0}% of them for validation",
             data.episodes,
             training.validation * 100.0
         )));
@@ -450,13 +443,18 @@ mod tests {
                 max_steps: 0,
                 ..MlpTraining::default()
             },
-            MlpTraining {
-                validation: 0.999_999,
-                ..MlpTraining::default()
-            },
         ] {
             assert!(fit_mlp(&data, arch, &training).is_err(), "{training:?}");
         }
         assert!(fit_mlp(&MlpData::new(), arch, &MlpTraining::default()).is_err());
+        // One episode cannot be split; three can, even at a share that holds out all of them
+        // (one goes back to training).
+        assert!(fit_mlp(&nonlinear_data(1, 4), arch, &MlpTraining::default()).is_err());
+        let nearly_all = MlpTraining {
+            validation: 0.999_999,
+            max_steps: 5,
+            ..MlpTraining::default()
+        };
+        assert!(fit_mlp(&data, arch, &nearly_all).is_ok());
     }
 }
