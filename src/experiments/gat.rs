@@ -10,7 +10,8 @@
 //! mean distance to the target ‖x_t − p*‖ (Fig. 7.5's y axis), on the walk the falls (its
 //! return is the forward distance, 0 for a fall). `--iterations` sets the GSL iterations, the
 //! dataset size m the real trajectories per grounding; the other settings are
-//! [`Task::default_options`] (on the walk: 50 simulator trajectories for f_sim⁻¹, α = 0.5).
+//! [`Task::default_options`] (on the walk: 50 simulator trajectories for f_sim⁻¹, α = 0.5,
+//! NOISE-ENVELOPE's σ = 0.005 rad).
 
 use std::fmt::Write as _;
 
@@ -180,11 +181,7 @@ fn compare(
         })?;
         outcomes.push((method, runs));
     }
-    let initial = match task {
-        Task::NaoArm => family::nao_arm().initial().to_vec(),
-        Task::NaoWalkLinear => family::nao_walk_linear().initial().to_vec(),
-    };
-    let (start_return, start_measure) = evaluate(&initial)?;
+    let (start_return, start_measure) = evaluate(&task.initial())?;
     let (measure_label, measure_column, md) = study.measure;
     let (rs, rd) = study.return_format;
     let mut table = format!(

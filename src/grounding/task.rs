@@ -17,10 +17,11 @@ use crate::sim::nao_arm::NaoArm;
 use crate::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
 use crate::sim::world::World;
 
-/// α of g on the walk: the dissertation sets α "as high as keeps the walk stable"
-/// (Section 7.3); on `nao-walk-linear` (5 trials of seed 0, 10 + 50 grounding trajectories,
-/// k = 6) the best policies' real distance averaged 0.22 m at α = 1 and 0.45 m at α = 0.5,
-/// as GAT's candidates fell in real far more often at α = 1.
+/// α of g on the walk. The dissertation sets "α as high as possible subject to the walk
+/// remaining stable" (Section 7.4.1.1); on `nao-walk-linear` (5 trials of seed 0, 10 + 50
+/// grounding trajectories, k = 6) the best policies' real distance averaged 0.22 m at α = 1,
+/// 0.45 m at α = 0.5 and 0.48 m at α = 0.25: GAT's candidates fell in real far more often at
+/// α = 1.
 pub const WALK_ALPHA: f64 = 0.5;
 
 /// NOISE-ENVELOPE's σ on the walk (rad): the arm's 0.02 made nearly every candidate fall in
@@ -64,6 +65,14 @@ impl Task {
                 noise_std: WALK_NOISE_STD,
                 ..GslOptions::default()
             },
+        }
+    }
+
+    /// θ₀, the parameters of the task's π₀.
+    pub fn initial(self) -> Vec<f64> {
+        match self {
+            Task::NaoArm => family::nao_arm().initial().to_vec(),
+            Task::NaoWalkLinear => family::nao_walk_linear().initial().to_vec(),
         }
     }
 
