@@ -370,6 +370,24 @@ impl PolicySpec {
         }
     }
 
+    /// The same policy with every action coordinate's σ at least `std`: λ_j = max(λ_j, ln
+    /// `std`), the mean unchanged. `None` for the kinds without a Gaussian λ (tabular and
+    /// softmax policies).
+    pub fn with_min_std(&self, std: f64) -> Option<PolicySpec> {
+        let mut spec = self.clone();
+        let log_std = match &mut spec {
+            PolicySpec::GaussianLinear { log_std, .. }
+            | PolicySpec::GaussianController { log_std, .. }
+            | PolicySpec::LinearWalk { log_std, .. }
+            | PolicySpec::GaussianMlp { log_std, .. } => log_std,
+            _ => return None,
+        };
+        for l in log_std.iter_mut() {
+            *l = l.max(std.ln());
+        }
+        Some(spec)
+    }
+
     /// The `kind` tag of the file.
     pub fn kind(&self) -> &'static str {
         match self {
@@ -599,6 +617,30 @@ mod tests {
         )
         .unwrap();
         assert_eq!(tab.to_table().unwrap().prob(0, 1), 0.5);
+    }
+
+    #[test]
+    fn with_min_std_raises_only_the_smaller_deviations() {
+        let spec = PolicySpec::GaussianLinear {
+            features: FeatureSpec::Identity { dim: 1 },
+            weights: vec![vec![1.0, 2.0], vec![3.0, 4.0]],
+            log_std: vec![0.01f64.ln(), 0.5f64.ln()],
+            learn_std: false,
+        };
+        let Some(PolicySpec::GaussianLinear {
+            weights, log_std, ..
+        }) = spec.with_min_std(0.1)
+        else {
+            panic!("a gaussian_linear spec stays one");
+        };
+        assert_eq!(weights, vec![vec![1.0, 2.0], vec![3.0, 4.0]]);
+        assert!((log_std[0].exp() - 0.1).abs() < 1e-15);
+        assert!((log_std[1].exp() - 0.5).abs() < 1e-15);
+        let table = PolicySpec::Softmax {
+            theta: vec![vec![0.0, 1.0]],
+            temperature: 1.0,
+        };
+        assert_eq!(table.with_min_std(0.1), None);
     }
 
     /// One policy of every kind with random parameters, and observations it reads.

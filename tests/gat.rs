@@ -5,10 +5,11 @@ mod common;
 
 use ripe::domains::truth::monte_carlo_value;
 use ripe::grounding::family;
-use ripe::grounding::gsl::{GslOptions, GslResult, Method};
+use ripe::grounding::gsl::{GslOptions, GslResult, Method, Source};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
 use ripe::grounding::{Grounding, GroundingOptions, record_log};
+use ripe::learn::sampled::SampledBatch;
 use ripe::policy::{PolicySpec, load_policy};
 use ripe::sim::nao_arm::NaoArm;
 use ripe::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
@@ -210,6 +211,61 @@ fn ripe_gat_on_the_linear_walk_writes_a_walk_policy_file_and_the_logs() {
     }
 }
 
+/// The spread of the shoulders' commands around their episode means in the grounding data of
+/// `source` that a one-iteration GAT run with `grounding_std` collects.
+fn grounding_command_spread(grounding_std: Option<f64>, source: Source) -> f64 {
+    let options = GslOptions {
+        iterations: 1,
+        generations: 1,
+        grounding_std,
+        ..small(Method::Gat, 3)
+    };
+    let mut spreads = Vec::new();
+    Task::NaoArm
+        .run(
+            (&world("real"), &world("sim")),
+            &options,
+            &mut |s, batch| {
+                if s == source {
+                    spreads.push(spread(batch));
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+    // In real, π₀'s evaluation comes first, then the data, then the generation's evaluation.
+    spreads[if source == Source::Real { 1 } else { 0 }]
+}
+
+/// The RMS deviation of a batch's actions from their episode's mean, over every coordinate.
+fn spread(batch: &SampledBatch) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for w in batch.offsets.windows(2) {
+        let a: Vec<&[f64]> = batch.actions[w[0]..w[1]]
+            .iter()
+            .map(|p| p.as_vector().unwrap())
+            .collect();
+        for joint in 0..a[0].len() {
+            let mean = a.iter().map(|x| x[joint]).sum::<f64>() / a.len() as f64;
+            sum += a.iter().map(|x| (x[joint] - mean).powi(2)).sum::<f64>();
+            n += a.len();
+        }
+    }
+    (sum / n as f64).sqrt()
+}
+
+#[test]
+fn a_grounding_sigma_widens_the_grounding_data() {
+    // π₀ of nao-arm commands a constant target with σ = 0.005 rad: its own data spread is σ,
+    // and a grounding σ of 0.05 collects it with σ = 0.05, in real and in the simulator.
+    for source in [Source::Real, Source::Sim] {
+        let own = grounding_command_spread(None, source);
+        let wide = grounding_command_spread(Some(0.05), source);
+        assert!((own - 0.005).abs() < 0.0005, "{source:?}: {own}");
+        assert!((wide - 0.05).abs() < 0.005, "{source:?}: {wide}");
+    }
+}
+
 #[test]
 fn same_seed_same_bytes_on_one_and_two_threads() {
     for method in Method::ALL {
@@ -261,6 +317,10 @@ fn bad_options_are_usage_errors() {
         },
         GslOptions {
             real_episodes: 0,
+            ..GslOptions::default()
+        },
+        GslOptions {
+            grounding_std: Some(0.0),
             ..GslOptions::default()
         },
     ] {

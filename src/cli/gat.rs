@@ -73,6 +73,12 @@ pub struct GatArgs {
     #[arg(long, value_name = "N")]
     pub sim_episodes: Option<u64>,
 
+    /// σ (rad) of the current policy's actions while it collects the grounding data, where
+    /// larger than its own: data farther from its mean for f and f_sim⁻¹ (GAT) [default: the
+    /// policy's own σ, as in Algorithm 5].
+    #[arg(long, value_name = "SIGMA")]
+    pub grounding_std: Option<f64>,
+
     /// Real trajectories per evaluation of a generation's best policy.
     #[arg(long, default_value_t = GslOptions::default().eval_episodes, value_name = "N")]
     pub eval_episodes: u64,
@@ -119,6 +125,7 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         iterations: args.iterations,
         real_episodes: args.real_episodes.unwrap_or(defaults.real_episodes),
         sim_episodes: args.sim_episodes.unwrap_or(defaults.sim_episodes),
+        grounding_std: args.grounding_std,
         eval_episodes: args.eval_episodes,
         rollouts: args.rollouts,
         generations: args.generations,

@@ -117,6 +117,10 @@ pub struct GslOptions {
     pub real_episodes: u64,
     /// Simulator trajectories of π_i per grounding (GAT).
     pub sim_episodes: u64,
+    /// σ of π_i's actions while it collects the grounding data, where larger than its own
+    /// ([`crate::policy::PolicySpec::with_min_std`]); `None` for π_i as it is (Algorithm 5). A wider σ shows
+    /// f and f_sim⁻¹ commands farther from π_i's mean.
+    pub grounding_std: Option<f64>,
     /// Real trajectories per evaluated policy.
     pub eval_episodes: u64,
     /// m: simulator episodes per CMA-ES candidate.
@@ -148,6 +152,7 @@ impl Default for GslOptions {
             iterations: 3,
             real_episodes: 50,
             sim_episodes: 50,
+            grounding_std: None,
             eval_episodes: 5,
             rollouts: 1,
             generations: 10,
@@ -161,15 +166,22 @@ impl GslOptions {
     /// Checks the options.
     ///
     /// # Errors
-    /// A usage error for α outside \[0, 1\], a negative or non-finite noise σ, or a zero count
-    /// of iterations, generations, rollouts or evaluation episodes (or, for GAT, of data
-    /// episodes).
+    /// A usage error for α outside \[0, 1\], a negative or non-finite noise σ, a grounding σ
+    /// that is not positive and finite, or a zero count of iterations, generations, rollouts or
+    /// evaluation episodes (or, for GAT, of data episodes).
     pub fn validate(&self) -> Result<()> {
         if !(0.0..=1.0).contains(&self.alpha) {
             return Err(Error::usage(format!("α = {} is not in [0, 1]", self.alpha)));
         }
         if !(self.noise_std >= 0.0 && self.noise_std.is_finite()) {
             return Err(Error::usage("the noise σ must be ≥ 0 and finite"));
+        }
+        if let Some(std) = self.grounding_std
+            && !(std > 0.0 && std.is_finite())
+        {
+            return Err(Error::usage(
+                "the grounding data's σ must be positive and finite",
+            ));
         }
         let counts = [
             ("iterations", self.iterations as u64),
@@ -524,6 +536,20 @@ fn ground<R: JointEnvironment, S: JointEnvironment>(
     options: &GslOptions,
     ledger: &mut Ledger<'_, '_>,
 ) -> Result<Grounding> {
+    let widened = match options.grounding_std {
+        None => None,
+        Some(std) => {
+            let spec = policy.to_spec();
+            let wide = spec.with_min_std(std).ok_or_else(|| {
+                Error::usage(format!(
+                    "a grounding σ needs a Gaussian policy, not one of kind {}",
+                    spec.kind()
+                ))
+            })?;
+            Some(wide.to_policy().map_err(Error::Internal)?)
+        }
+    };
+    let policy = widened.as_deref().unwrap_or(policy);
     let real_log = collect(
         (real, Source::Real),
         policy,
