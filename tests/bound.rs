@@ -91,18 +91,26 @@ fn percentile_bootstrap_equals_direct_resampling() {
     )
     .unwrap();
     assert_eq!(rank(delta, b), 4);
+    // PDWIS's resamples are multiplied in single precision (`ripe::bound::matrix`): within
+    // (m + 2)·2⁻²⁴·2·L·max|r| of the f64 estimate, m = 5 episodes, L = 3 steps, |r| ≤ 5.
+    let single = 7.0 * 2f64.powi(-24) * 2.0 * 3.0 * 5.0;
     for ((kind, mut direct), got) in kinds.iter().zip(per_kind).zip(&report.bounds) {
         direct.sort_by(f64::total_cmp);
         let want = direct[3];
+        let slack = if *kind == EstimatorKind::Pdwis {
+            single
+        } else {
+            0.0
+        };
+        let close = |x: f64, y: f64| (x - y).abs() <= slack + 1e-12 * y.abs().max(1.0);
         assert!(
-            (got.bound - want).abs() <= 1e-12 * want.abs().max(1.0),
+            close(got.bound, want),
             "{kind}: engine {} vs direct {want}",
             got.bound
         );
         let est = full.estimates[kind.name()];
         assert!((got.estimate - est).abs() <= 1e-12 * est.abs().max(1.0));
         let d = got.distribution.unwrap();
-        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs().max(1.0);
         assert!(
             close(d.min, direct[0]) && close(d.max, direct[b - 1]),
             "{kind}: {d:?}"

@@ -16,8 +16,21 @@
 //! per-step terms of every resample one by one.
 //!
 //! Every column t of ρ̃ and ρ·x is divided by s_t = max_i ρ̃_t^i, which leaves each N_t / D_t
-//! unchanged and keeps the products in range. Where a column's positive weights span more
-//! than 10³⁰⁰ (so the smallest would vanish next to s_t) the matrix form is not used and the
+//! unchanged and keeps the products in range.
+//!
+//! # Precision
+//! The product runs in single precision where that is safe: when no column's positive
+//! weights span more than 10³⁰ (so the scaled weights stay far above f32's smallest normal,
+//! 1.2·10⁻³⁸) and no entry of P exceeds 10²⁵ in size. C is exact in f32 (small integers).
+//! Each block of [`CHUNK`] episodes is multiplied in f32 and the blocks' sums are added in
+//! f64, so a sum over k ≤ CHUNK episodes is within (k + 1)·2⁻²⁴·Σ_i c_i |P_it| of its exact
+//! value (P's rounding, then f32 accumulation), and a resample's estimate within
+//! (k + 2)·2⁻²⁴·(2 Σ_t max_i |x_t^i| + max_i |v̂(S_0^i)|) of the double-precision one. That
+//! worst case is under 10⁻³ of max|x| a step; on the bench's WDR statistics the error is
+//! about 2·10⁻⁷ on estimates near 0.5, far below a bootstrap's Monte Carlo error, for twice
+//! f64's arithmetic rate.
+//! Wider spans multiply in f64; where a column's weights span more than 10³⁰⁰ (so the
+//! smallest would vanish next to s_t even there) the matrix form is not used and the
 //! resamples are evaluated step by step, in log space. Each block of resamples is multiplied
 //! on one thread, so the results do not depend on the thread count.
 
@@ -27,7 +40,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 use super::sample::PerDecisionTerms;
 
 /// Resamples multiplied together for `m` episodes: as many as keep their multiplicities
-/// within 16 M entries (128 MB), from 8 to 256. It depends on m alone, not on the threads.
+/// within 16 M entries (64 MB of f32), from 8 to 256. It depends on m alone, not on the threads.
 pub fn block(m: usize) -> usize {
     ((1usize << 24) / m.max(1)).clamp(8, 256)
 }
@@ -39,18 +52,39 @@ const MAX_ENTRIES: usize = 1 << 28;
 /// ln 10³⁰⁰: the widest span of positive weights in one column the scaling keeps exact.
 const MAX_LOG_SPAN: f64 = 690.8;
 
+/// ln 10³⁰: the widest span of positive weights in one column of a single-precision P.
+const MAX_LOG_SPAN_SINGLE: f64 = 69.08;
+
+/// The largest |entry| of a single-precision P: sums of m ≤ 10¹⁰ of them stay finite.
+const MAX_SINGLE: f64 = 1e25;
+
+/// Episodes whose products are summed in f32 before their sums are added in f64.
+pub const CHUNK: usize = 4096;
+
+/// The entries of P, in the precision the product runs in.
+#[derive(Debug, Clone, PartialEq)]
+enum Entries {
+    Single(Vec<f32>),
+    Double(Vec<f64>),
+}
+
 /// P = [ρ̃ | ρ·x | v̂(S_0)] of one estimator, row-major, one row per episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepMatrix {
     episodes: usize,
     steps: usize,
-    p: Vec<f64>,
+    p: Entries,
 }
 
 impl StepMatrix {
     /// Columns of P.
     fn width(&self) -> usize {
         2 * self.steps + 1
+    }
+
+    /// Whether the product runs in single precision (see the module's doc).
+    pub fn is_single(&self) -> bool {
+        matches!(self.p, Entries::Single(_))
     }
 
     /// P for `terms`, or `None` when it would be too large.
@@ -81,11 +115,12 @@ impl StepMatrix {
                 }
             }
         }
-        let too_wide = max.iter().zip(&min).any(|(&a, &b)| {
-            let span = if log_space { a - b } else { (a / b).ln() };
-            span > MAX_LOG_SPAN
-        });
-        if too_wide {
+        let span = max
+            .iter()
+            .zip(&min)
+            .map(|(&a, &b)| if log_space { a - b } else { (a / b).ln() })
+            .fold(0.0, f64::max);
+        if span > MAX_LOG_SPAN {
             return None;
         }
         let scaled = |j: usize, t: usize| {
@@ -116,24 +151,75 @@ impl StepMatrix {
                 row[2 * steps] = base[i];
             }
         }
+        let single = span <= MAX_LOG_SPAN_SINGLE && p.iter().all(|v| v.abs() <= MAX_SINGLE);
+        let p = if single {
+            Entries::Single(p.into_iter().map(|v| v as f32).collect())
+        } else {
+            Entries::Double(p)
+        };
         Some(StepMatrix { episodes, steps, p })
+    }
+
+    /// The sums C·P of the resamples whose multiplicities are the rows of `counts`
+    /// (row-major, m columns), [`CHUNK`] episodes at a time, added up in f64.
+    fn sums(&self, counts: &[f32]) -> Vec<f64> {
+        let (m, width) = (self.episodes, self.width());
+        let rows = counts.len() / m;
+        let c = MatRef::from_row_major_slice(counts, rows, m);
+        let mut sums = vec![0.0; rows * width];
+        let chunks = (0..m).step_by(CHUNK).map(|k| k..m.min(k + CHUNK));
+        match &self.p {
+            Entries::Single(p) => {
+                let mut part = vec![0.0f32; rows * width];
+                for k in chunks {
+                    matmul(
+                        MatMut::from_row_major_slice_mut(&mut part, rows, width),
+                        Accum::Replace,
+                        c.subcols(k.start, k.len()),
+                        MatRef::from_row_major_slice(
+                            &p[k.start * width..k.end * width],
+                            k.len(),
+                            width,
+                        ),
+                        1.0,
+                        Par::Seq,
+                    );
+                    for (s, &q) in sums.iter_mut().zip(&part) {
+                        *s += f64::from(q);
+                    }
+                }
+            }
+            Entries::Double(p) => {
+                let mut wide = Vec::with_capacity(rows * CHUNK.min(m));
+                for k in chunks {
+                    wide.clear();
+                    for row in counts.chunks_exact(m) {
+                        wide.extend(row[k.clone()].iter().map(|&n| f64::from(n)));
+                    }
+                    matmul(
+                        MatMut::from_row_major_slice_mut(&mut sums, rows, width),
+                        Accum::Add,
+                        MatRef::from_row_major_slice(&wide, rows, k.len()),
+                        MatRef::from_row_major_slice(
+                            &p[k.start * width..k.end * width],
+                            k.len(),
+                            width,
+                        ),
+                        1.0,
+                        Par::Seq,
+                    );
+                }
+            }
+        }
+        sums
     }
 
     /// The estimates of the resamples whose multiplicities are the rows of `counts`
     /// (row-major, `m` columns).
-    pub fn evaluate(&self, counts: &[f64]) -> Vec<Option<f64>> {
-        let (m, width) = (self.episodes, self.width());
-        let rows = counts.len() / m;
-        let mut sums = vec![0.0; rows * width];
-        matmul(
-            MatMut::from_row_major_slice_mut(&mut sums, rows, width),
-            Accum::Replace,
-            MatRef::from_row_major_slice(counts, rows, m),
-            MatRef::from_row_major_slice(&self.p, m, width),
-            1.0,
-            Par::Seq,
-        );
-        sums.chunks_exact(width)
+    pub fn evaluate(&self, counts: &[f32]) -> Vec<Option<f64>> {
+        let m = self.episodes;
+        self.sums(counts)
+            .chunks_exact(self.width())
             .map(|s| {
                 let (den, rest) = s.split_at(self.steps);
                 let (num, base) = rest.split_at(self.steps);
@@ -186,8 +272,11 @@ mod tests {
         t
     }
 
-    /// Each resample's estimate by the matrix form and step by step.
-    fn both(t: &PerDecisionTerms, resamples: u64) -> Vec<(Option<f64>, Option<f64>)> {
+    /// A resample's estimate by the matrix form, and step by step.
+    type Pair = (Option<f64>, Option<f64>);
+
+    /// Each resample's estimates, and how far apart the two may be.
+    fn both(t: &PerDecisionTerms, resamples: u64) -> (Vec<Pair>, f64) {
         let m = t.offsets.len() - 1;
         let direct = Statistic::PerDecision(t.clone());
         let matrix = direct.step_matrix().unwrap();
@@ -199,16 +288,31 @@ mod tests {
             }
         }
         let fast = matrix.evaluate(&counts);
-        draws
+        let pairs = draws
             .iter()
             .zip(fast)
             .map(|(d, f)| (f, direct.evaluate(d)))
-            .collect()
+            .collect();
+        (pairs, tolerance(t, &matrix))
     }
 
-    fn close(a: Option<f64>, b: Option<f64>) -> bool {
+    /// The module doc's bound on the single-precision product's error: each sum of k ≤ CHUNK
+    /// products is within (k + 1)·2⁻²⁴ of Σ|terms| (P's rounding, then f32 accumulation), so
+    /// a resample's estimate is within (k + 1)·2⁻²⁴·(2 Σ_t max|x_t| + max|v̂|). Zero in f64.
+    fn tolerance(t: &PerDecisionTerms, matrix: &StepMatrix) -> f64 {
+        if !matrix.is_single() {
+            return 0.0;
+        }
+        let k = (t.offsets.len() - 1).min(CHUNK) as f64;
+        let steps = t.offsets.windows(2).map(|w| w[1] - w[0]).max().unwrap() as f64;
+        let largest = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        let base = t.base.as_deref().map_or(0.0, largest);
+        (k + 2.0) * 2f64.powi(-24) * (2.0 * steps * largest(&t.x) + base)
+    }
+
+    fn close(a: Option<f64>, b: Option<f64>, tolerance: f64) -> bool {
         match (a, b) {
-            (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+            (Some(a), Some(b)) => (a - b).abs() <= tolerance + 1e-9 * (1.0 + b.abs()),
             (a, b) => a == b,
         }
     }
@@ -237,7 +341,7 @@ mod tests {
     #[test]
     fn all_zero_weights_are_undefined() {
         let t = terms(&[2, 3], &[0.0], &[1.0], false, false);
-        let both = both(&t, 4);
+        let (both, _) = both(&t, 4);
         assert!(both.iter().all(|&(f, d)| f.is_none() && d.is_none()));
     }
 
@@ -253,8 +357,9 @@ mod tests {
             logs in any::<bool>(),
         ) {
             let t = terms(&lengths, &rho, &x, wdr, logs);
-            for (fast, direct) in both(&t, 20) {
-                prop_assert!(close(fast, direct), "{fast:?} vs {direct:?}");
+            let (pairs, tolerance) = both(&t, 20);
+            for (fast, direct) in pairs {
+                prop_assert!(close(fast, direct, tolerance), "{fast:?} vs {direct:?}");
             }
         }
     }
@@ -269,13 +374,40 @@ mod tests {
             }
         };
         set(&mut t, 300.0);
-        for (fast, direct) in both(&t, 10) {
-            assert!(close(fast, direct), "{fast:?} vs {direct:?}");
+        let (pairs, tolerance) = both(&t, 10);
+        assert_eq!(tolerance, 0.0, "spans of 10^260 multiply in f64");
+        for (fast, direct) in pairs {
+            assert!(close(fast, direct, 0.0), "{fast:?} vs {direct:?}");
         }
         // Spread over 10^±400 within a column, the smallest weights would vanish: no matrix
         // form (the engine then resamples step by step).
         set(&mut t, 921.0);
         assert!(StepMatrix::new(&t).is_none());
         assert!(Statistic::PerDecision(t).step_matrix().is_none());
+    }
+
+    #[test]
+    fn chunked_products_in_both_precisions() {
+        // More than two chunks of episodes, so the f32 sums of several chunks add up in f64.
+        let lengths: Vec<usize> = (0..2 * CHUNK + 37).map(|i| 1 + i % 5).collect();
+        let mut t = terms(
+            &lengths,
+            &[0.4, 1.7, 1.1, 0.0, 2.5],
+            &[1.5, -3.0, 0.25],
+            true,
+            false,
+        );
+        let (pairs, tolerance) = both(&t, 6);
+        assert!(tolerance > 0.0, "spans of 2.5⁵ multiply in f32");
+        for (fast, direct) in pairs {
+            assert!(close(fast, direct, tolerance), "{fast:?} vs {direct:?}");
+        }
+        // One weight 10⁴⁰ times the others: P is double, and agrees to f64's rounding.
+        t.rho[0] *= 1e40;
+        let (pairs, tolerance) = both(&t, 6);
+        assert_eq!(tolerance, 0.0);
+        for (fast, direct) in pairs {
+            assert!(close(fast, direct, 0.0), "{fast:?} vs {direct:?}");
+        }
     }
 }

@@ -136,7 +136,7 @@ pub fn replicates(
         1
     };
     // Each thread takes a contiguous run of blocks with buffers of its own, allocated once:
-    // a fresh 128 MB block of multiplicities per block would cost more in page faults than
+    // a fresh 64 MB block of multiplicities per block would cost more in page faults than
     // the counting itself. Every block is computed alone, so the results do not depend on
     // the split.
     let blocks = b.div_ceil(block);
@@ -177,8 +177,9 @@ struct Buffers {
     draws: Vec<u32>,
     /// c_i of the resample being counted, zero between resamples.
     tally: Vec<u32>,
-    /// The block's multiplicities as f64, row-major (empty without a matrix form).
-    counts: Vec<f64>,
+    /// The block's multiplicities as f32, row-major (empty without a matrix form). They are
+    /// exact: a multiplicity of 2²⁴ would take 16 M draws of one episode.
+    counts: Vec<f32>,
 }
 
 impl Buffers {
@@ -217,7 +218,7 @@ impl Buffers {
                 }
                 let row = &mut self.counts[r * n..(r + 1) * n];
                 for (c, t) in row.iter_mut().zip(&mut self.tally) {
-                    *c = f64::from(*t);
+                    *c = *t as f32;
                     *t = 0;
                 }
             }
