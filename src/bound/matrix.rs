@@ -61,6 +61,11 @@ const MAX_SINGLE: f64 = 1e25;
 /// Episodes whose products are summed in f32 before their sums are added in f64.
 pub const CHUNK: usize = 4096;
 
+/// Rows `k` of the row-major matrix `p` of `width` columns.
+fn chunk_rows<'a, T>(p: &'a [T], k: &std::ops::Range<usize>, width: usize) -> MatRef<'a, T> {
+    MatRef::from_row_major_slice(&p[k.start * width..k.end * width], k.len(), width)
+}
+
 /// The entries of P, in the precision the product runs in.
 #[derive(Debug, Clone, PartialEq)]
 enum Entries {
@@ -176,11 +181,7 @@ impl StepMatrix {
                         MatMut::from_row_major_slice_mut(&mut part, rows, width),
                         Accum::Replace,
                         c.subcols(k.start, k.len()),
-                        MatRef::from_row_major_slice(
-                            &p[k.start * width..k.end * width],
-                            k.len(),
-                            width,
-                        ),
+                        chunk_rows(p, &k, width),
                         1.0,
                         Par::Seq,
                     );
@@ -200,11 +201,7 @@ impl StepMatrix {
                         MatMut::from_row_major_slice_mut(&mut sums, rows, width),
                         Accum::Add,
                         MatRef::from_row_major_slice(&wide, rows, k.len()),
-                        MatRef::from_row_major_slice(
-                            &p[k.start * width..k.end * width],
-                            k.len(),
-                            width,
-                        ),
+                        chunk_rows(p, &k, width),
                         1.0,
                         Par::Seq,
                     );
