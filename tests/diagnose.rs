@@ -396,18 +396,21 @@ fn the_diagnosis_is_the_same_whatever_the_thread_count() {
     assert_eq!(run(1), run(3));
 }
 
-/// `ripe generate TARGET --world real --episodes 8 --seed SEED` into a fresh folder `name`,
-/// then `ripe diagnose` of it against `sim`: the report folder and diagnose's output.
+/// `ripe generate TARGET --world real --episodes 8 --seed SEED EXTRA…` into a fresh folder
+/// `name`, then `ripe diagnose` of it against `sim`: the report folder and diagnose's output.
 fn generate_and_diagnose(
     name: &str,
     target: &str,
     seed: &str,
+    extra: &[&str],
 ) -> (std::path::PathBuf, std::process::Output) {
     let dir = common::temp_dir(name);
     let log = dir.join("real.parquet");
     let out = common::ripe()
         .args(["generate", target, "--world", "real", "--episodes", "8"])
-        .args(["--seed", seed, "--output"])
+        .args(["--seed", seed])
+        .args(extra)
+        .arg("--output")
         .arg(&log)
         .output()
         .unwrap();
@@ -426,7 +429,9 @@ fn generate_and_diagnose(
 
 #[test]
 fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
-    let (report, out) = generate_and_diagnose("diagnose_walk", "nao-walk", "2");
+    // π_0 walks the whole 30 s in `real`: 3 s of each episode keep the test short.
+    let (report, out) =
+        generate_and_diagnose("diagnose_walk", "nao-walk", "2", &["--time-limit", "3"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("ΔBIC") && stdout.contains("held out (2 episodes)"),
@@ -461,7 +466,7 @@ fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
 
 #[test]
 fn ripe_diagnose_finds_the_real_arms_delay_in_a_generated_step_log() {
-    let (report, _) = generate_and_diagnose("diagnose_arm_steps", "nao-arm-steps", "3");
+    let (report, _) = generate_and_diagnose("diagnose_arm_steps", "nao-arm-steps", "3", &[]);
     let dir = report.parent().unwrap().to_path_buf();
     let findings: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(report.join("findings.json")).unwrap())

@@ -142,6 +142,11 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "FILE")]
     pub policy: Option<PathBuf>,
 
+    /// nao-walk: end every episode at this many seconds (default: 7.5 in `sim`, 30 in other
+    /// worlds; an episode also ends at 4 m or a fall).
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
+
     /// Output Parquet file; the policies are written beside it.
     #[arg(short, long, value_name = "OUT", required_unless_present = "list")]
     pub output: Option<PathBuf>,
@@ -235,7 +240,15 @@ fn nao_walk(
         }
         None => WalkParams::default(),
     };
-    let s = generate_walk_log(&world, &params, args.episodes, args.seed, write, output)?;
+    let s = generate_walk_log(
+        &world,
+        &params,
+        args.episodes,
+        args.seed,
+        args.time_limit,
+        write,
+        output,
+    )?;
     super::say(format!(
         "wrote {} episodes ({} steps) to {}\nworld {}: mean velocity {:.4} m/s, {} of {} fell",
         s.episodes.len(),

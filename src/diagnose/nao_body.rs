@@ -37,10 +37,12 @@
 //!
 //! # Limits
 //! Where π_0's stance foot slides into a stumble (grip μ below about 0.6 in `sim`) or the walk
-//! tips over (the bundled `real` world, where it falls after 1–1.5 s), a little more or less
-//! grip or torso mass changes when the replay tips, and least squares has narrow valleys
-//! rather than one: friction is then found within a few per cent, and the torso's mass not at
-//! all, the tilt's residual reported unexplained.
+//! tips over, a little more or less grip or torso mass changes when the replay tips, and least
+//! squares has narrow valleys rather than one: friction is then found within a few per cent,
+//! and the torso's mass not at all, the tilt's residual reported unexplained. (With the rigid
+//! body of the versions before [`crate::sim::compliance`], π_0 fell after 1–1.5 s in the
+//! bundled `real` world and its torso placement went unnamed; now it walks there, and the
+//! diagnosis names it.)
 
 use super::effect::{Candidate, Param, Scale};
 use super::replay::{Mode, Trace};

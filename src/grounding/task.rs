@@ -19,12 +19,14 @@ use crate::sim::world::World;
 
 /// α of g on the walk. The dissertation sets "α as high as possible subject to the walk
 /// remaining stable" (Section 7.4.1.1); on `nao-walk-linear` (5 trials of seed 0, 10 + 50
-/// grounding trajectories, k = 6) the best policies' real distance averaged 0.22 m at α = 1,
+/// grounding trajectories, k = 6, with the rigid body of the versions before
+/// [`crate::sim::compliance`]) the best policies' real distance averaged 0.22 m at α = 1,
 /// 0.45 m at α = 0.5 and 0.48 m at α = 0.25: GAT's candidates fell in real far more often at
 /// α = 1.
 pub const WALK_ALPHA: f64 = 0.5;
 
-/// NOISE-ENVELOPE's σ on the walk (rad): the arm's 0.02 made nearly every candidate fall in
+/// NOISE-ENVELOPE's σ on the walk (rad), chosen with the rigid body as [`WALK_ALPHA`]: the
+/// arm's 0.02 made nearly every candidate fall in
 /// the noisy simulator (its mean training value −24.9 of a possible −25), and 0.01 left the best
 /// policies' real distance at 0.09 m (5 trials of seed 0); 0.005, the policy's own exploration
 /// σ, gave 0.35 m.

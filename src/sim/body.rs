@@ -19,8 +19,10 @@
 //! offset takes up the change of the double-support blend as the load shifts between the feet.
 //!
 //! The linear inverted pendulum (LIPM) of height h over the support gives the zero-moment
-//! point of the joint-driven motion, p = c − (h/g)·c̈ (per horizontal axis, c the kinematic
-//! centre of mass). While p stays inside the support polygon (the stance sole's rectangle, or
+//! point of the joint-driven motion, p = c − (h/g)·c̈ (per horizontal axis), with c the
+//! centre of mass that loads the soles: the kinematic centre of mass followed through the
+//! body's compliance at the world's natural frequency ([`super::compliance`]; a rigid body
+//! takes the kinematic one itself). While p stays inside the support polygon (the stance sole's rectangle, or
 //! the box around both in double support) the foot stays flat. When p passes an edge e the
 //! foot tips about it: the tipping displacement d of the centre of mass obeys
 //! d̈ = (g/h)·(d + (p − e)), with d kept on the side it tipped to and reset to rest when it
@@ -29,6 +31,7 @@
 //! μ·g of friction: the excess moves the foot. The robot has fallen when the torso tilts
 //! more than `max_tilt` or a tip passes `max_tip`.
 
+use super::compliance::follow;
 use super::dimensions::{FOOT_LENGTH, FOOT_TOE, FOOT_WIDTH, HIP_OFFSET_Z};
 use super::kinematics::Pose;
 
@@ -74,6 +77,9 @@ pub struct BodyParams {
     pub max_tilt: f64,
     /// Tipping displacement (m) beyond which the robot has fallen.
     pub max_tip: f64,
+    /// Natural frequency ω (rad/s) with which the centre of mass follows the joints' motion
+    /// ([`super::compliance::follow`]); 0: a rigid body.
+    pub compliance: f64,
 }
 
 /// The body's dynamic state.
@@ -104,9 +110,10 @@ pub struct BodyState {
     pub com: [f64; 2],
     /// The centre of mass' velocity (m/s).
     pub com_velocity: [f64; 2],
-    /// The kinematic (untipped) centre of mass and its velocity, for the ZMP.
+    /// The centre of mass of the joint-driven (untipped) motion as the soles feel it: the
+    /// kinematic one followed through the compliance (m), for the ZMP.
     pub kin_com: [f64; 2],
-    /// The kinematic centre of mass' velocity (m/s).
+    /// Its velocity (m/s).
     pub kin_velocity: [f64; 2],
     /// Height of the centre of mass above the ground (m).
     pub height: f64,
@@ -324,11 +331,17 @@ impl BodyState {
         }
         let omega2 = GRAVITY / h;
         for k in 0..2 {
-            let v = (ck[k] - self.kin_com[k]) / dt;
+            let (c, v) = follow(
+                ck[k],
+                self.kin_com[k],
+                self.kin_velocity[k],
+                params.compliance,
+                dt,
+            );
             let a = (v - self.kin_velocity[k]) / dt;
             self.kin_velocity[k] = v;
-            self.kin_com[k] = ck[k];
-            self.zmp[k] = ck[k] - a / omega2;
+            self.kin_com[k] = c;
+            self.zmp[k] = c - a / omega2;
             (self.tip[k], self.tip_rate[k]) = tip_axis(
                 self.tip[k],
                 self.tip_rate[k],

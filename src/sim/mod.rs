@@ -6,6 +6,8 @@
 //! - [`actuator`]: each joint's command → delay → rate limit → servo → backlash chain.
 //! - [`kinematics`]: soles and centre of mass relative to the torso.
 //! - [`body`]: the LIPM/ZMP body over the stance foot, support switching, slip and falls.
+//! - [`compliance`]: the centre of mass the ground feels, following the joints through their
+//!   give.
 //! - [`world`]: world files and the bundled `sim` and `real` worlds.
 //! - [`robot`]: the robot: step it with joint targets, read its sensors.
 //! - [`nao_arm`], [`nao_walk_linear`]: the tasks of Sections 7.4.1.2 and 7.4.1.3.
@@ -18,6 +20,7 @@
 
 pub mod actuator;
 pub mod body;
+pub mod compliance;
 pub mod dimensions;
 pub mod joints;
 pub mod kinematics;

@@ -181,9 +181,21 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "fails: pi_0 falls after 1-1.5 s in real (the body model turns the real servos' lag, backlash and gain error into ZMP excursions; README, walk engine)"]
     fn initial_parameters_walk_stably_in_real() {
         walks_stably("real");
+    }
+
+    #[test]
+    fn a_rigid_body_in_real_falls() {
+        // Without the body's give, real's joint jerks (backlash, delays) reach the ZMP as
+        // accelerations of tens of m/s² and π_0 tips over within 2 s (README, walk engine).
+        let mut rigid = World::bundled("real").unwrap();
+        rigid.compliance.natural_frequency = 0.0;
+        let task = NaoWalkEngine::new(&rigid);
+        for seed in 0..3 {
+            let o = task.run(&WalkParams::default(), &mut episode_rng(seed, 0), |_, _| {});
+            assert!(o.fell && o.time < 2.0, "seed {seed}: {o:?}");
+        }
     }
 
     #[test]

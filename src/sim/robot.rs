@@ -202,6 +202,7 @@ pub fn body_params(world: &World) -> BodyParams {
         contact_height: world.ground.contact_height,
         max_tilt: world.fall.max_tilt,
         max_tip: world.fall.max_tip,
+        compliance: std::f64::consts::TAU * world.compliance.natural_frequency,
     }
 }
 

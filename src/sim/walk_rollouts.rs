@@ -97,27 +97,38 @@ pub struct WalkLogSummary {
 }
 
 /// Runs `episodes` episodes of the walk engine with `params` in `world` from `seed` (one RNG
-/// stream per episode) and writes them to `out` as a ripe log.
+/// stream per episode) and writes them to `out` as a ripe log. Each episode ends at
+/// `time_limit` seconds, or the task's default for the world
+/// ([`NaoWalkEngine::time_limit`]) when `None`.
 ///
 /// The episodes run twice: once for their outcomes, which go into the metadata the file opens
 /// with, then again, chunk by chunk, for their rows. Each episode's stream makes both runs the
 /// same, whatever the thread count.
 ///
 /// # Errors
-/// A usage error for zero episodes; an I/O error when writing fails (nothing is left
+/// A usage error for zero episodes or a time limit that is not positive; an I/O error when writing fails (nothing is left
 /// half-written).
 pub fn generate_walk_log(
     world: &World,
     params: &WalkParams,
     episodes: u64,
     seed: u64,
+    time_limit: Option<f64>,
     write: &WriteOptions,
     out: &Path,
 ) -> Result<WalkLogSummary> {
     if episodes == 0 {
         return Err(Error::usage("--episodes must be at least 1"));
     }
-    let task = NaoWalkEngine::new(world);
+    let mut task = NaoWalkEngine::new(world);
+    if let Some(t) = time_limit {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::usage(format!(
+                "--time-limit must be a positive number of seconds, got {t}"
+            )));
+        }
+        task = task.with_time_limit(t);
+    }
     let records: Vec<EpisodeRecord> = (0..episodes)
         .into_par_iter()
         .map(|e| {
@@ -339,11 +350,35 @@ mod tests {
                 &WalkParams::default(),
                 3,
                 11,
+                None,
                 &WriteOptions::default(),
                 path,
             )
         })
         .unwrap()
+    }
+
+    #[test]
+    fn a_time_limit_ends_every_episode_and_is_logged() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("walk.parquet");
+        let real = World::bundled("real").unwrap();
+        let write = WriteOptions::default();
+        let params = WalkParams::default();
+        let s = generate_walk_log(&real, &params, 2, 3, Some(1.5), &write, &path).unwrap();
+        assert_eq!(s.steps, 300);
+        for e in &s.episodes {
+            assert!((e.time - 1.5).abs() < 1e-9, "{e:?}");
+        }
+        let log = LogSet::open(&[&path], ColumnMap::new(), Needs::default()).unwrap();
+        assert_eq!(log.files[0].metadata.horizon, Some(150));
+        let walk = LoggedWalk::from_metadata(&log.metadata.all).unwrap();
+        assert!((walk.time_limit - 1.5).abs() < 1e-12);
+        assert!((walk.velocity_in(&real) - s.mean_velocity).abs() < 1e-15);
+        for bad in [0.0, -1.0, f64::NAN] {
+            let err = generate_walk_log(&real, &params, 2, 3, Some(bad), &write, &path);
+            assert!(err.unwrap_err().is_usage(), "{bad}");
+        }
     }
 
     /// A log written on 2 threads into a fresh folder (kept while the first value lives),

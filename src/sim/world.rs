@@ -66,6 +66,15 @@ pub struct FallParams {
     pub max_tip: f64,
 }
 
+/// The body's give between the joints and the ground ([`super::compliance`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComplianceParams {
+    /// Natural frequency (Hz) with which the centre of mass that loads the soles follows the
+    /// joints' motion; 0 (off): a rigid body, the kinematic centre of mass itself.
+    pub natural_frequency: f64,
+}
+
 /// A world: the simulator's constants and every joint's actuator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "WorldFile", into = "WorldFile")]
@@ -88,6 +97,8 @@ pub struct World {
     pub gyro: GyroParams,
     /// When the robot has fallen.
     pub fall: FallParams,
+    /// The body's compliance.
+    pub compliance: ComplianceParams,
     /// The actuator every joint has unless overridden.
     pub actuator: ActuatorParams,
     /// Every joint's actuator, in [`Joint::ALL`] order.
@@ -108,6 +119,8 @@ struct WorldFile {
     ground: GroundParams,
     gyro: GyroParams,
     fall: FallParams,
+    #[serde(default)]
+    compliance: ComplianceParams,
     actuator: ActuatorParams,
     #[serde(default)]
     joints: BTreeMap<String, serde_json::Map<String, serde_json::Value>>,
@@ -309,6 +322,13 @@ impl TryFrom<WorldFile> for World {
             "> 0",
         )?;
         check("fall.max_tip", f.fall.max_tip, f.fall.max_tip > 0.0, "> 0")?;
+        let nf = f.compliance.natural_frequency;
+        check(
+            "compliance.natural_frequency",
+            nf,
+            nf >= 0.0,
+            ">= 0 (0: off, a rigid body)",
+        )?;
         check_actuator("actuator", &f.actuator)?;
         let base = serde_json::to_value(f.actuator).map_err(|e| e.to_string())?;
         let mut joints = [f.actuator; NUM_JOINTS];
@@ -334,6 +354,7 @@ impl TryFrom<WorldFile> for World {
             ground: f.ground,
             gyro: f.gyro,
             fall: f.fall,
+            compliance: f.compliance,
             actuator: f.actuator,
             joints,
         })
@@ -378,6 +399,7 @@ impl From<World> for WorldFile {
             ground: w.ground,
             gyro: w.gyro,
             fall: w.fall,
+            compliance: w.compliance,
             actuator: w.actuator,
             joints,
         }
@@ -459,6 +481,25 @@ mod tests {
         assert!(msg.contains("contact_height"), "{msg}");
         let e = World::read(Path::new("/no/such/world.json")).unwrap_err();
         assert!(e.to_string().contains("/no/such/world.json"));
+    }
+
+    #[test]
+    fn compliance_is_checked_and_off_when_absent() {
+        let mut v: serde_json::Value = serde_json::from_str(REAL_JSON).unwrap();
+        assert_eq!(
+            World::bundled("real").unwrap().compliance.natural_frequency,
+            8.0
+        );
+        v["compliance"] = serde_json::json!({"natural_frequency": -2.0});
+        let msg = World::from_json(&v.to_string(), Path::new("bad.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("compliance.natural_frequency"), "{msg}");
+        // A world file written before the field existed reads as a rigid body.
+        v.as_object_mut().unwrap().remove("compliance");
+        let old = World::from_json(&v.to_string(), Path::new("old.json")).unwrap();
+        assert_eq!(old.compliance.natural_frequency, 0.0);
+        assert_eq!(crate::sim::robot::body_params(&old).compliance, 0.0);
     }
 
     /// Checks `value` against the subset of JSON Schema that `schemas/world.schema.json` uses
