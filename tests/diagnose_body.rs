@@ -226,8 +226,16 @@ fn the_bundled_real_worlds_body_findings_are_in_its_file() {
     for f in &d.findings {
         assert!(f.evidence.delta_bic > 10.0, "{}", f.candidate.label());
     }
-    // The slipperier ground is the body's largest difference for π_0's walk.
-    assert_named(&d, "ground friction", &[real.ground.friction], &[0.06]);
+    // The slipperier ground and the torso's mass placement are the body's largest
+    // differences for π_0's walk; the walk does not tip over, so both come out as in the file
+    // (0.6000, 4.000 mm and 0.1000 kg on this log).
+    assert_named(&d, "ground friction", &[real.ground.friction], &[0.005]);
+    assert_named(
+        &d,
+        "torso mass placement",
+        &[real.torso.com_x, real.torso.payload],
+        &[0.001, 0.01],
+    );
     // The gyroscope, checked against the logged rotation, shows its bias and its noise (each
     // within two of its standard errors on these 8 short episodes: 2 and 1.2 mrad/s).
     assert_named(&d, "gyroscope bias", &real.gyro.bias, &[0.004, 0.004]);
