@@ -222,6 +222,24 @@ mod tests {
     }
 
     #[test]
+    fn a_faster_gait_found_in_sim_falls_in_real() {
+        // Shorter steps (0.18 s) with a longer stride limit (0.45 m/s) exploit sim's stiff,
+        // immediate joints: 45% faster than π_0 there, and a fall in real (issue 7's worlds).
+        let fast = WalkParams {
+            base_walk_period: 0.18,
+            max_forward: 0.45,
+            ..WalkParams::default()
+        };
+        let pi0 = outcome("sim", &WalkParams::default(), FULL_SPEED, 0).velocity;
+        for seed in 0..3 {
+            let sim = outcome("sim", &fast, FULL_SPEED, seed);
+            assert!(!sim.fell && sim.velocity > 1.3 * pi0, "{sim:?} vs {pi0}");
+            let real = outcome("real", &fast, FULL_SPEED, seed);
+            assert!(real.fell, "seed {seed}: {real:?}");
+        }
+    }
+
+    #[test]
     fn the_same_seed_gives_the_same_episode() {
         let a = outcome("real", &WalkParams::default(), FULL_SPEED, 5);
         let b = outcome("real", &WalkParams::default(), FULL_SPEED, 5);
