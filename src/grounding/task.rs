@@ -26,10 +26,9 @@ use crate::sim::world::World;
 pub const WALK_ALPHA: f64 = 0.5;
 
 /// NOISE-ENVELOPE's σ on the walk (rad), chosen with the rigid body as [`WALK_ALPHA`]: the
-/// arm's 0.02 made nearly every candidate fall in
-/// the noisy simulator (its mean training value −24.9 of a possible −25), and 0.01 left the best
-/// policies' real distance at 0.09 m (5 trials of seed 0); 0.005, the policy's own exploration
-/// σ, gave 0.35 m.
+/// arm's 0.02 made nearly every candidate fall in the noisy simulator (its mean training value
+/// −24.9 of a possible −25), and 0.01 left the best policies' real distance at 0.09 m (5 trials
+/// of seed 0); 0.005, the policy's own exploration σ, gave 0.35 m.
 pub const WALK_NOISE_STD: f64 = 0.005;
 
 /// A task of Section 7.4.1.

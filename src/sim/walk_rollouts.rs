@@ -106,8 +106,8 @@ pub struct WalkLogSummary {
 /// same, whatever the thread count.
 ///
 /// # Errors
-/// A usage error for zero episodes or a time limit that is not positive; an I/O error when writing fails (nothing is left
-/// half-written).
+/// A usage error for zero episodes or a time limit that is not positive; an I/O error when
+/// writing fails (nothing is left half-written).
 pub fn generate_walk_log(
     world: &World,
     params: &WalkParams,
