@@ -22,12 +22,12 @@
 //! point of the joint-driven motion, p = c − (h/g)·c̈ (per horizontal axis), with c the
 //! centre of mass that loads the soles: the kinematic centre of mass followed through the
 //! body's compliance at the world's natural frequency ([`super::compliance`]; a rigid body
-//! takes the kinematic one itself). While p stays inside the support polygon (the stance
-//! sole's rectangle, or the box around both in double support) the foot stays flat. When p passes an edge e the
-//! foot tips about it: the tipping displacement d of the centre of mass obeys
-//! d̈ = (g/h)·(d + (p − e)), with d kept on the side it tipped to and reset to rest when it
-//! lands back (d = h·δ for a tilt δ of the whole body about the edge). In single support the
-//! stance foot slips when the centre of mass' horizontal acceleration would need more than
+//! takes the kinematic one itself). While p stays inside the support polygon (the stance sole's
+//! rectangle, or the box around both in double support) the foot stays flat. When p passes an
+//! edge e the foot tips about it: the tipping displacement d of the centre of mass obeys d̈ =
+//! (g/h)·(d + (p − e)), with d kept on the side it tipped to and reset to rest when it lands
+//! back (d = h·δ for a tilt δ of the whole body about the edge). In single support the stance
+//! foot slips when the centre of mass' horizontal acceleration would need more than
 //! μ·g of friction: the excess moves the foot. The robot has fallen when the torso tilts
 //! more than `max_tilt` or a tip passes `max_tip`.
 
