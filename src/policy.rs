@@ -17,6 +17,10 @@
 //! - `linear_walk`: `w` (8 rows of 3), `b` (8), `c` and `log_std` (15), with
 //!   A ~ N(π(x, y, t), diag exp(2λ)) around the linear walk policy of Section 7.4.1.3
 //!   ([`crate::policies::linear_walk`]).
+//! - `walk_engine`: `theta` (the 15 parameters of Table 7.1), optional `names` (their keys, a
+//!   guard against a reordered vector) and `log_std` (15), with A ~ N(engine_θ(n, ḡ),
+//!   diag exp(2λ)) on `nao-walk-engine` ([`crate::policies::walk_engine`]); without `log_std`
+//!   it is the deterministic engine `ripe generate nao-walk --policy` runs, and no [`Policy`].
 //!
 //! Features are `{"kind": "identity", "dim": d}`, `{"kind": "polynomial", "dim": d, "degree": k}`
 //! or `{"kind": "one_hot", "n": n}` ([`crate::policies::features`]).
@@ -52,7 +56,9 @@ use crate::policies::linear_walk::GaussianLinearWalkPolicy;
 use crate::policies::mlp::{Activation, LayerSpec, Mlp};
 use crate::policies::softmax::SoftmaxPolicy;
 use crate::policies::softmax_mlp::SoftmaxMlpPolicy;
+use crate::policies::walk_engine::GaussianWalkEnginePolicy;
 use crate::sim::nao_walk_linear::LinearWalkPolicy;
+use crate::sim::walk_params::WalkParams;
 
 /// How far a tabular row may sum from 1.
 pub const ROW_SUM_TOLERANCE: f64 = 1e-6;
@@ -117,6 +123,18 @@ pub enum PolicySpec {
         c: f64,
         /// λ_j = ln σ_j, one per joint (15).
         log_std: Vec<f64>,
+    },
+    /// The walk engine of Section 7.4.1.4 (`nao-walk-engine`), a Gaussian around it with
+    /// `log_std`.
+    WalkEngine {
+        /// θ in Table 7.1's order ([`crate::sim::walk_params::WalkParams::keys`]).
+        theta: Vec<f64>,
+        /// θ's keys, which must then be exactly [`crate::sim::walk_params::WalkParams::keys`].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        names: Option<Vec<String>>,
+        /// λ_j = ln σ_j, one per joint (15); absent for the deterministic engine.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        log_std: Option<Vec<f64>>,
     },
     /// Gaussian over real action vectors with a neural-network mean.
     GaussianMlp {
@@ -379,7 +397,11 @@ impl PolicySpec {
             PolicySpec::GaussianLinear { log_std, .. }
             | PolicySpec::GaussianController { log_std, .. }
             | PolicySpec::LinearWalk { log_std, .. }
-            | PolicySpec::GaussianMlp { log_std, .. } => log_std,
+            | PolicySpec::GaussianMlp { log_std, .. }
+            | PolicySpec::WalkEngine {
+                log_std: Some(log_std),
+                ..
+            } => log_std,
             _ => return None,
         };
         for l in log_std.iter_mut() {
@@ -398,6 +420,7 @@ impl PolicySpec {
             PolicySpec::GaussianMlp { .. } => "gaussian_mlp",
             PolicySpec::GaussianController { .. } => "gaussian_controller",
             PolicySpec::LinearWalk { .. } => "linear_walk",
+            PolicySpec::WalkEngine { .. } => "walk_engine",
             PolicySpec::SoftmaxMlp { .. } => "softmax_mlp",
         }
     }
@@ -425,6 +448,18 @@ impl PolicySpec {
                     c: *c,
                 };
                 Box::new(GaussianLinearWalkPolicy::new(walk, log_std)?)
+            }
+            PolicySpec::WalkEngine {
+                theta,
+                names,
+                log_std,
+            } => {
+                let params = WalkParams::from_file(theta, names.as_deref())?;
+                let log_std = log_std.as_deref().ok_or(
+                    "a walk_engine policy without log_std is the deterministic engine: it \
+                     acts as a policy only with a σ per joint (log_std, 15 entries)",
+                )?;
+                Box::new(GaussianWalkEnginePolicy::new(params, log_std)?)
             }
             PolicySpec::Softmax { theta, temperature } => {
                 Box::new(SoftmaxPolicy::new(theta, *temperature)?)

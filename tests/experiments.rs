@@ -242,6 +242,17 @@ fn bounds_cliff_world_lr_is_tight_and_valid_while_pr_biases_mb() {
     );
 }
 
+/// The text of `result`'s file `name`.
+fn named_file(result: &experiments::ExperimentResult, name: &str) -> String {
+    result
+        .files
+        .iter()
+        .find(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("{name}"))
+        .1
+        .clone()
+}
+
 /// `gat-walk-linear` at a small scale (2 trials of one GSL iteration): one row per trial and
 /// method, π₀ standing still in real, every method's best policy walking forward.
 #[test]
@@ -255,15 +266,7 @@ fn gat_walk_linear_reports_each_method_against_pi0() {
     };
     let result = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {})
         .expect("the experiment runs");
-    let file = |name: &str| {
-        result
-            .files
-            .iter()
-            .find(|(n, _)| n == name)
-            .unwrap_or_else(|| panic!("{name}"))
-            .1
-            .clone()
-    };
+    let file = |name: &str| named_file(&result, name);
     let csv = file("gat_walk_linear.csv");
     let rows: Vec<Vec<&str>> = csv
         .lines()
@@ -282,4 +285,41 @@ fn gat_walk_linear_reports_each_method_against_pi0() {
     let table = &result.sections[0];
     assert!(table.contains("| π₀ | -0.59 | 0.0 |"), "{table}");
     assert!(file("walk_linear.svg").starts_with("<svg"));
+}
+
+/// `gat-walk-engine` at a small scale (2 trials of one GSL iteration at the task's CMA-ES
+/// budget): one row per trial and method with π₁ measured in real, Tables 7.3 and 7.2 beside
+/// the dissertation's numbers.
+#[test]
+fn gat_walk_engine_reports_tables_7_2_and_7_3() {
+    let config = ExperimentConfig {
+        sizes: vec![15],
+        trials: 2,
+        seed: 0,
+        truth_episodes: 0,
+        iterations: Some(1),
+    };
+    let result = experiments::run(Experiment::GatWalkEngine, &config, &mut |_| {})
+        .expect("the experiment runs");
+    let file = |name: &str| named_file(&result, name);
+    let csv = file("gat_walk_engine.csv");
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2 * 3, "{csv}");
+    for row in &rows {
+        let (pi0, pi1): (f64, f64) = (row[2].parse().unwrap(), row[3].parse().unwrap());
+        let falls: u64 = row[4].parse().unwrap();
+        // π₀ walks about 0.22 m/s in real; a π₁ is π₀ itself or a policy the loop measured
+        // faster in real, which on fresh episodes may still fall.
+        assert!((0.18..0.26).contains(&pi0), "{row:?}");
+        assert!(pi1 > 0.5 * pi0 && falls <= 20, "{row:?}");
+        assert_eq!(row[9], "1", "{row:?}: one GSL iteration");
+    }
+    let (table_7_3, table_7_2) = (&result.sections[0], &result.sections[1]);
+    assert!(table_7_3.contains("22.48, 1 of 10, 2.67"), "{table_7_3}");
+    assert!(table_7_2.contains("| GAT π₂ |"), "{table_7_2}");
+    assert!(file("walk_engine.svg").starts_with("<svg"));
 }

@@ -1,5 +1,5 @@
-//! The GSL loop of Algorithm 5 (`ripe::grounding::gsl`) on the Arm Control and Linear Walk
-//! tasks, and `ripe gat`'s handling of bad input.
+//! The GSL loop of Algorithm 5 (`ripe::grounding::gsl`) on the Arm Control, Linear Walk and
+//! Walk Engine tasks, and `ripe gat`'s handling of bad input.
 
 mod common;
 
@@ -8,11 +8,13 @@ use ripe::grounding::family;
 use ripe::grounding::gsl::{GslOptions, GslResult, Method, Source};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
-use ripe::grounding::{Grounding, GroundingOptions, record_log};
+use ripe::grounding::{Grounded, Grounding, GroundingOptions, record_log};
 use ripe::learn::sampled::SampledBatch;
 use ripe::policy::{PolicySpec, load_policy};
 use ripe::sim::nao_arm::NaoArm;
+use ripe::sim::nao_walk_engine::NaoWalkEngine;
 use ripe::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
+use ripe::sim::walk_params::WalkParams;
 use ripe::sim::world::World;
 
 fn world(name: &str) -> World {
@@ -209,6 +211,23 @@ fn ripe_gat_on_the_linear_walk_writes_a_walk_policy_file_and_the_logs() {
     for log in ["real_trial0.parquet", "sim_trial0.parquet"] {
         assert!(std::fs::metadata(out.join(log)).unwrap().len() > 0, "{log}");
     }
+    // f and f_sim⁻¹ of the one GAT iteration: linear maps of the 2kJ = 2·6·15 inputs.
+    let models: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("models_trial0_iter0.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(models["history"], 6, "{models}");
+    for model in ["forward", "inverse"] {
+        let m = &models[model];
+        assert_eq!(
+            (m["inputs"].as_u64(), m["targets"].as_u64()),
+            (Some(180), Some(15))
+        );
+        assert_eq!(m["model"]["kind"], "linear");
+        let w = m["model"]["coefficients"].as_array().unwrap();
+        assert_eq!(w.len(), 181 * 15);
+    }
+    assert!(!out.join("models_trial0_iter1.json").exists());
 }
 
 /// The spread of the shoulders' commands around their episode means in the grounding data of
@@ -371,4 +390,90 @@ fn ripe_gat_rejects_an_unknown_task_and_a_missing_world() {
     ]);
     assert_ne!(code, Some(0), "{err}");
     assert!(err.contains("no/such/world.json"), "{err}");
+}
+
+fn spec_theta(spec: &PolicySpec) -> Vec<f64> {
+    match spec {
+        PolicySpec::WalkEngine { theta, .. } => theta.clone(),
+        other => panic!("a {} policy", other.kind()),
+    }
+}
+
+/// The Walk Engine task (Section 7.4.1.4): grounded with π₀'s data (15 real and 50 simulator
+/// trajectories, the task's defaults), the simulator's v(π₀) moves toward real's.
+#[test]
+fn grounding_the_walk_engine_moves_the_simulated_velocity_toward_real() {
+    let (real, sim) = (
+        NaoWalkEngine::new(&world("real")),
+        NaoWalkEngine::new(&world("sim")),
+    );
+    let start = family::nao_walk_engine();
+    let pi0 = start.policy(start.initial());
+    let options = Task::NaoWalkEngine.default_options();
+    let real_log = record_log(&real, &pi0, real.max_cycles(), 11, (0, 15)).unwrap();
+    let sim_log = record_log(&sim, &pi0, sim.max_cycles(), 12, (0, 50)).unwrap();
+    let grounding = Grounding::fit(&real_log, &sim_log, &options.grounding).unwrap();
+    let grounded = Grounded::new(sim.clone(), grounding, options.alpha).unwrap();
+    let v_real = monte_carlo_value(&real, &pi0, 10, 0xFEED).0;
+    let v_sim = monte_carlo_value(&sim, &pi0, 10, 0xFEED).0;
+    let v_grounded = monte_carlo_value(&grounded, &pi0, 10, 0xFEED).0;
+    println!("v(π₀): real {v_real:.4}, sim {v_sim:.4}, grounded sim {v_grounded:.4} m/s");
+    assert!(v_real > 0.15 && v_sim > v_real + 0.03, "{v_real} {v_sim}");
+    assert!(
+        (v_grounded - v_real).abs() < 0.7 * (v_sim - v_real),
+        "grounded {v_grounded}, sim {v_sim}, real {v_real}"
+    );
+}
+
+/// No Ground on the walk engine: CMA-ES in the plain simulator finds gaits faster there than
+/// π₀ whose real velocity falls short of it (the simulator is exploited, Section 7.4.2.4); and
+/// `ripe gat --task nao-walk-engine` writes a walk-engine policy file that `ripe generate
+/// nao-walk` runs.
+#[test]
+fn ripe_gat_on_the_walk_engine_writes_a_policy_that_ripe_generate_walks() {
+    let out = common::temp_dir("gat_engine_cli");
+    let o = common::ripe()
+        .args(["gat", "--task", "nao-walk-engine", "--real", "real"])
+        .args(["--sim", "sim", "--method", "no-ground", "--iterations", "1"])
+        .args([
+            "--generations",
+            "4",
+            "--population",
+            "12",
+            "--eval-episodes",
+            "2",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').skip(4).map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    let last = rows.last().unwrap();
+    // grounded_value (the plain simulator's, for No Ground), sim_value, real_value.
+    assert!(last[1] > 0.3 && last[1] > last[2] + 0.05, "{csv}");
+    let policy = out.join("policy.json");
+    let params = WalkParams::load(&policy).unwrap();
+    assert_ne!(params, WalkParams::default());
+    let spec = PolicySpec::read(&policy).unwrap();
+    assert_eq!(spec.kind(), "walk_engine");
+    assert_eq!(load_policy(&policy).unwrap().params(), spec_theta(&spec));
+    let log = out.join("walk.parquet");
+    let o = common::ripe()
+        .args(["generate", "nao-walk", "--world", "sim", "--episodes", "2"])
+        .arg("--policy")
+        .arg(&policy)
+        .arg("-o")
+        .arg(&log)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && log.exists(), "{err}");
 }

@@ -118,7 +118,8 @@ fn bundled_policy_files_are_valid_and_of_documented_kinds() {
             "gaussian_mlp",
             "softmax_mlp",
             "gaussian_controller",
-            "linear_walk"
+            "linear_walk",
+            "walk_engine"
         ]
     );
     // Every policy file shipped in sample_data/ and sample_data/policies/ loads and is of a

@@ -16,8 +16,8 @@ pub struct ExperimentArgs {
     /// (Fig. 6.5), sec-lds (Fig. 6.4a), sec-cartpole (Fig. 6.4b), off-policy-pg (Table 4.1,
     /// Fig. 4.1), pps (Fig. 4.2), bpg-gridworld (Figs. 3.1, 3.2a), bpg-step-size (Fig. 3.3),
     /// bpg-continuous (Fig. 3.4), dr-bpg (Fig. 3.5a), rare-event (Fig. 3.5b), gat-arm
-    /// (Fig. 7.5), gat-walk-linear (Section 7.4.2.2) or diagnose-arm (issue 9: learning in
-    /// the diagnosed simulator).
+    /// (Fig. 7.5), gat-walk-linear (Section 7.4.2.2), gat-walk-engine (Tables 7.2, 7.3) or
+    /// diagnose-arm (issue 9: learning in the diagnosed simulator).
     #[arg(value_name = "NAME")]
     pub name: Experiment,
 
@@ -45,7 +45,8 @@ pub struct ExperimentArgs {
 
     /// Learning iterations of the learners' experiments (default: bpg-* and rare-event the
     /// dissertation's, sec-gridworld 100, sec-mountain-car 1000, sec-lds 200, sec-cartpole 250,
-    /// pps 350; gat-arm and gat-walk-linear: GSL iterations, 3; diagnose-arm: CMA-ES generations, 100).
+    /// pps 350; gat-arm and gat-walk-linear: GSL iterations, 3; gat-walk-engine: 2;
+    /// diagnose-arm: CMA-ES generations, 100).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 }

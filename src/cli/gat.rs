@@ -18,7 +18,8 @@ use super::output::{create_dir, finish_log, put};
 /// Arguments of `ripe gat`.
 #[derive(Debug, Args)]
 pub struct GatArgs {
-    /// The task: nao-arm (Section 7.4.1.2) or nao-walk-linear (Section 7.4.1.3).
+    /// The task: nao-arm (Section 7.4.1.2), nao-walk-linear (Section 7.4.1.3) or
+    /// nao-walk-engine (Section 7.4.1.4).
     #[arg(long, value_name = "TASK")]
     pub task: Task,
 
@@ -34,9 +35,10 @@ pub struct GatArgs {
     #[arg(long, default_value = "gat", value_name = "METHOD")]
     pub method: Method,
 
-    /// The most GSL iterations (re-groundings).
-    #[arg(long, default_value_t = GslOptions::default().iterations, value_name = "N")]
-    pub iterations: usize,
+    /// The most GSL iterations (re-groundings) [default: 3; 2 on nao-walk-engine, Table 7.2's
+    /// π₁ and π₂].
+    #[arg(long, value_name = "N")]
+    pub iterations: Option<usize>,
 
     /// Independent trials K, each from a seed of its own.
     #[arg(long, default_value_t = 1, value_name = "K")]
@@ -46,7 +48,7 @@ pub struct GatArgs {
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
 
-    /// α, the smoothing of g (GAT) [default: 1 on nao-arm, 0.5 on nao-walk-linear].
+    /// α, the smoothing of g (GAT) [default: 1 on nao-arm, 0.5 on the walks].
     #[arg(long, value_name = "ALPHA")]
     pub alpha: Option<f64>,
 
@@ -65,7 +67,7 @@ pub struct GatArgs {
     pub models: Vec<ModelSpec>,
 
     /// n: real trajectories of the current policy per grounding (GAT) [default: 50 on
-    /// nao-arm, 10 on nao-walk-linear as on the robot].
+    /// nao-arm; as on the robot, 10 on nao-walk-linear and 15 on nao-walk-engine].
     #[arg(long, value_name = "N")]
     pub real_episodes: Option<u64>,
 
@@ -87,21 +89,23 @@ pub struct GatArgs {
     #[arg(long, default_value_t = GslOptions::default().generations, value_name = "N")]
     pub generations: u64,
 
-    /// CMA-ES candidates per generation λ (Section 7.4.1.1: 150).
-    #[arg(long, default_value = "16", value_name = "LAMBDA")]
-    pub population: usize,
+    /// CMA-ES candidates per generation λ (Section 7.4.1.1: 150) [default: 16; 150 on
+    /// nao-walk-engine].
+    #[arg(long, value_name = "LAMBDA")]
+    pub population: Option<usize>,
 
     /// m: simulator episodes per candidate.
     #[arg(long, default_value_t = GslOptions::default().rollouts, value_name = "M")]
     pub rollouts: u64,
 
     /// σ of NOISE-ENVELOPE's action noise (rad) [default: 0.02 on nao-arm, 0.005 on
-    /// nao-walk-linear].
+    /// nao-walk-linear, 0.01 on nao-walk-engine].
     #[arg(long, value_name = "SIGMA")]
     pub noise_std: Option<f64>,
 
-    /// The folder for results.json, results.csv, policy.json, real_return.svg and the logs
-    /// real_trial{k}.parquet and (GAT) sim_trial{k}.parquet.
+    /// The folder for results.json, results.csv, policy.json, real_return.svg, the logs
+    /// real_trial{k}.parquet and (GAT) sim_trial{k}.parquet, and (GAT) each iteration's f and
+    /// f_sim⁻¹ in models_trial{k}_iter{i}.json.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 }
@@ -122,14 +126,14 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
             candidates: args.models.clone(),
             ..GroundingOptions::default()
         },
-        iterations: args.iterations,
+        iterations: args.iterations.unwrap_or(defaults.iterations),
         real_episodes: args.real_episodes.unwrap_or(defaults.real_episodes),
         sim_episodes: args.sim_episodes.unwrap_or(defaults.sim_episodes),
         grounding_std: args.grounding_std,
         eval_episodes: args.eval_episodes,
         rollouts: args.rollouts,
         generations: args.generations,
-        population: Some(args.population),
+        population: args.population.or(defaults.population),
         seed: args.seed,
     };
     options.validate()?;
@@ -179,6 +183,16 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
             result.real_trajectories,
             result.iterations.len()
         );
+        for it in &result.iterations {
+            if let Some(grounding) = &it.grounding {
+                let name = format!("models_trial{k}_iter{}.json", it.iteration);
+                put(
+                    &args.out,
+                    &name,
+                    &serde_json::to_string_pretty(&grounding.to_file())?,
+                )?;
+            }
+        }
         if best.as_ref().is_none_or(|(v, _)| result.best_real > *v) {
             best = Some((result.best_real, spec));
         }

@@ -1,4 +1,4 @@
-//! `ripe experiment gat-arm` (Fig. 7.5, Section 7.4.2.1) and `gat-walk-linear`
+//! `ripe experiment gat-arm` (Figs. 7.5 and 7.6, Section 7.4.2.1) and `gat-walk-linear`
 //! (Section 7.4.2.2): a NAO task learned in the `sim` world and transferred to `real`, with
 //! GAT, No Ground ("No Modification") and NOISE-ENVELOPE, K trials each
 //! ([`crate::grounding::gsl`]).
@@ -15,6 +15,7 @@
 
 use std::fmt::Write as _;
 
+use super::step_response;
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
 use super::trials::{Scale, parallel_trials};
@@ -73,6 +74,17 @@ fn walk_evaluation(real: &NaoWalkLinear, theta: &[f64]) -> Result<(f64, f64)> {
     Ok((value, falls as f64))
 }
 
+/// `generations.csv` and `real_return.svg` of the GSL results `rows` on `task`.
+pub(crate) fn generation_files(task: Task, rows: &[(usize, &GslResult)]) -> [(String, String); 2] {
+    [
+        ("generations.csv".to_string(), generations_csv(rows)),
+        (
+            "real_return.svg".to_string(),
+            real_curve_svg(&format!("{task}: real return per CMA-ES generation"), rows),
+        ),
+    ]
+}
+
 /// How one task's comparison is run and reported.
 struct Study {
     experiment: Experiment,
@@ -85,6 +97,8 @@ struct Study {
     /// The figure's file, title and y label; its bars show the measure, or the return.
     figure: (&'static str, &'static str, &'static str),
     figure_of_return: bool,
+    /// Whether to draw Fig. 7.6 ([`super::step_response`]) with trial 0's first GAT grounding.
+    step_response: bool,
     /// The first note.
     setting: &'static str,
 }
@@ -111,6 +125,7 @@ pub fn run(
             "mean distance to target (rad)",
         ),
         figure_of_return: false,
+        step_response: true,
         setting: "task `nao-arm` (Section 7.4.1.2), learned in world `sim`, evaluated in world `real`; lower distance is better (Fig. 7.5)",
     };
     compare(&study, scale, iterations, progress, |theta| {
@@ -141,6 +156,7 @@ pub fn run_walk(
             "forward distance in real (m; 0 for a fall)",
         ),
         figure_of_return: true,
+        step_response: false,
         setting: "task `nao-walk-linear` (Section 7.4.1.3), learned in world `sim` (a fall costs 25), evaluated in world `real` (a fall scores 0)",
     };
     compare(&study, scale, iterations, progress, |theta| {
@@ -235,18 +251,26 @@ fn compare(
     }
     let (figure_file, figure_title, y_label) = study.figure;
     let name = study.experiment.name();
-    let files = vec![
+    let mut files = vec![
         (format!("{}.csv", name.replace('-', "_")), csv),
-        ("generations.csv".to_string(), generations_csv(&rows)),
         (
             figure_file.to_string(),
             bars(figure_title, y_label, &figure),
         ),
-        (
-            "real_return.svg".to_string(),
-            real_curve_svg(&format!("{task}: real return per CMA-ES generation"), &rows),
-        ),
     ];
+    files.extend(generation_files(task, &rows));
+    let first_grounding = outcomes
+        .iter()
+        .find(|(m, _)| *m == Method::Gat)
+        .and_then(|(_, runs)| runs.first())
+        .and_then(|o| o.result.iterations.first())
+        .and_then(|it| it.grounding.as_ref());
+    if let (true, Some(grounding)) = (study.step_response, first_grounding) {
+        files.push((
+            "fig7_6.svg".to_string(),
+            step_response::figure((&real, &sim), grounding, defaults.alpha, FINAL_SEED)?,
+        ));
+    }
     let notes = vec![
         study.setting.into(),
         format!(

@@ -17,6 +17,10 @@
 //! - [`gat`]: `gat-arm`, Fig. 7.5, and `gat-walk-linear`, Section 7.4.2.2 (Chapter 7's
 //!   grounded action transformation against No Ground and NOISE-ENVELOPE on the NAO's Arm
 //!   Control and Linear Walk tasks, sim → real).
+//! - [`step_response`]: Fig. 7.6, the arm's response to a constant command in real, the
+//!   simulator and the grounded simulator (part of `gat-arm`).
+//! - [`gat_engine`]: `gat-walk-engine`, Tables 7.2 and 7.3 (the same comparison on the walk
+//!   engine's 15 parameters).
 //! - [`diagnose`]: `diagnose-arm` (issue 9): the `sim` world diagnosed from measured `real`
 //!   arm episodes, and policies learned in the original and the corrected simulator compared
 //!   in `real`.
@@ -32,6 +36,7 @@ pub mod bpg;
 pub mod bpg_control;
 pub mod diagnose;
 pub mod gat;
+pub mod gat_engine;
 pub mod gridworld;
 pub mod lds;
 pub mod nn;
@@ -39,6 +44,7 @@ pub mod plan;
 pub mod pps;
 pub mod sec;
 pub mod singlepath;
+pub mod step_response;
 pub mod summary;
 pub mod svg;
 pub mod table;
@@ -96,13 +102,15 @@ pub enum Experiment {
     GatArm,
     /// Section 7.4.2.2: GAT against No Ground and NOISE-ENVELOPE on the NAO's Linear Walk task.
     GatWalkLinear,
+    /// Tables 7.2 and 7.3: GAT against No Ground and NOISE-ENVELOPE on the NAO's walk engine.
+    GatWalkEngine,
     /// Issue 9: transfer from the original and the diagnosed simulator on Arm Control.
     DiagnoseArm,
 }
 
 impl Experiment {
     /// Every experiment.
-    pub const ALL: [Experiment; 20] = [
+    pub const ALL: [Experiment; 21] = [
         Experiment::RisGridworld,
         Experiment::RisSinglepath,
         Experiment::RisLds,
@@ -122,6 +130,7 @@ impl Experiment {
         Experiment::RareEvent,
         Experiment::GatArm,
         Experiment::GatWalkLinear,
+        Experiment::GatWalkEngine,
         Experiment::DiagnoseArm,
     ];
 
@@ -147,6 +156,7 @@ impl Experiment {
             Experiment::RareEvent => "rare-event",
             Experiment::GatArm => "gat-arm",
             Experiment::GatWalkLinear => "gat-walk-linear",
+            Experiment::GatWalkEngine => "gat-walk-engine",
             Experiment::DiagnoseArm => "diagnose-arm",
         }
     }
@@ -164,6 +174,7 @@ impl Experiment {
     /// `dr-bpg`; their iterations default to the dissertation's (1000, 250, 200, 500, 500).
     /// `gat-arm`: 10 trials (Fig. 7.5), m = 50 real trajectories per grounding;
     /// `gat-walk-linear`: 5 trials (Section 7.4.2.2), m = 10 as on the robot;
+    /// `gat-walk-engine`: 10 trials (Table 7.3), m = 15 as on the robot (Section 7.4.1.4);
     /// `diagnose-arm`: 10 trials, m = 16 measured episodes.
     pub fn default_config(self) -> ExperimentConfig {
         let mut sizes = vec![10, 20, 50, 100, 200, 500, 1000, 2000];
@@ -184,6 +195,7 @@ impl Experiment {
             Experiment::BpgContinuous => sizes = vec![500],
             Experiment::GatArm => sizes = vec![50],
             Experiment::GatWalkLinear => sizes = vec![10],
+            Experiment::GatWalkEngine => sizes = vec![15],
             Experiment::DiagnoseArm => sizes = vec![16],
             Experiment::BpgGridworld
             | Experiment::BpgStepSize
@@ -206,7 +218,7 @@ impl Experiment {
             Experiment::BpgGridworld | Experiment::BpgContinuous | Experiment::RareEvent => 100,
             Experiment::BpgStepSize | Experiment::GatWalkLinear => 5,
             Experiment::DrBpg => 300,
-            Experiment::GatArm | Experiment::DiagnoseArm => 10,
+            Experiment::GatArm | Experiment::GatWalkEngine | Experiment::DiagnoseArm => 10,
         };
         ExperimentConfig {
             sizes,
@@ -410,6 +422,7 @@ pub fn run(
         Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
         Experiment::GatArm => gat::run(&scale, config.iterations, progress),
         Experiment::GatWalkLinear => gat::run_walk(&scale, config.iterations, progress),
+        Experiment::GatWalkEngine => gat_engine::run(&scale, config.iterations, progress),
         Experiment::DiagnoseArm => diagnose::run(&scale, config.iterations, progress),
     }
 }

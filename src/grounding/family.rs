@@ -7,16 +7,21 @@
 //!   [`ARM_EXPLORATION_STD`] so that the grounding data explore around the mean.
 //! - [`nao_walk_linear`]: the Linear Walk task's policy (Section 7.4.1.3), 33 parameters, as
 //!   a Gaussian of deviation [`WALK_EXPLORATION_STD`].
+//! - [`nao_walk_engine`]: the walk engine's 15 parameters of Table 7.1 (Section 7.4.1.4), as
+//!   a Gaussian of deviation [`ENGINE_EXPLORATION_STD`], searched within Table 7.1's ranges.
 
 use crate::error::{Error, Result};
+use crate::learn::cma_es::Bounds;
 use crate::policies::Policy;
 use crate::policies::features::FeatureMap;
 use crate::policies::gaussian::GaussianLinearPolicy;
 use crate::policies::linear_walk::{GaussianLinearWalkPolicy, NUM_PARAMS};
+use crate::policies::walk_engine::GaussianWalkEnginePolicy;
 use crate::sim::joints::{Joint, NUM_JOINTS};
 use crate::sim::nao_arm::ARM_JOINTS;
 use crate::sim::nao_walk_linear::{LEFT_JOINTS, LinearWalkPolicy};
 use crate::sim::robot::STAND;
+use crate::sim::walk_params::{TABLE_7_1, WalkParams};
 
 /// σ of the Arm Control policy's actions (rad): small against the arm's travel of π/4.
 pub const ARM_EXPLORATION_STD: f64 = 0.005;
@@ -40,12 +45,17 @@ pub const WALK_INITIAL_STEP: f64 = 0.03;
 /// rad/s), the sine's weights and the offsets (rad), and the frequency (rad/s).
 pub const WALK_SIGMA: (f64, f64, f64, f64) = (0.002, 0.03, 0.03, 0.5);
 
+/// σ of the walk engine's joint targets (rad): the grounding data's spread around the
+/// engine's commands, small against the ankles' 0.03 rad of backlash in `real`.
+pub const ENGINE_EXPLORATION_STD: f64 = 0.002;
+
 /// A family of policies of one class: a template whose parameters θ are replaced.
 #[derive(Debug, Clone)]
 pub struct PolicyFamily<P> {
     template: P,
     initial: Vec<f64>,
     sigma: Vec<f64>,
+    bounds: Option<Bounds>,
 }
 
 impl<P: Policy + Clone> PolicyFamily<P> {
@@ -73,7 +83,32 @@ impl<P: Policy + Clone> PolicyFamily<P> {
             template,
             initial,
             sigma,
+            bounds: None,
         })
+    }
+
+    /// The same family searched within `bounds` (CMA-ES maps every candidate into the box).
+    ///
+    /// # Errors
+    /// A usage error for bounds of another length than θ's, or a θ₀ outside them.
+    pub fn with_bounds(mut self, bounds: Bounds) -> Result<Self> {
+        if bounds.len() != self.initial.len() {
+            return Err(Error::usage(format!(
+                "{} bounds for {} policy parameters",
+                bounds.len(),
+                self.initial.len()
+            )));
+        }
+        if !bounds.contains(&self.initial) {
+            return Err(Error::usage("θ₀ lies outside the bounds"));
+        }
+        self.bounds = Some(bounds);
+        Ok(self)
+    }
+
+    /// The box CMA-ES searches, if any.
+    pub fn bounds(&self) -> Option<&Bounds> {
+        self.bounds.as_ref()
     }
 
     /// θ₀.
@@ -155,6 +190,26 @@ pub fn nao_walk_linear() -> PolicyFamily<GaussianLinearWalkPolicy> {
     sigma.extend([offset; LEFT_JOINTS.len()]);
     sigma.push(frequency);
     PolicyFamily::new(template, sigma).expect("33 positive deviations")
+}
+
+/// The Walk Engine family: A ~ N(engine_θ(n, ḡ), σ² I) of
+/// [`crate::policies::walk_engine`], θ the 15 parameters of Table 7.1; θ₀ their initial values
+/// (π₀), deviations and bounds the table's CMA-ES steps and ranges
+/// ([`crate::sim::walk_params::TABLE_7_1`]), σ = [`ENGINE_EXPLORATION_STD`].
+pub fn nao_walk_engine() -> PolicyFamily<GaussianWalkEnginePolicy> {
+    let template = GaussianWalkEnginePolicy::new(
+        WalkParams::default(),
+        &[ENGINE_EXPLORATION_STD.ln(); NUM_JOINTS],
+    )
+    .expect("one finite deviation per joint");
+    let bounds = Bounds::new(
+        TABLE_7_1.map(|s| s.low).to_vec(),
+        TABLE_7_1.map(|s| s.high).to_vec(),
+    )
+    .expect("Table 7.1's ranges are ordered");
+    PolicyFamily::new(template, WalkParams::sigmas().to_vec())
+        .and_then(|f| f.with_bounds(bounds))
+        .expect("15 positive deviations and π₀ inside Table 7.1's ranges")
 }
 
 #[cfg(test)]

@@ -9,7 +9,8 @@
 //!    the simulator (lines 3–4), fit f and f_sim⁻¹ ([`Grounding::fit`], lines 5–6) and wrap the
 //!    simulator in g with smoothing α ([`Grounded`], line 7). No Ground trains in the plain
 //!    simulator, NOISE-ENVELOPE in [`NoiseEnvelope`] (σ = `noise_std`); neither collects data.
-//! 2. optimise (line 8): CMA-ES from θ_i for `generations` generations, each candidate's
+//! 2. optimise (line 8): CMA-ES from θ_i for `generations` generations (within the family's
+//!    bounds, if it has them), each candidate's
 //!    objective −(mean return over `rollouts` episodes of the training simulator, on the
 //!    streams of its [`crate::learn::cma_es::Evaluation::seed`]).
 //! 3. after every generation, its best candidate π_c is evaluated in real on
@@ -243,10 +244,16 @@ pub struct IterationRecord {
     pub forward_scores: Vec<CandidateScore>,
     /// The inverse models' scores (GAT).
     pub inverse_scores: Vec<CandidateScore>,
+    /// f and f_sim⁻¹ of this iteration (GAT; not in the JSON of the result, `ripe gat`
+    /// writes them to files of their own).
+    #[serde(skip)]
+    pub grounding: Option<Grounding>,
     /// Per generation.
     pub generations: Vec<GenerationRecord>,
     /// The generation whose best candidate did best in real.
     pub best_generation: u64,
+    /// That candidate's θ, the π_{i+1} of this iteration.
+    pub best_theta: Vec<f64>,
     /// Its real value, v̂(π_{i+1}).
     pub best_real: f64,
     /// Real trajectories used so far.
@@ -374,21 +381,17 @@ where
             iteration: i,
             start: &theta,
         };
-        let (scores, found) = match options.method {
+        let (grounding, found) = match options.method {
             Method::Gat => {
                 let grounding =
                     ground((real, sim), &family.policy(&theta), i, options, &mut ledger)?;
-                let scores = (
-                    grounding.forward_scores.clone(),
-                    grounding.inverse_scores.clone(),
-                );
-                let env = Grounded::new(sim.clone(), grounding, options.alpha)?;
-                (scores, search.optimise(&env, &mut ledger)?)
+                let env = Grounded::new(sim.clone(), grounding.clone(), options.alpha)?;
+                (Some(grounding), search.optimise(&env, &mut ledger)?)
             }
-            Method::NoGround => (Default::default(), search.optimise(sim, &mut ledger)?),
+            Method::NoGround => (None, search.optimise(sim, &mut ledger)?),
             Method::NoiseEnvelope => {
                 let env = NoiseEnvelope::new(sim.clone(), options.noise_std)?;
-                (Default::default(), search.optimise(&env, &mut ledger)?)
+                (None, search.optimise(&env, &mut ledger)?)
             }
         };
         let top = found.top;
@@ -400,9 +403,15 @@ where
         iterations.push(IterationRecord {
             iteration: i,
             start_real: current,
-            forward_scores: scores.0,
-            inverse_scores: scores.1,
+            forward_scores: grounding
+                .as_ref()
+                .map_or_else(Vec::new, |g| g.forward_scores.clone()),
+            inverse_scores: grounding
+                .as_ref()
+                .map_or_else(Vec::new, |g| g.inverse_scores.clone()),
+            grounding,
             best_generation: found.records[top].generation,
+            best_theta: found.thetas[top].clone(),
             best_real: top_real,
             real_trajectories: ledger.real,
             generations: found.records,
@@ -457,6 +466,7 @@ where
             population: o.population,
             max_generations: o.generations,
             seed: stream(o, SEARCH, i, 0),
+            bounds: self.family.bounds().cloned(),
             ..CmaEsOptions::new(self.start.to_vec(), self.family.sigma().to_vec())
         };
         let mut found = Found {

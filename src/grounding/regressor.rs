@@ -196,6 +196,78 @@ impl Regressor {
     }
 }
 
+/// A fitted [`Regressor`] as a file: the numbers [`Regressor::predict`] computes with.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RegressorFile {
+    /// How the targets are encoded: z holds y (`raw`) or (sin y_j, cos y_j) per target
+    /// (`sin_cos`, decoded by atan2).
+    pub encoding: Encoding,
+    /// The input's length.
+    pub inputs: usize,
+    /// The targets' count (before encoding).
+    pub targets: usize,
+    /// The map u ↦ z.
+    pub model: ModelFile,
+}
+
+/// The map of a [`RegressorFile`] from the input u to the encoded targets z.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ModelFile {
+    /// z = W^T (1, u): `coefficients` row-major, 1 + inputs rows (the intercept first) of
+    /// one column per encoded target.
+    Linear {
+        /// W.
+        coefficients: Vec<f64>,
+    },
+    /// z = net((u − input_shift) / input_scale) · output_scale + output_shift, elementwise.
+    Mlp {
+        /// The hidden layers' nonlinearity.
+        activation: Activation,
+        /// The layers, as policy files write them.
+        layers: Vec<crate::policies::mlp::LayerSpec>,
+        /// Per input.
+        input_shift: Vec<f64>,
+        /// Per input.
+        input_scale: Vec<f64>,
+        /// Per encoded target.
+        output_shift: Vec<f64>,
+        /// Per encoded target.
+        output_scale: Vec<f64>,
+    },
+}
+
+impl Regressor {
+    /// The regressor as a file.
+    pub fn to_file(&self) -> RegressorFile {
+        let model = match &self.kind {
+            Kind::Linear(w) => ModelFile::Linear {
+                coefficients: w.clone(),
+            },
+            Kind::Mlp {
+                net,
+                input_shift,
+                input_scale,
+                output_shift,
+                output_scale,
+            } => ModelFile::Mlp {
+                activation: net.activation(),
+                layers: net.to_layers(),
+                input_shift: input_shift.clone(),
+                input_scale: input_scale.clone(),
+                output_shift: output_shift.clone(),
+                output_scale: output_scale.clone(),
+            },
+        };
+        RegressorFile {
+            encoding: self.encoding,
+            inputs: self.inputs,
+            targets: self.targets,
+            model,
+        }
+    }
+}
+
 /// The score of one candidate in model selection.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CandidateScore {
@@ -569,5 +641,73 @@ mod tests {
         // Noise variance 0.0025: the MLP gets within a few times of it, the line does not.
         assert!(net < 0.05 && lin > 0.3, "linear {lin}, mlp {net}");
         assert!(select(&s, &[], Encoding::Raw, &training).is_err());
+    }
+
+    /// What a [`RegressorFile`] documents computes what [`Regressor::predict`] does.
+    fn file_prediction(file: &RegressorFile, u: &[f64]) -> Vec<f64> {
+        let width = file.encoding.width(file.targets);
+        let mut z = vec![0.0; width];
+        match &file.model {
+            ModelFile::Linear { coefficients } => {
+                for (t, zt) in z.iter_mut().enumerate() {
+                    *zt = coefficients[t]
+                        + (0..file.inputs)
+                            .map(|i| u[i] * coefficients[(1 + i) * width + t])
+                            .sum::<f64>();
+                }
+            }
+            ModelFile::Mlp {
+                activation,
+                layers,
+                input_shift,
+                input_scale,
+                output_shift,
+                output_scale,
+            } => {
+                let net = Mlp::from_layers(file.inputs, *activation, layers).unwrap();
+                let x: Vec<f64> = (0..file.inputs)
+                    .map(|i| (u[i] - input_shift[i]) / input_scale[i])
+                    .collect();
+                net.forward(&x, &mut z);
+                for (t, zt) in z.iter_mut().enumerate() {
+                    *zt = *zt * output_scale[t] + output_shift[t];
+                }
+            }
+        }
+        let mut y = vec![0.0; file.targets];
+        file.encoding.decode(&z, &mut y);
+        y
+    }
+
+    #[test]
+    fn a_model_file_reproduces_the_predictions() {
+        let (s, _) = linear_samples(0.1, 5);
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let training = MlpTraining {
+            max_steps: 50,
+            ..MlpTraining::default()
+        };
+        let arch = MlpArchitecture {
+            hidden_layers: 2,
+            width: 5,
+        };
+        let (fit, valid) = rows.split_at(800);
+        for model in [
+            fit_linear(&s, &rows, Encoding::Raw).unwrap(),
+            fit_linear(&s, &rows, Encoding::SinCos).unwrap(),
+            fit_mlp(&s, (fit, valid), arch, Encoding::Raw, &training).unwrap(),
+        ] {
+            let file = model.to_file();
+            assert_eq!((file.inputs, file.targets), (3, 2));
+            for r in [0, 17, 999] {
+                let (u, _) = s.row(r);
+                let mut want = vec![0.0; 2];
+                model.predict(u, &mut want);
+                let got = file_prediction(&file, u);
+                for (a, b) in got.iter().zip(&want) {
+                    assert!((a - b).abs() < 1e-12, "{file:?}: {got:?} vs {want:?}");
+                }
+            }
+        }
     }
 }

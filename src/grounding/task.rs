@@ -14,6 +14,7 @@ use crate::experiments::svg::{Series, time_series};
 use crate::policies::Policy;
 use crate::policy::PolicySpec;
 use crate::sim::nao_arm::NaoArm;
+use crate::sim::nao_walk_engine::NaoWalkEngine;
 use crate::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
 use crate::sim::world::World;
 
@@ -31,6 +32,14 @@ pub const WALK_ALPHA: f64 = 0.5;
 /// of seed 0); 0.005, the policy's own exploration σ, gave 0.35 m.
 pub const WALK_NOISE_STD: f64 = 0.005;
 
+/// α of g on the walk engine: the linear walk's [`WALK_ALPHA`] (see the `gat-walk-engine`
+/// experiment's notes for how it fares).
+pub const ENGINE_ALPHA: f64 = WALK_ALPHA;
+
+/// NOISE-ENVELOPE's σ on the walk engine (rad): five times the engine's own exploration σ
+/// ([`family::ENGINE_EXPLORATION_STD`]).
+pub const ENGINE_NOISE_STD: f64 = 0.01;
+
 /// A task of Section 7.4.1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Task {
@@ -38,24 +47,31 @@ pub enum Task {
     NaoArm,
     /// Linear Walk Policy (Section 7.4.1.3).
     NaoWalkLinear,
+    /// Walk Engine Policy (Section 7.4.1.4).
+    NaoWalkEngine,
 }
 
 impl Task {
     /// Every task.
-    pub const ALL: [Task; 2] = [Task::NaoArm, Task::NaoWalkLinear];
+    pub const ALL: [Task; 3] = [Task::NaoArm, Task::NaoWalkLinear, Task::NaoWalkEngine];
 
     /// The name on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Task::NaoArm => "nao-arm",
             Task::NaoWalkLinear => "nao-walk-linear",
+            Task::NaoWalkEngine => "nao-walk-engine",
         }
     }
 
     /// The GSL settings this task runs with unless told otherwise: [`GslOptions::default`] on
     /// `nao-arm`; on `nao-walk-linear` the robot's data budget of Section 7.4.1.3 (10 real
     /// trajectories for f, 50 simulator ones for f_sim⁻¹), α = [`WALK_ALPHA`] and
-    /// NOISE-ENVELOPE's σ = [`WALK_NOISE_STD`].
+    /// NOISE-ENVELOPE's σ = [`WALK_NOISE_STD`]; on `nao-walk-engine` the robot's 15 real
+    /// trajectories for f (Section 7.4.1.4) and 50 simulator ones for f_sim⁻¹, two iterations
+    /// (Table 7.2's π₁ and π₂) of 10 CMA-ES generations of 150 candidates (the dissertation's,
+    /// one rollout each where it runs 20: `sim` is deterministic but for the policy's σ),
+    /// α = [`ENGINE_ALPHA`] and σ = [`ENGINE_NOISE_STD`].
     pub fn default_options(self) -> GslOptions {
         match self {
             Task::NaoArm => GslOptions::default(),
@@ -66,6 +82,15 @@ impl Task {
                 noise_std: WALK_NOISE_STD,
                 ..GslOptions::default()
             },
+            Task::NaoWalkEngine => GslOptions {
+                real_episodes: 15,
+                sim_episodes: 50,
+                iterations: 2,
+                population: Some(150),
+                alpha: ENGINE_ALPHA,
+                noise_std: ENGINE_NOISE_STD,
+                ..GslOptions::default()
+            },
         }
     }
 
@@ -74,6 +99,7 @@ impl Task {
         match self {
             Task::NaoArm => family::nao_arm().initial().to_vec(),
             Task::NaoWalkLinear => family::nao_walk_linear().initial().to_vec(),
+            Task::NaoWalkEngine => family::nao_walk_engine().initial().to_vec(),
         }
     }
 
@@ -83,6 +109,7 @@ impl Task {
         match self {
             Task::NaoArm => NaoArm::new(world).info(),
             Task::NaoWalkLinear => walk(world).info(),
+            Task::NaoWalkEngine => NaoWalkEngine::new(world).info(),
         }
     }
 
@@ -107,6 +134,12 @@ impl Task {
             Task::NaoWalkLinear => search(
                 (&walk(real), &walk(sim)),
                 &family::nao_walk_linear(),
+                options,
+                on_batch,
+            ),
+            Task::NaoWalkEngine => search(
+                (&NaoWalkEngine::new(real), &NaoWalkEngine::new(sim)),
+                &family::nao_walk_engine(),
                 options,
                 on_batch,
             ),
@@ -152,7 +185,7 @@ impl FromStr for Task {
             .find(|t| t.name() == s)
             .ok_or_else(|| {
                 Error::usage(format!(
-                    "unknown task {s:?}: expected nao-arm or nao-walk-linear"
+                    "unknown task {s:?}: expected nao-arm, nao-walk-linear or nao-walk-engine"
                 ))
             })
     }

@@ -16,7 +16,7 @@
 use serde::Serialize;
 
 use super::history::{Direction, History, JointLog, samples};
-use super::regressor::{CandidateScore, Encoding, ModelSpec, Regressor, select};
+use super::regressor::{CandidateScore, Encoding, ModelSpec, Regressor, RegressorFile, select};
 use crate::domains::env::{EnvInfo, EnvRng, Environment, Point, Transition};
 use crate::domains::noise::fill_normal;
 use crate::domains::sample::episode_rng;
@@ -114,6 +114,18 @@ impl Grounding {
         self.forward.targets()
     }
 
+    /// f and f_sim⁻¹ as a file, with k and their model-selection scores.
+    pub fn to_file(&self) -> GroundingFile {
+        GroundingFile {
+            history: self.history,
+            inputs: "forward: (w_t, a_t); inverse: (w_t, Δx_t); w_t = (x_t, …, x_{t−k+1}, a_{t−1}, …, a_{t−k+1}), each J joints",
+            forward: self.forward.to_file(),
+            inverse: self.inverse.to_file(),
+            forward_scores: self.forward_scores.clone(),
+            inverse_scores: self.inverse_scores.clone(),
+        }
+    }
+
     /// f(w, a): the predicted real Δx into `out`.
     pub fn predict_change(&self, window: &History, command: &[f64], out: &mut [f64]) {
         let input = [window.window(), command].concat();
@@ -136,6 +148,23 @@ impl Grounding {
             .zip(command)
             .for_each(|(g, a)| *g = alpha * *g + (1.0 - alpha) * a);
     }
+}
+
+/// A fitted [`Grounding`] as a file (`ripe gat` writes one per GAT iteration).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GroundingFile {
+    /// k, the steps of history.
+    pub history: usize,
+    /// How the models' inputs are laid out ([`super::history`]).
+    pub inputs: &'static str,
+    /// f: the real Δx_t from (w_t, a_t).
+    pub forward: RegressorFile,
+    /// f_sim⁻¹: the simulator's a_t from (w_t, Δx_t).
+    pub inverse: RegressorFile,
+    /// The candidates' errors for f.
+    pub forward_scores: Vec<CandidateScore>,
+    /// The candidates' errors for f_sim⁻¹.
+    pub inverse_scores: Vec<CandidateScore>,
 }
 
 /// The simulator with its actions transformed by g.

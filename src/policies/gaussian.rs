@@ -66,6 +66,22 @@ impl DiagNormal {
         Ok(n)
     }
 
+    /// [`DiagNormal::new`] for an action of exactly `dim` coordinates, `policy` naming what
+    /// commands them in the error.
+    ///
+    /// # Errors
+    /// As [`DiagNormal::new`], and a description of a `log_std` of another length.
+    pub(crate) fn of_dim(log_std: &[f64], dim: usize, policy: &str) -> Result<Self, String> {
+        let noise = DiagNormal::new(log_std)?;
+        if noise.dim() != dim {
+            return Err(format!(
+                "log_std has {} entries, {policy} commands {dim} joints",
+                noise.dim()
+            ));
+        }
+        Ok(noise)
+    }
+
     fn refresh(&mut self) {
         self.std = self.log_std.iter().map(|l| l.exp()).collect();
         self.inv_var = self.log_std.iter().map(|l| (-2.0 * l).exp()).collect();

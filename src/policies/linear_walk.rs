@@ -34,13 +34,7 @@ impl GaussianLinearWalkPolicy {
     /// A description of a `log_std` of a length other than 15 or with non-finite entries, or
     /// of a non-finite weight, offset or frequency.
     pub fn new(walk: LinearWalkPolicy, log_std: &[f64]) -> Result<Self, String> {
-        let noise = DiagNormal::new(log_std)?;
-        if noise.dim() != NUM_JOINTS {
-            return Err(format!(
-                "log_std has {} entries, the walk policy commands {NUM_JOINTS} joints",
-                noise.dim()
-            ));
-        }
+        let noise = DiagNormal::of_dim(log_std, NUM_JOINTS, "the walk policy")?;
         let p = GaussianLinearWalkPolicy { walk, noise };
         if let Some(k) = p.params().iter().position(|v| !v.is_finite()) {
             return Err(format!(

@@ -33,6 +33,7 @@ pub mod softmax_mlp;
 pub mod tabular;
 #[cfg(test)]
 pub(crate) mod test_support;
+pub mod walk_engine;
 
 use crate::domains::env::{EnvRng, Point, Space};
 use crate::policy::PolicySpec;

@@ -13,13 +13,15 @@
 //! v(θ) = (x_end − x_0) / (t_end − t_0): the pelvis' forward travel from the end of the blend
 //! (t_0, x_0) to the end of the episode, over the time it took (Section 7.4.1.4).
 
-use super::joints::NUM_JOINTS;
+use super::joints::{Joint, NUM_JOINTS};
 use super::robot::{Robot, STAND, Sensors};
 use super::walk_command::WalkCommand;
-use super::walk_engine::WalkEngine;
+use super::walk_engine::{Pose, WalkEngine, filter_gyro};
 use super::walk_params::WalkParams;
 use super::world::World;
-use crate::domains::env::EnvRng;
+use crate::domains::continuous::real_action;
+use crate::domains::env::{EnvInfo, EnvRng, Environment, Point, Space, Transition};
+use crate::grounding::JointEnvironment;
 
 /// An episode ends once the pelvis is this far (m) ahead of where it started.
 pub const GOAL_DISTANCE: f64 = 4.0;
@@ -117,30 +119,54 @@ impl NaoWalkEngine {
         rng: &mut EnvRng,
         mut visit: impl FnMut(&Sensors, &[f64; NUM_JOINTS]),
     ) -> Outcome {
+        let mut state = self.start(rng);
+        let mut engine = WalkEngine::new(*params);
+        while !self.is_over(&state) {
+            let pose = engine.plan(command_at(state.cycle, self.command));
+            let command = send(state.cycle, &pose, state.gyro);
+            visit(&state.robot.sensors(), &command);
+            self.advance(&mut state, &command, rng);
+        }
+        self.outcome(&state)
+    }
+
+    /// S_0: the robot reset from `rng`, its first gyro reading filtered.
+    fn start(&self, rng: &mut EnvRng) -> EngineState {
         let mut robot = self.robot.clone();
         robot.reset(rng);
-        let mut engine = WalkEngine::new(*params);
-        let start = robot.sensors();
-        let (mut t0, mut x0) = (start.time, start.pelvis[0]);
-        let max_cycles = self.max_cycles();
-        let mut cycles = 0;
-        let mut s = start;
-        while cycles < max_cycles && !s.fell && s.pelvis[0] - start.pelvis[0] < GOAL_DISTANCE {
-            let command = if cycles < BLEND_CYCLES {
-                let a = (cycles + 1) as f64 / BLEND_CYCLES as f64;
-                let target = engine.tick(WalkCommand::default(), s.gyro);
-                std::array::from_fn(|i| (1.0 - a) * STAND[i] + a * target[i])
-            } else {
-                engine.tick(self.command, s.gyro)
-            };
-            visit(&s, &command);
-            robot.step(&command, rng);
-            cycles += 1;
-            s = robot.sensors();
-            if cycles == BLEND_CYCLES {
-                (t0, x0) = (s.time, s.pelvis[0]);
-            }
+        let s = robot.sensors();
+        let mut gyro = [0.0; 2];
+        filter_gyro(&mut gyro, s.gyro);
+        EngineState {
+            robot,
+            cycle: 0,
+            gyro,
+            start: (s.time, s.pelvis[0]),
+            walk_start: (s.time, s.pelvis[0]),
         }
+    }
+
+    /// Sends `command` for one control cycle.
+    fn advance(&self, state: &mut EngineState, command: &[f64; NUM_JOINTS], rng: &mut EnvRng) {
+        state.robot.step(command, rng);
+        state.cycle += 1;
+        let s = state.robot.sensors();
+        filter_gyro(&mut state.gyro, s.gyro);
+        if state.cycle == BLEND_CYCLES {
+            state.walk_start = (s.time, s.pelvis[0]);
+        }
+    }
+
+    /// Whether the episode has ended: a fall, the goal distance or the time limit.
+    fn is_over(&self, state: &EngineState) -> bool {
+        let s = state.robot.sensors();
+        state.cycle >= self.max_cycles() || s.fell || s.pelvis[0] - state.start.1 >= GOAL_DISTANCE
+    }
+
+    /// How the episode in `state` has gone so far.
+    pub fn outcome(&self, state: &EngineState) -> Outcome {
+        let s = state.robot.sensors();
+        let (t0, x0) = state.walk_start;
         let walked = s.time - t0;
         Outcome {
             velocity: if walked > 0.0 {
@@ -148,10 +174,185 @@ impl NaoWalkEngine {
             } else {
                 0.0
             },
-            distance: s.pelvis[0] - start.pelvis[0],
+            distance: s.pelvis[0] - state.start.1,
             time: s.time,
-            cycles,
+            cycles: state.cycle,
             fell: s.fell,
+        }
+    }
+}
+
+/// The walk command the engine is given at control cycle `cycle` of a task commanding
+/// `command`: none during the blend, then `command`.
+fn command_at(cycle: usize, command: WalkCommand) -> WalkCommand {
+    if cycle < BLEND_CYCLES {
+        WalkCommand::default()
+    } else {
+        command
+    }
+}
+
+/// The 15 joint targets sent at control cycle `cycle` for the engine's `pose` and the
+/// low-passed gyro rates `gyro`: during the first [`BLEND_CYCLES`] cycles a blend from the
+/// robot's standing pose, weight (cycle + 1)/[`BLEND_CYCLES`] on the engine's targets.
+fn send(cycle: usize, pose: &Pose, gyro: [f64; 2]) -> [f64; NUM_JOINTS] {
+    let target = pose.targets(gyro);
+    if cycle < BLEND_CYCLES {
+        let a = (cycle + 1) as f64 / BLEND_CYCLES as f64;
+        std::array::from_fn(|i| (1.0 - a) * STAND[i] + a * target[i])
+    } else {
+        target
+    }
+}
+
+/// An episode's state as the task's [`Environment`] steps it.
+#[derive(Debug, Clone)]
+pub struct EngineState {
+    /// The robot.
+    pub robot: Robot,
+    /// Control cycles sent so far.
+    pub cycle: usize,
+    /// The gyroscope's rates (pitch, roll; rad/s) through the engine's low-pass filter
+    /// ([`filter_gyro`]), the current reading included.
+    pub gyro: [f64; 2],
+    /// Time (s) and pelvis x (m) at reset.
+    start: (f64, f64),
+    /// Time and pelvis x at the end of the blend (at reset until then).
+    walk_start: (f64, f64),
+}
+
+/// The task as an [`Environment`] for the learners and GAT: the walk engine is then the
+/// policy ([`crate::policies::walk_engine`]), which sees the cycle and the low-passed gyro.
+///
+/// Observation (n, ḡ_pitch, ḡ_roll): the control cycle n since reset and the gyroscope's
+/// rates through the engine's filter. Action: the 15 joint targets (rad). Every reward is 0
+/// but the last: v·(1 − fell), so that the return is v of a walk that stays up and 0 of a
+/// fall. γ = 1 and the horizon is the time limit's cycles ([`NaoWalkEngine::max_cycles`]).
+impl Environment for NaoWalkEngine {
+    type State = EngineState;
+
+    fn info(&self) -> EnvInfo {
+        EnvInfo {
+            name: "nao-walk-engine".into(),
+            observation: Space::unbounded(3),
+            action: Space::Box {
+                low: Joint::ALL.iter().map(|j| j.limits().0).collect(),
+                high: Joint::ALL.iter().map(|j| j.limits().1).collect(),
+            },
+            horizon: self.max_cycles(),
+            gamma: 1.0,
+            constants: vec![
+                ("world".into(), self.world.clone()),
+                (
+                    "observation".into(),
+                    "(control cycle, low-passed gyro forward-backward, low-passed gyro side-to-side)"
+                        .into(),
+                ),
+                ("action".into(), "15 joint targets, rad".into()),
+                (
+                    "command".into(),
+                    format!(
+                        "forward {} m/s, left {} m/s, turn {} rad/s after {BLEND_CYCLES} cycles of blend",
+                        self.command.forward, self.command.left, self.command.turn
+                    ),
+                ),
+                (
+                    "return".into(),
+                    "average forward velocity after the blend (m/s) * (1 - fell)".into(),
+                ),
+                (
+                    "ends".into(),
+                    format!(
+                        "after {GOAL_DISTANCE} m, a fall or {} s",
+                        self.time_limit
+                    ),
+                ),
+            ],
+        }
+    }
+
+    fn reset(&self, rng: &mut EnvRng) -> EngineState {
+        self.start(rng)
+    }
+
+    fn observe(&self, state: &EngineState, out: &mut Point) {
+        out.vector_mut(3)
+            .copy_from_slice(&[state.cycle as f64, state.gyro[0], state.gyro[1]]);
+    }
+
+    fn step(&self, state: &mut EngineState, action: &Point, rng: &mut EnvRng) -> Transition {
+        let command = real_action::<NUM_JOINTS>(action);
+        self.advance(state, &command, rng);
+        if !self.is_over(state) {
+            return Transition {
+                reward: 0.0,
+                terminal: false,
+            };
+        }
+        let o = self.outcome(state);
+        Transition {
+            reward: if o.fell { 0.0 } else { o.velocity },
+            terminal: true,
+        }
+    }
+}
+
+/// GAT's state variables x: the 15 joints as the robot's sensors read them.
+impl JointEnvironment for NaoWalkEngine {
+    fn joints(&self) -> usize {
+        NUM_JOINTS
+    }
+
+    fn positions(&self, state: &EngineState, out: &mut [f64]) {
+        out.copy_from_slice(&state.robot.sensors().joint_positions);
+    }
+}
+
+/// The engine's open-loop half for parameters θ and the task's command: the [`Pose`] of every
+/// control cycle, which [`Plan::command`] completes with the gyro feedback and the blend. Since
+/// the gait never reads the gyroscope ([`WalkEngine::plan`]), this is the engine itself for
+/// any robot: [`NaoWalkEngine::run`]'s targets, cycle by cycle.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    command: WalkCommand,
+    poses: Vec<Pose>,
+    /// The engine after the last tabulated cycle.
+    engine: WalkEngine,
+}
+
+impl Plan {
+    /// The first `cycles` poses of `params` on `task`'s command.
+    pub fn new(task_command: WalkCommand, params: &WalkParams, cycles: usize) -> Plan {
+        let mut plan = Plan {
+            command: task_command,
+            poses: Vec::with_capacity(cycles),
+            engine: WalkEngine::new(*params),
+        };
+        for n in 0..cycles {
+            let pose = plan.engine.plan(command_at(n, task_command));
+            plan.poses.push(pose);
+        }
+        plan
+    }
+
+    /// The engine's parameters.
+    pub fn params(&self) -> &WalkParams {
+        self.engine.params()
+    }
+
+    /// The 15 joint targets at control cycle `cycle` with low-passed gyro rates `gyro`.
+    /// Cycles past the tabulated ones are computed from the last (slower, the same numbers).
+    pub fn command(&self, cycle: usize, gyro: [f64; 2]) -> [f64; NUM_JOINTS] {
+        match self.poses.get(cycle) {
+            Some(pose) => send(cycle, pose, gyro),
+            None => {
+                let mut engine = self.engine.clone();
+                let mut pose = engine.plan(command_at(self.poses.len(), self.command));
+                for n in self.poses.len() + 1..=cycle {
+                    pose = engine.plan(command_at(n, self.command));
+                }
+                send(cycle, &pose, gyro)
+            }
         }
     }
 }

@@ -179,9 +179,16 @@ impl WalkEngine {
     /// (forward–backward = pitch rate, side-to-side = roll rate) in rad/s, as the robot's
     /// sensors read it.
     pub fn tick(&mut self, target: WalkCommand, gyro: [f64; 2]) -> [f64; NUM_JOINTS] {
-        for (g, new) in self.gyro.iter_mut().zip(gyro) {
-            *g += GYRO_FILTER * (new - *g);
-        }
+        filter_gyro(&mut self.gyro, gyro);
+        self.plan(target).targets(self.gyro)
+    }
+
+    /// One 10 ms cycle without the gyroscope: advances the gait toward `target` and returns
+    /// the pose, which [`Pose::targets`] turns into [`Self::tick`]'s joint targets for any
+    /// low-passed gyro rate. The gait itself never reads the gyroscope (only the support
+    /// ankle's correction does), so a fixed command gives the same poses whatever the robot
+    /// does.
+    pub fn plan(&mut self, target: WalkCommand) -> Pose {
         let target = clip_to_ellipsoid(target, &self.params);
         if self.walking {
             self.time += CYCLE;
@@ -209,7 +216,7 @@ impl WalkEngine {
             self.begin_step(target);
         }
         self.advance();
-        self.joints()
+        self.pose()
     }
 
     /// The soles' target positions (left, right) in the torso frame (m), before gyro feedback.
@@ -239,7 +246,7 @@ impl WalkEngine {
     /// The joint targets of a robot standing still with these parameters (what [`Self::tick`]
     /// returns for a zero command from standing, with the gyro at rest).
     pub fn standing_pose(params: WalkParams) -> [f64; NUM_JOINTS] {
-        WalkEngine::new(params).joints()
+        WalkEngine::new(params).pose().targets([0.0; 2])
     }
 
     fn phase(&self) -> f64 {
@@ -293,28 +300,65 @@ impl WalkEngine {
         self.now.psi = s.psi + (g.psi - s.psi) * phase;
     }
 
-    /// The 15 joint targets of the current placement, with gyro feedback and arm swing.
-    fn joints(&self) -> [f64; NUM_JOINTS] {
+    /// The current placement's pose: its 15 joint targets with arm swing, before gyro feedback.
+    fn pose(&self) -> Pose {
         let mut q = [0.0; NUM_JOINTS];
+        let mut gain = [0.0; 2];
         let soles = self.soles();
         let psi = self.now.psi;
         q[Joint::LHipYawPitch.index()] = psi;
         for side in [Side::Left, Side::Right] {
             let leg = leg_ik::inverse(side, psi, soles[index(side)]);
             let supporting = !self.walking || side == self.support;
-            let feedback = if supporting { GYRO_GAIN } else { 0.0 };
+            gain[index(side)] = if supporting { GYRO_GAIN } else { 0.0 };
             let [roll, pitch, knee, ankle_pitch, ankle_roll] = super::kinematics::LEGS[index(side)];
             q[roll.index()] = leg.hip_roll;
             q[pitch.index()] = leg.hip_pitch;
             q[knee.index()] = leg.knee_pitch;
-            q[ankle_pitch.index()] = leg.ankle_pitch + feedback * self.gyro[0];
-            q[ankle_roll.index()] = leg.ankle_roll + feedback * self.gyro[1];
+            q[ankle_pitch.index()] = leg.ankle_pitch;
+            q[ankle_roll.index()] = leg.ankle_roll;
         }
         let swing = self.params.arm_swing;
         q[Joint::LShoulderPitch.index()] = FRAC_PI_2 - swing * self.now.x[index(Side::Right)];
         q[Joint::RShoulderPitch.index()] = FRAC_PI_2 - swing * self.now.x[index(Side::Left)];
         q[Joint::LShoulderRoll.index()] = ARM_ROLL;
         q[Joint::RShoulderRoll.index()] = -ARM_ROLL;
+        Pose { joints: q, gain }
+    }
+}
+
+/// Low-passes the gyroscope: one cycle of the engine's filter (weight [`GYRO_FILTER`]) from
+/// `filtered` toward `reading` (rad/s, pitch then roll).
+pub fn filter_gyro(filtered: &mut [f64; 2], reading: [f64; 2]) {
+    for (g, new) in filtered.iter_mut().zip(reading) {
+        *g += GYRO_FILTER * (new - *g);
+    }
+}
+
+/// One cycle's joint targets before the gyro feedback and the joints' ranges: what
+/// [`WalkEngine::plan`] returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// The 15 targets (rad, [`Joint`] order), the ankles uncorrected.
+    joints: [f64; NUM_JOINTS],
+    /// The ankle correction per rad/s of low-passed gyro rate of the left and right leg:
+    /// [`GYRO_GAIN`] on a support leg, 0 on a swing leg.
+    gain: [f64; 2],
+}
+
+impl Pose {
+    /// The joint targets with the support ankles corrected by the low-passed gyro rates
+    /// `gyro` (pitch, roll; rad/s), clamped into the joints' ranges.
+    ///
+    /// # Formula
+    /// q_ankle pitch += G·ḡ_pitch and q_ankle roll += G·ḡ_roll on each leg, G its gain.
+    pub fn targets(&self, gyro: [f64; 2]) -> [f64; NUM_JOINTS] {
+        let mut q = self.joints;
+        for (legs, gain) in super::kinematics::LEGS.iter().zip(self.gain) {
+            let [.., ankle_pitch, ankle_roll] = *legs;
+            q[ankle_pitch.index()] += gain * gyro[0];
+            q[ankle_roll.index()] += gain * gyro[1];
+        }
         for (j, v) in Joint::ALL.into_iter().zip(q.iter_mut()) {
             *v = j.clamp_angle(*v);
         }

@@ -7,9 +7,8 @@
 
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
-
 use crate::error::{Error, Location, Result};
+use crate::policy::PolicySpec;
 
 /// Number of walk-engine parameters (Table 7.1).
 pub const NUM_PARAMS: usize = 15;
@@ -291,8 +290,25 @@ impl WalkParams {
         TABLE_7_1.map(|s| s.key)
     }
 
+    /// The parameters of a policy file's `theta` and optional `names`.
+    ///
+    /// # Errors
+    /// A description of `names` other than [`WalkParams::keys`] in order, or of θ out of range.
+    pub fn from_file(theta: &[f64], names: Option<&[String]>) -> std::result::Result<Self, String> {
+        if let Some(names) = names
+            && names != WalkParams::keys()
+        {
+            return Err(format!(
+                "names must be the Table 7.1 keys in order, {:?}",
+                WalkParams::keys()
+            ));
+        }
+        WalkParams::from_vector(theta).map_err(|e| e.to_string())
+    }
+
     /// Reads a walk-engine policy file (`schemas/walk_engine.schema.json`):
-    /// `{"kind": "walk_engine", "theta": [15 numbers], "names": [optional keys]}`.
+    /// `{"kind": "walk_engine", "theta": [15 numbers], "names": [optional keys]}` and an
+    /// optional `log_std` (σ per joint of [`crate::policies::walk_engine`]), not read here.
     ///
     /// # Errors
     /// An I/O error when the file cannot be read; a data error naming the file when it is not
@@ -300,18 +316,15 @@ impl WalkParams {
     pub fn load(path: &Path) -> Result<WalkParams> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let bad = |m: String| Error::data(Location::file(path), m);
-        let file: PolicyFile = serde_json::from_str(&text)
+        let spec: PolicySpec = serde_json::from_str(&text)
             .map_err(|e| bad(format!("not a walk-engine policy file: {e}")))?;
-        let PolicyFile::WalkEngine { theta, names } = file;
-        if let Some(names) = names
-            && names != WalkParams::keys()
-        {
+        let PolicySpec::WalkEngine { theta, names, .. } = spec else {
             return Err(bad(format!(
-                "names must be the Table 7.1 keys in order, {:?}",
-                WalkParams::keys()
+                "a {} policy, not a walk-engine one (kind walk_engine)",
+                spec.kind()
             )));
-        }
-        WalkParams::from_vector(&theta).map_err(|e| bad(e.to_string()))
+        };
+        WalkParams::from_file(&theta, names.as_deref()).map_err(bad)
     }
 
     /// Writes θ as a walk-engine policy file, with its names, atomically.
@@ -319,13 +332,12 @@ impl WalkParams {
     /// # Errors
     /// An I/O error when the file cannot be written.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let file = PolicyFile::WalkEngine {
+        let spec = PolicySpec::WalkEngine {
             theta: self.to_vector().to_vec(),
             names: Some(WalkParams::keys().map(String::from).to_vec()),
+            log_std: None,
         };
-        let text = serde_json::to_string_pretty(&file)
-            .map_err(|e| Error::Internal(format!("cannot encode walk parameters: {e}")))?;
-        crate::io::write::write_text_atomic(path, &(text + "\n"))
+        crate::io::write::write_text_atomic(path, &spec.to_json()?)
     }
 
     const fn from_array(v: [f64; NUM_PARAMS]) -> WalkParams {
@@ -347,17 +359,6 @@ impl WalkParams {
             start_lift_divisor: v[14],
         }
     }
-}
-
-/// The walk-engine policy file (`schemas/walk_engine.schema.json`).
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-enum PolicyFile {
-    WalkEngine {
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        names: Option<Vec<String>>,
-        theta: Vec<f64>,
-    },
 }
 
 #[cfg(test)]

@@ -1,0 +1,259 @@
+//! `ripe experiment gat-walk-engine` (Tables 7.2 and 7.3, Sections 7.4.2.3–7.4.2.4): the walk
+//! engine's 15 parameters learned in the `sim` world and transferred to `real`, with GAT, No
+//! Ground and NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]).
+//!
+//! Per trial and method: the GSL loop at [`Task::default_options`] for `nao-walk-engine` (two
+//! iterations of 10 CMA-ES generations of 150 candidates, each generation's best evaluated on 5
+//! real trajectories; GAT grounds with m real and 50 simulator trajectories of the current
+//! policy), from the trial's seed, the same for every method. π₁ is the best policy in real
+//! after the first iteration (π₀ if none beat it), π₂ after the second. Each is then measured on
+//! [`FINAL_EPISODES`] real trajectories of streams no run uses: its average forward velocity
+//! (0 for a fall, the task's return) and its falls. A trial *fails* where its π₁ is no stable
+//! improvement: not faster than π₀ on those trajectories, or fallen on any (Section 7.4.1.4: "if
+//! the robot falls in any trajectory the policy is considered unstable").
+//!
+//! Table 7.3's columns: the mean % improvement of π₁ over π₀ (failed trials included, at their
+//! measured velocity), the failures, and the CMA-ES generation (counted from 1) whose best
+//! became π₁, averaged over the trials that improved. Table 7.2's: GAT's π₁ and π₂ velocities.
+
+use std::fmt::Write as _;
+
+use super::gat::{FINAL_SEED, generation_files};
+use super::svg::{Bar, bars};
+use super::table::mean_and_ci;
+use super::trials::{Scale, parallel_trials};
+use super::{Experiment, ExperimentResult};
+use crate::domains::env::{Environment, Point};
+use crate::domains::sample::episode_rng;
+use crate::error::Result;
+use crate::grounding::family;
+use crate::grounding::gsl::{GslOptions, GslResult, Method};
+use crate::grounding::task::{Task, trial_seed};
+use crate::policies::Policy;
+use crate::sim::nao_walk_engine::NaoWalkEngine;
+use crate::sim::world::World;
+
+/// Real trajectories of each final measurement.
+pub const FINAL_EPISODES: u64 = 20;
+
+/// The dissertation's Table 7.3 (SimSpark → Gazebo, 10 trials): % improvement, failures, best
+/// CMA-ES iteration.
+const TABLE_7_3: [(Method, f64, u32, f64); 3] = [
+    (Method::NoGround, 11.094, 7, 1.33),
+    (Method::NoiseEnvelope, 18.93, 5, 6.6),
+    (Method::Gat, 22.48, 1, 2.67),
+];
+
+/// A policy measured in real.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Measured {
+    /// Mean return: average forward velocity, 0 for a fall (m/s).
+    velocity: f64,
+    /// Episodes that fell.
+    falls: u64,
+}
+
+/// One trial's outcome for one method.
+struct Outcome {
+    result: GslResult,
+    pi1: Measured,
+    pi2: Measured,
+    /// The generation (from 1) of π₁ when it beat π₀ in the loop's own evaluations.
+    pi1_generation: Option<u64>,
+}
+
+/// `theta`'s policy on [`FINAL_EPISODES`] real trajectories of the final streams.
+fn measure(real: &NaoWalkEngine, theta: &[f64]) -> Measured {
+    let policy = family::nao_walk_engine().policy(theta);
+    let (mut total, mut falls) = (0.0, 0);
+    let (mut obs, mut action) = (Point::Vector(vec![]), Point::Vector(vec![]));
+    for e in 0..FINAL_EPISODES {
+        let mut rng = episode_rng(FINAL_SEED, e);
+        let mut state = real.reset(&mut rng);
+        for _ in 0..real.info().horizon {
+            real.observe(&state, &mut obs);
+            policy.sample(&obs, &mut rng, &mut action);
+            let t = real.step(&mut state, &action, &mut rng);
+            total += t.reward;
+            if t.terminal {
+                break;
+            }
+        }
+        falls += u64::from(real.outcome(&state).fell);
+    }
+    Measured {
+        velocity: total / FINAL_EPISODES as f64,
+        falls,
+    }
+}
+
+/// Whether `m` is a stable improvement over π₀'s `start`.
+fn improves(m: Measured, start: Measured) -> bool {
+    m.falls == 0 && m.velocity > start.velocity
+}
+
+/// Runs `gat-walk-engine`.
+///
+/// # Errors
+/// Any error of the GSL loop.
+pub fn run(
+    scale: &Scale,
+    iterations: Option<usize>,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ExperimentResult> {
+    let (real, sim) = (World::bundled("real")?, World::bundled("sim")?);
+    let real_task = NaoWalkEngine::new(&real);
+    let task = Task::NaoWalkEngine;
+    let defaults = task.default_options();
+    let iterations = iterations.unwrap_or(defaults.iterations);
+    let n = scale.sizes[0];
+    let theta0 = task.initial();
+    let start = measure(&real_task, &theta0);
+    let mut outcomes = Vec::new();
+    for method in Method::ALL {
+        let label = format!("{} {method}", Experiment::GatWalkEngine);
+        let runs = parallel_trials(scale, &label, progress, |k| {
+            let options = GslOptions {
+                method,
+                real_episodes: n,
+                iterations,
+                seed: trial_seed(scale.seed, k),
+                ..defaults.clone()
+            };
+            let (result, _) = task.run((&real, &sim), &options, &mut |_, _| Ok(()))?;
+            let first = &result.iterations[0];
+            let improved = first.best_real > result.initial_real;
+            let theta1 = if improved { &first.best_theta } else { &theta0 };
+            Ok(Outcome {
+                pi1: measure(&real_task, theta1),
+                pi2: measure(&real_task, &result.best),
+                pi1_generation: improved.then_some(first.best_generation + 1),
+                result,
+            })
+        })?;
+        outcomes.push((method, runs));
+    }
+    let pct = |v: f64| 100.0 * (v - start.velocity) / start.velocity;
+    let mut table_7_3 = String::from(
+        "| method | π₁ velocity, cm/s (mean ± 95%) | % improve (mean) | failures | best CMA-ES generation | π₂ velocity, cm/s | dissertation: % improve, failures, best iteration |\n|---|---|---|---|---|---|---|\n",
+    );
+    let _ = writeln!(
+        table_7_3,
+        "| π₀ | {:.2} ({} falls of {FINAL_EPISODES}) | 0 | | | | |",
+        100.0 * start.velocity,
+        start.falls
+    );
+    let mut csv = String::from(
+        "method,trial,pi0_velocity,pi1_velocity,pi1_falls,pi1_generation,pi2_velocity,pi2_falls,real_trajectories,iterations\n",
+    );
+    let mut figure = vec![Bar {
+        label: "π₀".into(),
+        value: 100.0 * start.velocity,
+        ci95: 0.0,
+        highlight: false,
+    }];
+    let mut rows = Vec::new();
+    let mut table_7_2 = String::new();
+    for (method, runs) in &outcomes {
+        let v1: Vec<f64> = runs.iter().map(|o| o.pi1.velocity).collect();
+        let v2: Vec<f64> = runs.iter().map(|o| o.pi2.velocity).collect();
+        let failures = runs.iter().filter(|o| !improves(o.pi1, start)).count();
+        let generations: Vec<f64> = runs
+            .iter()
+            .filter(|o| improves(o.pi1, start))
+            .filter_map(|o| o.pi1_generation.map(|g| g as f64))
+            .collect();
+        let (m1, ci1) = mean_and_ci(&v1);
+        let (m2, _) = mean_and_ci(&v2);
+        let best_generation = if generations.is_empty() {
+            "–".to_string()
+        } else {
+            format!(
+                "{:.2}",
+                generations.iter().sum::<f64>() / generations.len() as f64
+            )
+        };
+        let (_, paper_pct, paper_failures, paper_iteration) = TABLE_7_3
+            .iter()
+            .find(|(m, ..)| m == method)
+            .expect("every method is in Table 7.3");
+        let _ = writeln!(
+            table_7_3,
+            "| {method} | {:.2} ± {:.2} | {:.2} | {failures} of {} | {best_generation} | {:.2} | {paper_pct}, {paper_failures} of 10, {paper_iteration} |",
+            100.0 * m1,
+            100.0 * ci1,
+            pct(m1),
+            runs.len(),
+            100.0 * m2,
+        );
+        if *method == Method::Gat {
+            table_7_2 = format!(
+                "| policy | velocity in real, cm/s (mean of {} trials) | % improve | dissertation (physical NAO, SimSpark) |\n|---|---|---|---|\n| π₀ | {:.2} | 0.0 | 19.52, 0.0 |\n| GAT π₁ | {:.2} | {:.2} | 26.27, 34.58 |\n| GAT π₂ | {:.2} | {:.2} | 27.97, 43.27 |\n",
+                runs.len(),
+                100.0 * start.velocity,
+                100.0 * m1,
+                pct(m1),
+                100.0 * m2,
+                pct(m2)
+            );
+        }
+        for (k, o) in runs.iter().enumerate() {
+            let _ = writeln!(
+                csv,
+                "{method},{k},{},{},{},{},{},{},{},{}",
+                start.velocity,
+                o.pi1.velocity,
+                o.pi1.falls,
+                o.pi1_generation.map_or(String::new(), |g| g.to_string()),
+                o.pi2.velocity,
+                o.pi2.falls,
+                o.result.real_trajectories,
+                o.result.iterations.len()
+            );
+            rows.push((k, &o.result));
+        }
+        figure.push(Bar {
+            label: method.to_string(),
+            value: 100.0 * m1,
+            ci95: 100.0 * ci1,
+            highlight: *method == Method::Gat,
+        });
+    }
+    let name = Experiment::GatWalkEngine.name();
+    let mut files = vec![
+        (format!("{}.csv", name.replace('-', "_")), csv),
+        (
+            "walk_engine.svg".to_string(),
+            bars(
+                "Walk engine, sim → real: velocity of π₁ in real",
+                "velocity in real (cm/s; 0 for a fall)",
+                &figure,
+            ),
+        ),
+    ];
+    files.extend(generation_files(task, &rows));
+    let notes = vec![
+        "task `nao-walk-engine` (Section 7.4.1.4), learned in world `sim` (7.5 s episodes), evaluated in world `real` (4 m, a fall or 30 s); the return is the average forward velocity, 0 for a fall".into(),
+        format!(
+            "per trial: {iterations} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models; NOISE-ENVELOPE σ = {} rad; the engine's own σ = {} rad",
+            defaults.generations,
+            defaults.population.unwrap_or(0),
+            defaults.rollouts,
+            defaults.sim_episodes,
+            defaults.alpha,
+            defaults.grounding.history,
+            defaults.noise_std,
+            family::ENGINE_EXPLORATION_STD,
+        ),
+        format!(
+            "π₁, π₂: measured on {FINAL_EPISODES} real trajectories on streams no run uses; a failure is a π₁ that is not faster than π₀ there or falls in any of them"
+        ),
+    ];
+    Ok(ExperimentResult::of_files(
+        Experiment::GatWalkEngine,
+        scale,
+        notes,
+        vec![table_7_3, table_7_2],
+        files,
+    ))
+}
