@@ -32,12 +32,13 @@ pub const WALK_ALPHA: f64 = 0.5;
 /// of seed 0); 0.005, the policy's own exploration σ, gave 0.35 m.
 pub const WALK_NOISE_STD: f64 = 0.005;
 
-/// α of g on the walk engine: the linear walk's [`WALK_ALPHA`] (see the `gat-walk-engine`
-/// experiment's notes for how it fares).
+/// α of g on the walk engine, the linear walk's [`WALK_ALPHA`]: over 5 trials of seed 0 at
+/// the task's defaults, GAT's first-iteration policy beat π₀ in the loop's real evaluations in
+/// 4 trials at α = 0.5, in 2 at α = 1 and in 2 at α = 0.25.
 pub const ENGINE_ALPHA: f64 = WALK_ALPHA;
 
 /// NOISE-ENVELOPE's σ on the walk engine (rad): five times the engine's own exploration σ
-/// ([`family::ENGINE_EXPLORATION_STD`]).
+/// ([`family::ENGINE_EXPLORATION_STD`]); not tuned.
 pub const ENGINE_NOISE_STD: f64 = 0.01;
 
 /// A task of Section 7.4.1.

@@ -9,6 +9,10 @@
 //! Section 7.4.1.4) and [`REAL_TIME_LIMIT`] elsewhere, where the dissertation stops at 4 m or
 //! a fall (about 20.5 s with π_0 on the NAO) and the limit only ends a walk that stalls.
 //!
+//! [`NaoWalkEngine::run`] runs the engine itself. As an [`Environment`] the task leaves the
+//! engine to the policy ([`crate::policies::walk_engine`], which tabulates its open-loop
+//! [`Plan`]) and returns v·(1 − fell) on the last step, for GAT and the learners.
+//!
 //! # Formula
 //! v(θ) = (x_end − x_0) / (t_end − t_0): the pelvis' forward travel from the end of the blend
 //! (t_0, x_0) to the end of the episode, over the time it took (Section 7.4.1.4).
