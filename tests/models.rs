@@ -1,13 +1,17 @@
 //! Regression models on a continuous log (Cliff World, Section 8.4.1): DR, WDR and MB with the
-//! `lr` model land within a few standard errors of the true value; MB-BOOTSTRAP and
-//! WDR-BOOTSTRAP give the same bits on 1 and 2 threads; the command line runs them.
+//! `lr` model land within a few standard errors of the true value; MB-BOOTSTRAP covers it at
+//! the rate δ promises, Monte Carlo noise included; MB-BOOTSTRAP and WDR-BOOTSTRAP give the
+//! same bits on 1 and 2 threads; the command line runs them.
 
 mod common;
 
 use std::path::Path;
 use std::process::Command;
 
+use rayon::prelude::*;
 use ripe::bound::{BoundOptions, Method, bound};
+use ripe::domains::catalog::{Domain, DomainOptions, PolicyOverrides, generate_domain};
+use ripe::domains::generate::GenerateOptions;
 use ripe::estimate::{EstimateOptions, estimate};
 use ripe::estimators::EstimatorKind;
 use ripe::io::{ColumnMap, LogSet, Needs};
@@ -75,6 +79,54 @@ fn dr_wdr_mb_with_the_linear_model_land_near_the_truth() {
         // The lower bound is below the estimate.
         assert!(b.bound < b.estimate, "{b:?}");
     }
+}
+
+#[test]
+fn mb_bootstrap_with_few_rollouts_still_covers_the_truth() {
+    // 200 Cliff World logs of m = 50, R = 32 model episodes per v̂ (a Monte Carlo standard
+    // error of about 4, more than the models' spread), b = 200, δ = 0.05: at most
+    // 2δ·K = 20 lower bounds above v(π_e). The binomial noise at δ (sd 3.1) leaves room for
+    // the percentile bootstrap's own small-sample excess (16 here). Rolling every resample
+    // out on the estimate's streams without drawing returns leaves the rollouts' error out of
+    // the spread: 46 of these 200 were then above v(π_e).
+    const K: u64 = 200;
+    let dir = tempfile::tempdir().unwrap();
+    let log = |k: u64, truth_episodes: u64| {
+        let options = GenerateOptions {
+            episodes: 50,
+            seed: 9000 + k,
+            ..GenerateOptions::default()
+        };
+        let out = dir.path().join(format!("cliff{k}.parquet"));
+        let domain = DomainOptions::default();
+        generate_domain(
+            Domain::CliffWorld,
+            &domain,
+            PolicyOverrides::default(),
+            truth_episodes,
+            &options,
+            &out,
+        )
+        .unwrap()
+    };
+    // 4·10⁵ rollouts: the truth within 0.04 (one standard error).
+    let truth = log(0, 400_000).true_value;
+    let errors = (0..K)
+        .into_par_iter()
+        .filter(|&k| {
+            let summary = log(k, 2);
+            let mut options = bound_options("mb-bootstrap", Basis::Linear, 200);
+            options.seed = k;
+            options.estimate.model.rollouts = 32;
+            options.estimate.model.seed = k;
+            options.estimate.model.eval_policy =
+                Some(PolicySpec::read(&summary.eval_policy).unwrap());
+            let set = LogSet::open(&[&summary.log], ColumnMap::new(), Needs::all()).unwrap();
+            bound(&set, &options).unwrap().bounds[0].bound > truth
+        })
+        .count();
+    eprintln!("mb-bootstrap (lr, R = 32): {errors} of {K} lower bounds above v(π_e) = {truth}");
+    assert!(errors <= 20, "{errors} errors of {K}");
 }
 
 #[test]

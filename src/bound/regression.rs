@@ -7,12 +7,26 @@
 //! reward's sums) and c_i the number of times a resample drew episode i, the resample's model
 //! is the least-squares fit of Σ_i c_i·Stats_i, and its estimate is v̂(π_e, M̂) from R model
 //! episodes ([`Simulator::value`]) whose initial states are drawn from the logged S_0^i with
-//! probabilities c_i / n. Every resample uses the same R streams of the seed (common random
-//! numbers), so the spread of the bootstrap distribution is the models', not the Monte
-//! Carlo noise's.
+//! probabilities c_i / n.
+//!
+//! # Monte Carlo noise
+//! v̂(π_e, M̂) is the mean return of R model episodes: the estimate depends on the data and
+//! on the R Monte Carlo draws, and the bootstrap resamples both. Resample k's model rolls
+//! out on the estimate's R streams (common random numbers, so the replicates differ by their
+//! models, not by fresh noise) and its value is the mean of R of those returns drawn with
+//! replacement from its own stream. The rollouts' error is then in the bootstrap's spread,
+//! around the estimate's own: drawing no returns (plain common streams) leaves it out and
+//! the bound exceeds v(π_e) more often than δ; fresh streams per resample put it in, but
+//! around the model's noiseless value rather than the estimate, and the bound is looser than
+//! it needs to be (both measured on Cliff World: README, `bounds-cliff-world`). The
+//! jackknife ([`RegressionEpisodes::leave_one_out`], for BCa's acceleration) keeps the
+//! estimate's returns: it measures the episodes' influence.
 
 use std::fmt;
 use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::estimators::Batch;
 use crate::models::options::vector_pairs;
@@ -20,6 +34,10 @@ use crate::models::regression::{Basis, RegressionSums, RewardKind, Shape};
 use crate::models::rollout::Simulator;
 use crate::policies::Policy;
 use crate::policy::PolicySpec;
+
+/// Mixed into the seed for the streams that draw resamples' returns, which are then apart
+/// from the rollouts' streams and the episode draws' even when the seeds are equal.
+const RETURN_DRAWS: u64 = 0x5245_5455_524E_5321;
 
 /// What MB-BOOTSTRAP with a regression model needs beside the episodes.
 #[derive(Clone)]
@@ -151,9 +169,11 @@ impl RegressionEpisodes {
         }
     }
 
-    /// v̂(π_e, M̂) of the model fitted to episode i counted `times[i]` times; `None` when the
-    /// fit is impossible (no transition) or no episode is counted.
-    pub fn value(&self, times: &[f64]) -> Option<f64> {
+    /// v̂(π_e, M̂) of the model fitted to episode i counted `times[i]` times: the mean of its
+    /// R rollouts' returns, or for bootstrap resample `resample` the mean of R of them drawn
+    /// with replacement (module docs); `None` when the fit is impossible (no transition) or
+    /// no episode is counted.
+    pub fn value(&self, times: &[f64], resample: Option<u64>) -> Option<f64> {
         let shape = self.shape?;
         let p = shape.sums_len();
         let mut sums = RegressionSums::new(shape);
@@ -164,21 +184,29 @@ impl RegressionEpisodes {
         let reward = RewardKind::for_domain(self.setup.domain.as_deref(), shape.ds, shape.da);
         let model = sums.fit(reward).ok()?;
         let horizon = self.setup.horizon.unwrap_or(self.longest);
-        Simulator::new(&model, self.setup.policy.as_ref(), self.gamma, horizon).value(
-            &self.initial,
-            times,
-            self.setup.rollouts,
-            self.setup.seed,
-        )
+        let returns = Simulator::new(&model, self.setup.policy.as_ref(), self.gamma, horizon)
+            .returns(&self.initial, times, self.setup.rollouts, self.setup.seed)?;
+        let total: f64 = match resample {
+            None => returns.iter().sum(),
+            Some(k) => {
+                let mut rng = ChaCha8Rng::seed_from_u64(self.setup.seed ^ RETURN_DRAWS);
+                rng.set_stream(k);
+                (0..returns.len())
+                    .map(|_| returns[rng.random_range(0..returns.len())])
+                    .sum()
+            }
+        };
+        Some(total / returns.len() as f64)
     }
 
-    /// The estimate on the resample `draws` (episode indices).
-    pub fn evaluate(&self, draws: &[u32]) -> Option<f64> {
+    /// The estimate on the draws `draws` (episode indices) of bootstrap resample `resample`
+    /// (`None`: the estimate itself).
+    pub fn evaluate(&self, draws: &[u32], resample: Option<u64>) -> Option<f64> {
         let mut times = vec![0.0; self.episodes];
         for &j in draws {
             times[j as usize] += 1.0;
         }
-        self.value(&times)
+        self.value(&times, resample)
     }
 
     /// The estimate without episode i, for every i (m fits).
@@ -188,7 +216,7 @@ impl RegressionEpisodes {
                 let times: Vec<f64> = (0..self.episodes)
                     .map(|j| f64::from(u8::from(j != i)))
                     .collect();
-                self.value(&times)
+                self.value(&times, None)
             })
             .collect()
     }

@@ -224,7 +224,7 @@ impl Buffers {
             }
             for ((s, matrix), out) in stats.iter().zip(matrices).zip(&mut direct) {
                 if matrix.is_none() {
-                    out.push(s.evaluate(&self.draws));
+                    out.push(s.replicate(&self.draws, k as u64));
                 }
             }
         }

@@ -312,8 +312,18 @@ impl Statistic {
         }
     }
 
-    /// The estimate on the resample `draws` (episode indices), or `None` when undefined
-    /// (every weight of the resample zero).
+    /// The estimate of bootstrap resample `k`, whose draws are `draws`: [`Self::evaluate`],
+    /// but a regression model's value also resamples its rollouts' returns, so each
+    /// replicate carries Monte Carlo noise as the estimate does ([`super::regression`]).
+    pub fn replicate(&self, draws: &[u32], k: u64) -> Option<f64> {
+        match self {
+            Statistic::Regression(e) => e.evaluate(draws, Some(k)),
+            other => other.evaluate(draws),
+        }
+    }
+
+    /// The estimate on the draws `draws` (episode indices), or `None` when undefined (every
+    /// weight of the draws zero).
     pub fn evaluate(&self, draws: &[u32]) -> Option<f64> {
         let n = draws.len() as f64;
         match self {
@@ -343,7 +353,7 @@ impl Statistic {
                 }
                 e.value(times.into_iter().enumerate())
             }
-            Statistic::Regression(e) => e.evaluate(draws),
+            Statistic::Regression(e) => e.evaluate(draws, None),
             Statistic::PerDecision(p) => {
                 let mut acc = PerDecisionWeighted::default();
                 for &j in draws {

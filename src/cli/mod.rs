@@ -219,7 +219,9 @@ pub struct ModelArgs {
     #[arg(long, default_value_t = ModelOptions::default().value_samples, value_name = "K")]
     pub value_samples: usize,
 
-    /// Model episodes per v̂(π_e, M̂) of MB-BOOTSTRAP with a regression model.
+    /// Model episodes per v̂(π_e, M̂) of MB-BOOTSTRAP with a regression model. Their Monte
+    /// Carlo error is part of the bound's spread (each resample redraws their returns): more
+    /// rollouts, a tighter bound, in proportional time.
     #[arg(long, default_value_t = ModelOptions::default().rollouts, value_name = "R")]
     pub rollouts: usize,
 }

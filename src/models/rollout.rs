@@ -187,6 +187,18 @@ impl<'a> Simulator<'a> {
         rollouts: usize,
         seed: u64,
     ) -> Option<f64> {
+        let returns = self.returns(initial, weights, rollouts, seed)?;
+        Some(returns.iter().sum::<f64>() / rollouts as f64)
+    }
+
+    /// The returns of [`Self::value`]'s model episodes, in stream order.
+    pub fn returns(
+        &self,
+        initial: &[f64],
+        weights: &[f64],
+        rollouts: usize,
+        seed: u64,
+    ) -> Option<Vec<f64>> {
         let ds = self.model.shape().ds;
         let mut cumulative = Vec::with_capacity(weights.len());
         let mut total = 0.0;
@@ -211,7 +223,7 @@ impl<'a> Simulator<'a> {
                 },
             )
             .collect();
-        Some(returns.iter().sum::<f64>() / rollouts as f64)
+        Some(returns)
     }
 
     /// δ_t = R_t − q̂(S_t, A_t, t) + γ v̂(S_{t+1}, t+1) and v̂(S_0, 0) for `episodes`, whose
