@@ -24,7 +24,7 @@ pub mod servo;
 use serde::{Deserialize, Serialize};
 
 pub use delay::{DelayLine, MAX_DELAY_STEPS};
-pub use servo::Servo;
+pub use servo::{Servo, ServoCycle};
 
 /// Every effect of one joint's actuator, as a world file sets it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -169,8 +169,7 @@ impl Actuator {
         let h = self.dt / self.substeps as f64;
         let k = heating::gain_factor(s.heat, p.heat_drift);
         Cycle {
-            h,
-            k,
+            servo: p.servo.cycle(k, h),
             start: s.link,
             tau: 0.0,
         }
@@ -182,9 +181,7 @@ impl Actuator {
     fn substep(&self, s: &mut ActuatorState, cycle: &mut Cycle) {
         let p = &self.params;
         let (lo, hi) = self.limits;
-        let (q, v, t) = p
-            .servo
-            .step(s.link, s.motor_velocity, s.target, cycle.k, cycle.h);
+        let (q, v, t) = cycle.servo.step(s.link, s.motor_velocity, s.target);
         let motor = (s.motor + (q - s.link)).clamp(lo, hi);
         s.motor_velocity = if motor == lo || motor == hi { 0.0 } else { v };
         s.motor = motor;
@@ -202,12 +199,11 @@ impl Actuator {
     }
 }
 
-/// A control cycle in progress: the sub-step h, the heating gain factor, the link angle at the
-/// start and the last sub-step's torque.
+/// A control cycle in progress: the servo's constants (sub-step h, heated gain), the link
+/// angle at the start and the last sub-step's torque.
 #[derive(Debug, Clone, Copy, Default)]
 struct Cycle {
-    h: f64,
-    k: f64,
+    servo: ServoCycle,
     start: f64,
     tau: f64,
 }

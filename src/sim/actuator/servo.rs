@@ -37,30 +37,76 @@ impl Servo {
     /// One sub-step of `h` seconds from position `q` and velocity `v` towards target `u`, with
     /// the position gain scaled by `gain_factor` (heating). Returns (q', q̇', τ).
     pub fn step(&self, q: f64, v: f64, u: f64, gain_factor: f64, h: f64) -> (f64, f64, f64) {
+        self.cycle(gain_factor, h).step(q, v, u)
+    }
+
+    /// The constants of sub-steps of `h` seconds with the position gain scaled by
+    /// `gain_factor`: what [`Servo::step`] computes before it reads the state, once per
+    /// control cycle.
+    pub fn cycle(&self, gain_factor: f64, h: f64) -> ServoCycle {
         let kp = self.kp * gain_factor;
         let hj = h / self.inertia;
-        let err = u - q;
-        let v_free = (v + hj * kp * err) / (1.0 + hj * (self.kd + self.viscous) + hj * h * kp);
-        let tau_free = kp * (err - h * v_free) - self.kd * v_free;
-        let limit = self.stiffness * self.max_torque;
-        let (v_new, tau) = if tau_free.abs() <= limit {
-            (v_free, tau_free)
-        } else {
-            let tau = limit.copysign(tau_free);
-            ((v + hj * tau) / (1.0 + hj * self.viscous), tau)
-        };
-        let slow = hj * self.coulomb;
-        let v_new = if v_new.abs() <= slow {
-            0.0
-        } else {
-            v_new - slow.copysign(v_new)
-        };
-        (q + h * v_new, v_new, tau)
+        ServoCycle {
+            kp,
+            kd: self.kd,
+            h,
+            hj,
+            hj_kp: hj * kp,
+            free: 1.0 + hj * (self.kd + self.viscous) + hj * h * kp,
+            limit: self.stiffness * self.max_torque,
+            saturated: 1.0 + hj * self.viscous,
+            slow: hj * self.coulomb,
+        }
     }
 
     /// The time constant k_d/k_p (s) the servo approaches as J → 0 without friction.
     pub fn time_constant(&self) -> f64 {
         self.kd / self.kp
+    }
+}
+
+/// A servo's constants over one control cycle ([`Servo::cycle`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ServoCycle {
+    kp: f64,
+    kd: f64,
+    h: f64,
+    /// h/J.
+    hj: f64,
+    /// (h/J)·k_p.
+    hj_kp: f64,
+    /// The denominator of q̇' within the torque limit.
+    free: f64,
+    /// s·τ_max.
+    limit: f64,
+    /// The denominator of q̇' at the limit.
+    saturated: f64,
+    /// h·c/J, what Coulomb friction takes off |q̇'|.
+    slow: f64,
+}
+
+impl ServoCycle {
+    /// One sub-step from position `q` and velocity `v` towards target `u` (module docs).
+    /// Returns (q', q̇', τ), the same bits as [`Servo::step`]: the constants are the same
+    /// expressions, only evaluated once per cycle instead of once per sub-step (the h/J
+    /// division among them).
+    #[inline(always)]
+    pub fn step(&self, q: f64, v: f64, u: f64) -> (f64, f64, f64) {
+        let err = u - q;
+        let v_free = (v + self.hj_kp * err) / self.free;
+        let tau_free = self.kp * (err - self.h * v_free) - self.kd * v_free;
+        let (v_new, tau) = if tau_free.abs() <= self.limit {
+            (v_free, tau_free)
+        } else {
+            let tau = self.limit.copysign(tau_free);
+            ((v + self.hj * tau) / self.saturated, tau)
+        };
+        let v_new = if v_new.abs() <= self.slow {
+            0.0
+        } else {
+            v_new - self.slow.copysign(v_new)
+        };
+        (q + self.h * v_new, v_new, tau)
     }
 }
 
@@ -77,6 +123,50 @@ mod tests {
             stiffness: 1.0,
             viscous: 0.0,
             coulomb: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_cycles_constants_give_the_formulas_bits() {
+        // The module docs' sub-step written out in full, every constant computed in place,
+        // against the per-cycle constants: within the limit, at it, and under friction.
+        let servo = Servo {
+            kp: 40.0,
+            kd: 0.6,
+            inertia: 0.002,
+            max_torque: 1.5,
+            stiffness: 0.8,
+            viscous: 0.05,
+            coulomb: 0.02,
+        };
+        let (k, h) = (0.97, 0.0025);
+        let cycle = servo.cycle(k, h);
+        for (q, v, u) in [
+            (0.1, 0.0, 0.12),
+            (0.0, 0.3, 1.5),
+            (-0.4, -2.0, 0.9),
+            (0.2, 1e-4, 0.2),
+        ] {
+            let (kp, hj) = (servo.kp * k, h / servo.inertia);
+            let err = u - q;
+            let free = (v + hj * kp * err) / (1.0 + hj * (servo.kd + servo.viscous) + hj * h * kp);
+            let tau_free = kp * (err - h * free) - servo.kd * free;
+            let limit = servo.stiffness * servo.max_torque;
+            let (v1, tau) = if tau_free.abs() <= limit {
+                (free, tau_free)
+            } else {
+                let tau = limit.copysign(tau_free);
+                ((v + hj * tau) / (1.0 + hj * servo.viscous), tau)
+            };
+            let slow = hj * servo.coulomb;
+            let v1 = if v1.abs() <= slow {
+                0.0
+            } else {
+                v1 - slow.copysign(v1)
+            };
+            let want = (q + h * v1, v1, tau);
+            assert_eq!(cycle.step(q, v, u), want);
+            assert_eq!(servo.step(q, v, u, k, h), want);
         }
     }
 
