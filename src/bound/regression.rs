@@ -184,19 +184,16 @@ impl RegressionEpisodes {
         let reward = RewardKind::for_domain(self.setup.domain.as_deref(), shape.ds, shape.da);
         let model = sums.fit(reward).ok()?;
         let horizon = self.setup.horizon.unwrap_or(self.longest);
-        let returns = Simulator::new(&model, self.setup.policy.as_ref(), self.gamma, horizon)
-            .returns(&self.initial, times, self.setup.rollouts, self.setup.seed)?;
-        let total: f64 = match resample {
-            None => returns.iter().sum(),
-            Some(k) => {
-                let mut rng = ChaCha8Rng::seed_from_u64(self.setup.seed ^ RETURN_DRAWS);
-                rng.set_stream(k);
-                (0..returns.len())
-                    .map(|_| returns[rng.random_range(0..returns.len())])
-                    .sum()
-            }
+        let sim = Simulator::new(&model, self.setup.policy.as_ref(), self.gamma, horizon);
+        let (r, seed) = (self.setup.rollouts, self.setup.seed);
+        let Some(k) = resample else {
+            return sim.value(&self.initial, times, r, seed);
         };
-        Some(total / returns.len() as f64)
+        let returns = sim.returns(&self.initial, times, r, seed)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ RETURN_DRAWS);
+        rng.set_stream(k);
+        let total: f64 = (0..r).map(|_| returns[rng.random_range(0..r)]).sum();
+        Some(total / r as f64)
     }
 
     /// The estimate on the draws `draws` (episode indices) of bootstrap resample `resample`
