@@ -1,6 +1,5 @@
 //! Helpers shared by the integration tests: tiny Parquet logs written at test time, and the
 //! `ripe` binary.
-#![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -7,8 +7,7 @@
 
 // Rows::from_episodes in tests/common/mod.rs takes `&[&[(i64, i64, f64, f64, f64)]]`, which
 // clippy::type_complexity rejects under -D warnings; the helper is not ours to change.
-#[allow(clippy::type_complexity)]
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -2,8 +2,7 @@
 //! `ripe fit-behavior` against hand computations, exactness on a deterministic bandit
 //! (Section 5.2.1), usage and data errors, and consistency on generated grid worlds.
 
-#[allow(clippy::type_complexity)]
-mod common;
+use crate::common;
 
 use std::path::Path;
 

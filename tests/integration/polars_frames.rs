@@ -1,7 +1,7 @@
 //! polars DataFrames / LazyFrames in, DataFrames out (feature `polars`).
 #![cfg(feature = "polars")]
 
-mod common;
+use crate::common;
 
 use arrow_array::Array;
 use arrow_array::cast::AsArray;

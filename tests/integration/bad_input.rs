@@ -3,8 +3,7 @@
 //! file, row, episode and column of the problem on stderr.
 
 // The shared helpers are not ours to edit; their `from_episodes` signature trips this lint.
-#[allow(clippy::type_complexity)]
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -4,7 +4,7 @@
 //! the hidden world — must name the effect and joint, recover its parameters, and shrink the
 //! held-out one-step and open-loop errors by at least 80%.
 
-mod common;
+use crate::common;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -3,7 +3,7 @@
 //! the rate δ promises, Monte Carlo noise included; MB-BOOTSTRAP and WDR-BOOTSTRAP give the
 //! same bits on 1 and 2 threads; the command line runs them.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

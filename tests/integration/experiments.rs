@@ -1,7 +1,7 @@
 //! `ripe experiment`: Chapter 5's experiments at small scale — their claims that hold at any
 //! scale, reproducibility across thread counts, and the files they write.
 
-mod common;
+use crate::common;
 
 use common::ripe;
 use ripe::experiments::{self, Experiment, ExperimentConfig, ExperimentResult};

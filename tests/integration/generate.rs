@@ -2,7 +2,7 @@
 //! files are what their recipes make, logs are the same bytes on 1 and 2 threads, and every
 //! log goes straight into `ripe estimate`.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! `ripe model-error`: the importance-weighted cross-entropy of Theorem 8.1 on Cliff World logs
 //! (the `lr` model is the true model class, `pr` is not, Section 8.4.1), and the command line.
 
-mod common;
+use crate::common;
 
 use common::{json_of, ripe};
 

@@ -2,7 +2,7 @@
 //! `ripe estimate`, `ripe bound` and `ripe weights`: evaluated at every logged (S_t, A_t), with
 //! no `eval_prob` column needed.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

@@ -4,8 +4,7 @@
 //! several files.
 
 // The shared helpers are not ours to edit; their `from_episodes` signature trips this lint.
-#[allow(clippy::type_complexity)]
-mod common;
+use crate::common;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Read;

@@ -3,7 +3,7 @@
 //! in it, and the diagnosis, which never sees the hidden world, must name the effect on the
 //! body, recover its parameters and shrink the held-out errors and the walk-velocity gap.
 
-mod common;
+use crate::common;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

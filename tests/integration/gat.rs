@@ -1,7 +1,7 @@
 //! The GSL loop of Algorithm 5 (`ripe::grounding::gsl`) on the Arm Control, Linear Walk and
 //! Walk Engine tasks, and `ripe gat`'s handling of bad input.
 
-mod common;
+use crate::common;
 
 use ripe::domains::truth::monte_carlo_value;
 use ripe::grounding::family;

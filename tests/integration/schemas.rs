@@ -2,7 +2,7 @@
 //! `schemas/trajectory.md` gives the numbers it states, the machine-readable Arrow schema is
 //! the one `ripe generate` writes, and the bundled policy files are valid.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 
