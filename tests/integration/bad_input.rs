@@ -2,7 +2,6 @@
 //! time and must exit 1 (data error) or 2 (usage error), print nothing on stdout, and name the
 //! file, row, episode and column of the problem on stderr.
 
-// The shared helpers are not ours to edit; their `from_episodes` signature trips this lint.
 use crate::common;
 
 use std::path::{Path, PathBuf};

@@ -2,8 +2,6 @@
 //! independence of the thread count, coverage on generated grid worlds with known truth, and
 //! the command line's output and usage errors.
 
-// Rows::from_episodes in tests/common/mod.rs takes `&[&[(i64, i64, f64, f64, f64)]]`, which
-// clippy::type_complexity rejects under -D warnings; the helper is not ours to change.
 use crate::common;
 
 use std::path::Path;

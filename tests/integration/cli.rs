@@ -3,7 +3,6 @@
 //! `ripe inspect`, deterministic `ripe generate`, `--column` renaming, and logs split into
 //! several files.
 
-// The shared helpers are not ours to edit; their `from_episodes` signature trips this lint.
 use crate::common;
 
 use std::collections::{BTreeMap, BTreeSet};

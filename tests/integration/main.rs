@@ -4,7 +4,6 @@
 //! builds faster and needs a fraction of the disk. Run one module's tests with a filter:
 //! `cargo test --test integration diagnose::`.
 
-#[allow(clippy::type_complexity)]
 mod common;
 
 mod bad_input;

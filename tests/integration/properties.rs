@@ -7,8 +7,6 @@
 //!   within the range of the returns, and the weighted estimators ignore a common scale of π_e;
 //! - in a deterministic world seen everywhere, the model is exact, so DR = WDR = MB = v(π_e).
 
-// Rows::from_episodes in tests/common/mod.rs takes `&[&[(i64, i64, f64, f64, f64)]]`, which
-// clippy::type_complexity rejects under -D warnings; the helper is not ours to change.
 use crate::common;
 
 use std::collections::BTreeMap;

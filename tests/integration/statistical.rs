@@ -5,8 +5,6 @@
 //!
 //! Every tolerance is a multiple of a standard error estimated from the data.
 
-// Rows::from_episodes in tests/common/mod.rs takes `&[&[(i64, i64, f64, f64, f64)]]`, which
-// clippy::type_complexity rejects under -D warnings; the helper is not ours to change.
 use crate::common;
 
 use std::path::Path;
