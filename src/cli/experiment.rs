@@ -49,6 +49,12 @@ pub struct ExperimentArgs {
     /// diagnose-arm: CMA-ES generations, 100).
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
+
+    /// BPG's step size α in bpg-gridworld (default 5e-6, the dissertation's), bpg-continuous
+    /// (default per domain, chosen by a sweep as in Appendix F.1.3), dr-bpg (1e-6) and
+    /// rare-event (1e-5).
+    #[arg(long, value_name = "ALPHA")]
+    pub step_size: Option<f64>,
 }
 
 /// Runs `ripe experiment`.
@@ -65,6 +71,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
         config.truth_episodes = n;
     }
     config.iterations = args.iterations.or(config.iterations);
+    config.step_size = args.step_size.or(config.step_size);
     let start = std::time::Instant::now();
     let result = experiments::run(args.name, &config, &mut |line| eprintln!("{line}"))?;
     let written = experiments::write(&result, &args.out)

@@ -291,7 +291,8 @@ pub fn gridworld(
         let eval = spec.to_policy().map_err(Error::Internal)?;
         let eval_table = table_of(eval.as_ref())?;
         let truth = exact_value(&world, &eval_table, info.gamma, info.horizon);
-        let specs = pair(Objective::Is, 5e-6, shape(config, 1000), ("BPG", "MC"));
+        let alpha = config.step_size.unwrap_or(GRIDWORLD_STEP);
+        let specs = pair(Objective::Is, alpha, shape(config, 1000), ("BPG", "MC"));
         let mut series = Vec::new();
         for s in specs {
             let traces = run_series(&world, eval.as_ref(), &s, scale, salt as u64, progress)?;
@@ -344,6 +345,12 @@ pub fn gridworld(
         files,
     ))
 }
+
+/// BPG's step size in `bpg-gridworld` (Section 3.5.2.1).
+pub const GRIDWORLD_STEP: f64 = 5e-6;
+
+/// BPG's step size in `rare-event` (the dissertation does not give it).
+pub const RARE_EVENT_STEP: f64 = 1e-5;
 
 /// The step sizes of `bpg-step-size`.
 pub const STEP_SIZES: [f64; 5] = [1e-6, 5e-6, 1e-5, 5e-5, 1e-4];
@@ -430,9 +437,10 @@ pub fn rare_event(
     let mut csv =
         String::from("p,initial_variance,relative_decrease,relative_decrease_ci95,trials\n");
     let mut points = Vec::new();
+    let alpha = config.step_size.unwrap_or(RARE_EVENT_STEP);
     for (salt, &p) in RARE_P.iter().enumerate() {
         let eval = world.with_start_action(&pi1, UP, p).map_err(Error::usage)?;
-        let mut s = pair(Objective::Is, 1e-5, shape(config, 500), ("", "")).remove(0);
+        let mut s = pair(Objective::Is, alpha, shape(config, 500), ("", "")).remove(0);
         s.label = format!("p = {p}");
         let traces = run_series(&world, &eval, &s, scale, salt as u64, progress)?;
         let (finals, on) = final_variances(&world, &eval, &traces, &eval)?;
@@ -456,7 +464,7 @@ pub fn rare_event(
         "## Relative variance decrease (Fig. 3.5b)\n\nV_i: the exact variance of on-policy MC; V_f: of IS with the final π_θ (dynamic programming), mean over the trials.\n\n| p | (V_i − V_f) / V_i |\n| --- | --- |\n",
     );
     for (p, m, lo, _) in &points {
-        let _ = writeln!(section, "| {p} | {m:.3} ± {:.3} |", m - lo);
+        let _ = writeln!(section, "| {p} | {m:.3} ± {:.1e} |", m - lo);
     }
     section.push_str("\nThe dissertation: the decrease is largest when the rewarding UP is rare (p near 0) and shrinks as p approaches 1.\n");
     let notes = vec![
@@ -464,9 +472,10 @@ pub fn rare_event(
             .to_string(),
         format!("π_e: π1 ({recipe}) with UP in the start taken with probability p"),
         format!(
-            "BPG: {} iterations of {} episodes, α = 1e-5, IS with the baseline",
+            "BPG: {} iterations of {} episodes, α = {:e}, IS with the baseline",
             config.iterations.unwrap_or(500),
-            config.sizes[0]
+            config.sizes[0],
+            alpha
         ),
     ];
     let files = vec![("rare_event.csv".into(), csv), ("fig3_5b.svg".into(), svg)];

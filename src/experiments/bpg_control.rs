@@ -1,7 +1,7 @@
 //! Chapter 3's experiments beyond the small grid world (Sections 3.5.2.3 and 3.5.3):
 //!
 //! - `bpg-continuous` (Fig. 3.4): Cart Pole Swing Up and Acrobot with their Gaussian MLP π_e
-//!   (Appendix F.1.2); BPG (IS, α = 5·10⁻⁵, 500 trajectories per iteration) against MC.
+//!   (Appendix F.1.2); BPG (IS, α per domain, 500 trajectories per iteration) against MC.
 //! - `dr-bpg` (Fig. 3.5a): the 10×10 stochastic grid world; DR-BPG against ASE (DR with
 //!   π_b = π_e), each with the model built once from the first 10 iterations ("Fixed") and
 //!   rebuilt from all data every iteration ("Update").
@@ -17,8 +17,14 @@ use super::bpg::{Panel, SeriesSpec, csv, figure, pair, run_series, shape};
 use super::trials::Scale;
 use super::{Experiment, ExperimentConfig, ExperimentResult};
 
-/// Step size of Fig. 3.4.
-pub const CONTINUOUS_STEP: f64 = 5e-5;
+/// BPG's step size in Cart Pole Swing Up (Fig. 3.4a). The dissertation's 5·10⁻⁵ was swept
+/// for rllab's domains (Appendix F.1.3) and diverges in ours, where −IS² is far larger, so it
+/// was chosen the same way: of 10⁻⁷, 3·10⁻⁸, 10⁻⁸, 3·10⁻⁹ and 10⁻⁹ (10 trials of 50
+/// iterations, seed 5), the one with the lowest final MSE.
+pub const SWINGUP_STEP: f64 = 3e-9;
+
+/// BPG's step size in Acrobot (Fig. 3.4b), chosen by the same sweep.
+pub const ACROBOT_STEP: f64 = 1e-8;
 
 /// Step size of DR-BPG (the dissertation does not give it).
 pub const DR_STEP: f64 = 1e-6;
@@ -119,16 +125,16 @@ pub fn continuous(
 ) -> Result<ExperimentResult> {
     let mut panels = Vec::new();
     let mut notes = Vec::new();
-    for (salt, (domain, name)) in [
-        (Domain::CartpoleSwingup, "cartpole-swingup"),
-        (Domain::Acrobot, "acrobot"),
+    for (salt, (domain, name, step)) in [
+        (Domain::CartpoleSwingup, "cartpole-swingup", SWINGUP_STEP),
+        (Domain::Acrobot, "acrobot", ACROBOT_STEP),
     ]
     .into_iter()
     .enumerate()
     {
         let series = pair(
             Objective::Is,
-            CONTINUOUS_STEP,
+            config.step_size.unwrap_or(step),
             shape(config, 200),
             ("BPG", "MC"),
         );
@@ -145,9 +151,15 @@ pub fn continuous(
         panels.push(panel);
     }
     let o = panels[0].series[0].0.options;
+    let steps: Vec<String> = panels
+        .iter()
+        .map(|p| format!("{:e} in {}", p.series[0].0.options.step_size, p.name))
+        .collect();
     notes.push(format!(
-        "BPG: {} iterations of {} episodes, α = {:e}, IS with the baseline; MC: α = 0",
-        o.iterations, o.batch, o.step_size
+        "BPG: {} iterations of {} episodes, α = {}, IS with the baseline; MC: α = 0",
+        o.iterations,
+        o.batch,
+        steps.join(", ")
     ));
     let refs: Vec<&Panel> = panels.iter().collect();
     let section = final_table(
@@ -190,7 +202,7 @@ pub fn dr_bpg(
         let labels = (format!("DR-BPG ({what})"), format!("ASE ({what})"));
         let two = pair(
             objective,
-            DR_STEP,
+            config.step_size.unwrap_or(DR_STEP),
             shape(config, 500),
             (&labels.0, &labels.1),
         );

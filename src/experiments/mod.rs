@@ -226,6 +226,7 @@ impl Experiment {
             seed: 0,
             truth_episodes: 1_000_000,
             iterations: None,
+            step_size: None,
         }
     }
 }
@@ -266,6 +267,9 @@ pub struct ExperimentConfig {
     pub truth_episodes: u64,
     /// Learning iterations of the learners' experiments (`None`: each one's default).
     pub iterations: Option<usize>,
+    /// BPG's step size α in `bpg-gridworld`, `bpg-continuous`, `dr-bpg` and `rare-event`
+    /// (`None`: each one's default).
+    pub step_size: Option<f64>,
 }
 
 impl ExperimentConfig {

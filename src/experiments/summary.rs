@@ -159,9 +159,61 @@ pub fn render(result: &ExperimentResult) -> String {
     for section in &result.sections {
         let _ = writeln!(s, "\n{section}");
     }
-    let _ = writeln!(s, "\nFigures:");
-    for f in &result.figures {
-        let _ = writeln!(s, "- `{}`: {}", f.file, f.title);
+    // The figures of the per-size experiments, then any other SVG among the files (the
+    // learners' experiments render their own).
+    let listed: Vec<String> = result
+        .figures
+        .iter()
+        .map(|f| format!("- `{}`: {}", f.file, f.title))
+        .chain(
+            result
+                .files
+                .iter()
+                .filter(|(name, _)| {
+                    name.ends_with(".svg") && !result.figures.iter().any(|f| &f.file == name)
+                })
+                .map(|(name, _)| format!("- `{name}`")),
+        )
+        .collect();
+    if !listed.is_empty() {
+        let _ = writeln!(s, "\nFigures:");
+        for line in &listed {
+            let _ = writeln!(s, "{line}");
+        }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments::Experiment;
+    use crate::experiments::trials::Scale;
+
+    fn result_with(files: &[&str]) -> ExperimentResult {
+        let scale = Scale {
+            sizes: vec![100],
+            trials: 2,
+            seed: 1,
+        };
+        let files = files
+            .iter()
+            .map(|f| (f.to_string(), String::new()))
+            .collect();
+        ExperimentResult::of_files(
+            Experiment::BpgGridworld,
+            &scale,
+            Vec::new(),
+            Vec::new(),
+            files,
+        )
+    }
+
+    #[test]
+    fn the_learners_figures_are_listed_and_an_empty_list_is_left_out() {
+        let text = render(&result_with(&["bpg.csv", "fig3_1a.svg", "fig3_2a.svg"]));
+        let list = text.split("\nFigures:\n").nth(1).expect("a figure list");
+        assert_eq!(list, "- `fig3_1a.svg`\n- `fig3_2a.svg`\n");
+        assert!(!render(&result_with(&["bpg.csv"])).contains("Figures:"));
+    }
 }

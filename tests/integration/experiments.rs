@@ -18,6 +18,7 @@ fn run(
         seed: 11,
         truth_episodes,
         iterations: None,
+        step_size: None,
     };
     experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
 }
@@ -263,6 +264,7 @@ fn gat_walk_linear_reports_each_method_against_pi0() {
         seed: 0,
         truth_episodes: 0,
         iterations: Some(1),
+        step_size: None,
     };
     let result = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {})
         .expect("the experiment runs");
@@ -298,6 +300,7 @@ fn gat_walk_engine_reports_tables_7_2_and_7_3() {
         seed: 0,
         truth_episodes: 0,
         iterations: Some(1),
+        step_size: None,
     };
     let result = experiments::run(Experiment::GatWalkEngine, &config, &mut |_| {})
         .expect("the experiment runs");
@@ -322,4 +325,59 @@ fn gat_walk_engine_reports_tables_7_2_and_7_3() {
     assert!(table_7_3.contains("22.48, 1 of 10, 2.67"), "{table_7_3}");
     assert!(table_7_2.contains("| GAT π₂ |"), "{table_7_2}");
     assert!(file("walk_engine.svg").starts_with("<svg"));
+}
+
+/// Chapter 3's experiments at a tiny scale: each writes its figures and lists them in the
+/// summary, `--step-size` reaches BPG, and the continuous one reports each domain's own α.
+#[test]
+fn chapter_3_experiments_write_their_figures_and_take_the_step_size() {
+    let config = |iterations, step_size| ExperimentConfig {
+        sizes: vec![100],
+        trials: 2,
+        seed: 0,
+        truth_episodes: 200,
+        iterations: Some(iterations),
+        step_size,
+    };
+    let cases = [
+        (
+            Experiment::BpgGridworld,
+            3,
+            &["fig3_1a.svg", "fig3_1b.svg", "fig3_2a.svg"][..],
+        ),
+        (Experiment::BpgStepSize, 3, &["fig3_3.svg"][..]),
+        (Experiment::DrBpg, 12, &["fig3_5a.svg"][..]),
+        (Experiment::RareEvent, 3, &["fig3_5b.svg"][..]),
+        (
+            Experiment::BpgContinuous,
+            2,
+            &["fig3_4a.svg", "fig3_4b.svg"][..],
+        ),
+    ];
+    for (experiment, iterations, figures) in cases {
+        let result = experiments::run(experiment, &config(iterations, None), &mut |_| {})
+            .expect("the experiment runs");
+        let summary = experiments::summary::render(&result);
+        for f in figures {
+            assert!(named_file(&result, f).starts_with("<svg"), "{f}");
+            assert!(summary.contains(&format!("- `{f}`")), "{experiment:?}: {f}");
+        }
+        if experiment == Experiment::BpgContinuous {
+            assert!(
+                summary.contains("α = 3e-9 in cartpole-swingup, 1e-8 in acrobot"),
+                "{summary}"
+            );
+        }
+    }
+    let summary = |experiment| {
+        let result = experiments::run(experiment, &config(2, Some(2.5e-4)), &mut |_| {})
+            .expect("the experiment runs");
+        experiments::summary::render(&result)
+    };
+    assert!(summary(Experiment::BpgGridworld).contains("α = 2.5e-4"));
+    assert!(summary(Experiment::RareEvent).contains("α = 2.5e-4"));
+    assert!(
+        summary(Experiment::BpgContinuous)
+            .contains("α = 2.5e-4 in cartpole-swingup, 2.5e-4 in acrobot")
+    );
 }

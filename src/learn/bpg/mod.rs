@@ -24,10 +24,13 @@
 //! - [`gradient`]: one episode's estimate and the coefficients of its score terms.
 //! - [`collect`]: a batch as log rows with the sampling policy's probabilities, and the log
 //!   writer.
+//! - [`dr_sums`]: DR over all of D as sums linear in the model's values, so rebuilding the
+//!   model does not re-read D.
 //! - [`variance`]: the exact variance of IS in a tabular MDP.
 //! - [`output`]: `ripe learn bpg`: a run in a domain, written as a log, a CSV and policy files.
 
 pub mod collect;
+pub mod dr_sums;
 pub mod gradient;
 pub mod output;
 pub mod variance;
@@ -46,6 +49,7 @@ use crate::policies::Policy;
 use crate::policies::softmax::SoftmaxPolicy;
 use crate::policy::{PolicySpec, TabularPolicy};
 use collect::Collected;
+use dr_sums::DrSums;
 use gradient::{EpisodeTerms, add_score_terms};
 
 /// Iterations whose data build DR-BPG's fixed model (Section 3.5.3).
@@ -73,10 +77,6 @@ impl Objective {
             Objective::DrFixed => "dr-fixed",
             Objective::DrUpdate => "dr-update",
         }
-    }
-
-    fn is_dr(self) -> bool {
-        matches!(self, Objective::DrFixed | Objective::DrUpdate)
     }
 }
 
@@ -158,16 +158,16 @@ pub struct Iteration {
     pub params: Vec<f64>,
 }
 
-/// DR's tabular model and the data it is recomputed over.
+/// DR's tabular model and the sums that give DR over all data with it ([`DrSums`]).
 struct Model {
     counts: TabularCounts,
     eval: TabularPolicy,
     values: Option<ModelValues>,
-    batches: Vec<Collected>,
+    sums: DrSums,
 }
 
 impl Model {
-    fn new<E: Environment>(env: &E, eval: &dyn Policy) -> Result<Self> {
+    fn new<E: Environment>(env: &E, eval: &dyn Policy, horizon: usize) -> Result<Self> {
         let info = env.info();
         let (Space::Discrete { n: ns }, Space::Discrete { n: na }) =
             (&info.observation, &info.action)
@@ -184,7 +184,7 @@ impl Model {
             counts: TabularCounts::new(*ns, *na),
             eval,
             values: None,
-            batches: Vec::new(),
+            sums: DrSums::new(*ns, *na, horizon, info.gamma),
         })
     }
 
@@ -202,8 +202,9 @@ impl Model {
             let rewards = &batch.steps.reward[r.clone()];
             self.counts
                 .add_episode(&s[r.clone()], &a[r.clone()], rewards, last);
+            self.sums
+                .add_episode(&s[r.clone()], &a[r.clone()], rewards, &batch.rho[r]);
         }
-        self.batches.push(batch.clone());
     }
 
     /// (v̂(S_0, 0), δ_t) of each episode of `batch`: (0, R_t) without a model.
@@ -223,36 +224,49 @@ impl Model {
         ModelTerms::compute(&episodes, s, a, values, gamma)
     }
 
-    /// DR over every batch so far with the current model.
-    fn estimate(&self, gamma: f64) -> Dr {
-        let mut dr = Dr::default();
-        for batch in &self.batches {
-            add_dr(&mut dr, batch, &self.terms(batch, gamma), gamma);
-        }
-        dr
+    /// DR over every episode so far with the current model (PDIS before it is built).
+    fn estimate(&self) -> f64 {
+        self.sums.value(self.values.as_ref())
     }
 }
 
-fn add_dr(dr: &mut Dr, batch: &Collected, terms: &ModelTerms, gamma: f64) {
-    for i in 0..batch.episodes() {
-        let r = batch.range(i);
-        dr.add_episode(terms.v0[i], &terms.delta[r.clone()], &batch.rho[r], gamma);
-    }
+/// `terms(i, ρ, rows)` of each episode i of `batch`, with its ρ_t and its rows.
+fn per_episode(
+    batch: &Collected,
+    mut terms: impl FnMut(usize, Vec<f64>, std::ops::Range<usize>) -> EpisodeTerms,
+) -> Vec<EpisodeTerms> {
+    (0..batch.episodes())
+        .map(|i| {
+            let r = batch.range(i);
+            terms(i, batch.rho[r.clone()].to_vec(), r)
+        })
+        .collect()
 }
 
-/// The running estimate over D.
+/// The running estimate over D: IS, PDIS (DR without a model), or DR with its model, whose
+/// sums give it.
 enum Running {
     Is(Is),
-    Dr(Dr),
+    Pdis(Dr),
+    Dr(Box<Model>),
 }
 
 impl Running {
     fn value(&self) -> f64 {
         let e = match self {
             Running::Is(s) => s.finish(),
-            Running::Dr(s) => s.finish(),
+            Running::Pdis(s) => s.finish(),
+            Running::Dr(m) => return m.estimate(),
         };
         e.map_or(f64::NAN, |e| e.value)
+    }
+
+    /// Whether the search may step: DR's fixed model must exist first.
+    fn ready(&self) -> bool {
+        match self {
+            Running::Dr(m) => m.values.is_some(),
+            _ => true,
+        }
     }
 }
 
@@ -297,14 +311,12 @@ pub fn bpg<E: Environment>(
     options.validate()?;
     let info = env.info();
     let (gamma, horizon, k) = (info.gamma, info.horizon, options.batch);
-    let mut model = if options.objective.is_dr() {
-        Some(Model::new(env, eval)?)
-    } else {
-        None
-    };
     let mut running = match options.objective {
         Objective::Is => Running::Is(Is::default()),
-        _ => Running::Dr(Dr::default()),
+        Objective::Pdis => Running::Pdis(Dr::default()),
+        Objective::DrFixed | Objective::DrUpdate => {
+            Running::Dr(Box::new(Model::new(env, eval, horizon)?))
+        }
     };
     let mut previous_kappa0: Option<f64> = None;
     for it in 0..options.iterations {
@@ -312,51 +324,35 @@ pub fn bpg<E: Environment>(
         let first = it as u64 * k;
         let episodes = rollouts(env, &*behavior, horizon, options.seed, first, k);
         let batch = Collected::new(&info, &episodes, first, &*behavior, eval);
-        let terms: Vec<EpisodeTerms> = match (&mut model, &mut running) {
-            (Some(m), Running::Dr(dr)) => {
+        let terms: Vec<EpisodeTerms> = match &mut running {
+            Running::Dr(m) => {
                 m.add(&batch, horizon);
                 let build = match options.objective {
                     Objective::DrUpdate => true,
                     _ => m.values.is_none() && it + 1 == options.model_iterations,
                 };
-                let model_terms = if build {
+                if build {
                     m.values = Some(m.counts.solve(&m.eval, gamma, horizon));
-                    *dr = m.estimate(gamma);
-                    m.terms(&batch, gamma)
-                } else {
-                    let t = m.terms(&batch, gamma);
-                    add_dr(dr, &batch, &t, gamma);
-                    t
-                };
-                (0..batch.episodes())
-                    .map(|i| {
-                        let r = batch.range(i);
-                        let (rho, delta) = (batch.rho[r.clone()].to_vec(), &model_terms.delta[r]);
-                        EpisodeTerms::dr(rho, model_terms.v0[i], delta, gamma)
-                    })
-                    .collect()
-            }
-            (_, running) => (0..batch.episodes())
-                .map(|i| {
-                    let r = batch.range(i);
-                    let (rho, rewards) = (batch.rho[r.clone()].to_vec(), &batch.steps.reward[r]);
-                    match running {
-                        Running::Is(is) => {
-                            let t = EpisodeTerms::is(rho, rewards, gamma);
-                            is.add(
-                                *t.rho.last().unwrap_or(&1.0),
-                                t.terms.last().copied().unwrap_or(0.0),
-                            );
-                            t
-                        }
-                        Running::Dr(pdis) => {
-                            let t = EpisodeTerms::pdis(rho, rewards, gamma);
-                            pdis.add_episode(0.0, rewards, &t.rho, gamma);
-                            t
-                        }
-                    }
+                }
+                let model_terms = m.terms(&batch, gamma);
+                per_episode(&batch, |i, rho, r| {
+                    EpisodeTerms::dr(rho, model_terms.v0[i], &model_terms.delta[r], gamma)
                 })
-                .collect(),
+            }
+            Running::Is(is) => per_episode(&batch, |_, rho, r| {
+                let t = EpisodeTerms::is(rho, &batch.steps.reward[r], gamma);
+                is.add(
+                    *t.rho.last().unwrap_or(&1.0),
+                    t.terms.last().copied().unwrap_or(0.0),
+                );
+                t
+            }),
+            Running::Pdis(pdis) => per_episode(&batch, |_, rho, r| {
+                let rewards = &batch.steps.reward[r];
+                let t = EpisodeTerms::pdis(rho, rewards, gamma);
+                pdis.add_episode(0.0, rewards, &t.rho, gamma);
+                t
+            }),
         };
         let coefficients: Vec<(f64, Vec<f64>)> =
             terms.iter().map(EpisodeTerms::coefficients).collect();
@@ -372,7 +368,7 @@ pub fn bpg<E: Environment>(
             .map(|c| c.1.first().copied().unwrap_or(0.0))
             .sum::<f64>()
             / n;
-        let ready = model.as_ref().is_none_or(|m| m.values.is_some());
+        let ready = running.ready();
         let adapted = options.step_size > 0.0 && ready;
         if adapted {
             let baseline = if options.baseline {
