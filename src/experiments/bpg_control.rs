@@ -13,7 +13,8 @@ use crate::domains::env::{Environment, TabularMdp};
 use crate::error::Result;
 use crate::learn::bpg::Objective;
 
-use super::bpg::{Panel, SeriesSpec, csv, figure, pair, run_series, shape};
+use super::bpg::{Panel, SeriesSpec, Trace, csv, figure, pair, run_series, shape};
+use super::table::mean_and_ci;
 use super::trials::Scale;
 use super::{Experiment, ExperimentConfig, ExperimentResult};
 
@@ -80,33 +81,48 @@ impl DomainTask for PanelTask<'_> {
     }
 }
 
-/// The final MSEs of a panel's series, for `summary.md`.
+/// The last iteration of each panel's series, for `summary.md`: the MSE of the running
+/// estimate and the mean batch variance of the per-episode estimates (what BPG lowers), each
+/// with its 95% half-width over the trials and its ratio to the panel's first α = 0 series.
+/// The variance does not depend on how well v(π_e) itself is known, which the MSE does.
 fn final_table(panels: &[&Panel], claim: &str) -> String {
     let mut s = String::from(
-        "## MSE of the running estimate at the last iteration\n\n| panel | series | MSE | ratio to the first α = 0 series |\n| --- | --- | --- | --- |\n",
+        "## The last iteration
+
+MSE of the running estimate and mean batch variance of the per-episode estimates, ± their 95% half-widths over the trials; each ratio is to the panel's first α = 0 series.
+
+| panel | series | MSE | MSE ratio | batch variance | variance ratio |
+| --- | --- | --- | --- | --- | --- |
+",
     );
     for p in panels {
-        let last = |traces: &[super::bpg::Trace]| {
-            let e: Vec<f64> = traces
-                .iter()
-                .filter_map(|t| t.estimates.last())
-                .map(|x| (x - p.truth).powi(2))
-                .collect();
-            e.iter().sum::<f64>() / e.len().max(1) as f64
+        // Every trial counts, a diverged one too (its infinity or NaN shows in the table).
+        let last = |traces: &[Trace]| {
+            let of = |f: &dyn Fn(&Trace) -> Option<f64>| {
+                mean_and_ci(&traces.iter().filter_map(f).collect::<Vec<_>>())
+            };
+            (
+                of(&|t| t.estimates.last().map(|x| (x - p.truth).powi(2))),
+                of(&|t| t.variances.last().copied()),
+            )
         };
         let baseline = p
             .series
             .iter()
             .find(|(s, _)| s.options.step_size == 0.0)
-            .map_or(f64::NAN, |(_, t)| last(t));
+            .map_or((f64::NAN, f64::NAN), |(_, t)| {
+                let ((mse, _), (var, _)) = last(t);
+                (mse, var)
+            });
         for (spec, traces) in &p.series {
-            let mse = last(traces);
+            let ((mse, mse_ci), (var, var_ci)) = last(traces);
             let _ = writeln!(
                 s,
-                "| {} | {} | {mse:.4e} | {:.3} |",
+                "| {} | {} | {mse:.4e} ± {mse_ci:.2e} | {:.3} | {var:.4e} ± {var_ci:.2e} | {:.3} |",
                 p.name,
                 spec.label,
-                mse / baseline
+                mse / baseline.0,
+                var / baseline.1
             );
         }
     }
@@ -246,4 +262,76 @@ pub fn dr_bpg(
         vec![section],
         files,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trace(estimates: &[f64], variances: &[f64]) -> Trace {
+        Trace {
+            estimates: estimates.to_vec(),
+            variances: variances.to_vec(),
+            params: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn final_table_reports_the_last_iteration_against_the_on_policy_series() {
+        let [bpg, mc]: [SeriesSpec; 2] = pair(Objective::Is, 1e-6, (2, 10), ("BPG", "MC"))
+            .try_into()
+            .unwrap_or_else(|_| panic!("a pair"));
+        // Truth 1. BPG's last squared errors 0 and 4 (mean 2, half-width 1.96·√8/√2 = 3.92),
+        // variances 3 and 5; MC's 1 and 9 (mean 5), variances 10 and 10.
+        let panel = Panel {
+            name: "toy".into(),
+            truth: 1.0,
+            series: vec![
+                (
+                    bpg,
+                    vec![
+                        trace(&[7.0, 1.0], &[9.0, 3.0]),
+                        trace(&[0.0, 3.0], &[9.0, 5.0]),
+                    ],
+                ),
+                (
+                    mc,
+                    vec![
+                        trace(&[5.0, 0.0], &[1.0, 10.0]),
+                        trace(&[2.0, 4.0], &[1.0, 10.0]),
+                    ],
+                ),
+            ],
+        };
+        let table = final_table(&[&panel], "claim");
+        assert!(
+            table.contains("| toy | BPG | 2.0000e0 ± 3.92e0 | 0.400 | 4.0000e0 ± 1.96e0 | 0.400 |"),
+            "{table}"
+        );
+        assert!(
+            table.contains("| toy | MC | 5.0000e0 ± 7.84e0 | 1.000 | 1.0000e1 ± 0.00e0 | 1.000 |"),
+            "{table}"
+        );
+        assert!(table.trim_end().ends_with("claim"));
+    }
+
+    #[test]
+    fn final_table_shows_a_diverged_trial() {
+        let [bpg, mc]: [SeriesSpec; 2] = pair(Objective::Is, 1e-6, (1, 10), ("BPG", "MC"))
+            .try_into()
+            .unwrap_or_else(|_| panic!("a pair"));
+        let panel = Panel {
+            name: "toy".into(),
+            truth: 0.0,
+            series: vec![
+                (
+                    bpg,
+                    vec![trace(&[f64::INFINITY], &[1.0]), trace(&[1.0], &[1.0])],
+                ),
+                (mc, vec![trace(&[1.0], &[1.0])]),
+            ],
+        };
+        let table = final_table(&[&panel], "");
+        assert!(table.contains("| toy | BPG | inf"), "{table}");
+    }
 }
