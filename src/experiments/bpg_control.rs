@@ -268,41 +268,37 @@ pub fn dr_bpg(
 mod tests {
     use super::*;
 
-    fn trace(estimates: &[f64], variances: &[f64]) -> Trace {
-        Trace {
-            estimates: estimates.to_vec(),
-            variances: variances.to_vec(),
-            params: Vec::new(),
+    /// A panel "toy" of v(π_e) = `truth` with a BPG and an MC series, each trial given as its
+    /// (estimates, variances) per iteration.
+    fn panel(truth: f64, bpg: &[(&[f64], &[f64])], mc: &[(&[f64], &[f64])]) -> Panel {
+        let iterations = bpg.first().map_or(0, |t| t.0.len());
+        let specs = pair(Objective::Is, 1e-6, (iterations, 10), ("BPG", "MC"));
+        let traces = |trials: &[(&[f64], &[f64])]| {
+            trials
+                .iter()
+                .map(|(e, v)| Trace {
+                    estimates: e.to_vec(),
+                    variances: v.to_vec(),
+                    params: Vec::new(),
+                })
+                .collect()
+        };
+        Panel {
+            name: "toy".into(),
+            truth,
+            series: specs.into_iter().zip([traces(bpg), traces(mc)]).collect(),
         }
     }
 
     #[test]
     fn final_table_reports_the_last_iteration_against_the_on_policy_series() {
-        let [bpg, mc]: [SeriesSpec; 2] = pair(Objective::Is, 1e-6, (2, 10), ("BPG", "MC"))
-            .try_into()
-            .unwrap_or_else(|_| panic!("a pair"));
         // Truth 1. BPG's last squared errors 0 and 4 (mean 2, half-width 1.96·√8/√2 = 3.92),
         // variances 3 and 5; MC's 1 and 9 (mean 5), variances 10 and 10.
-        let panel = Panel {
-            name: "toy".into(),
-            truth: 1.0,
-            series: vec![
-                (
-                    bpg,
-                    vec![
-                        trace(&[7.0, 1.0], &[9.0, 3.0]),
-                        trace(&[0.0, 3.0], &[9.0, 5.0]),
-                    ],
-                ),
-                (
-                    mc,
-                    vec![
-                        trace(&[5.0, 0.0], &[1.0, 10.0]),
-                        trace(&[2.0, 4.0], &[1.0, 10.0]),
-                    ],
-                ),
-            ],
-        };
+        let panel = panel(
+            1.0,
+            &[(&[7.0, 1.0], &[9.0, 3.0]), (&[0.0, 3.0], &[9.0, 5.0])],
+            &[(&[5.0, 0.0], &[1.0, 10.0]), (&[2.0, 4.0], &[1.0, 10.0])],
+        );
         let table = final_table(&[&panel], "claim");
         assert!(
             table.contains("| toy | BPG | 2.0000e0 ± 3.92e0 | 0.400 | 4.0000e0 ± 1.96e0 | 0.400 |"),
@@ -317,20 +313,11 @@ mod tests {
 
     #[test]
     fn final_table_shows_a_diverged_trial() {
-        let [bpg, mc]: [SeriesSpec; 2] = pair(Objective::Is, 1e-6, (1, 10), ("BPG", "MC"))
-            .try_into()
-            .unwrap_or_else(|_| panic!("a pair"));
-        let panel = Panel {
-            name: "toy".into(),
-            truth: 0.0,
-            series: vec![
-                (
-                    bpg,
-                    vec![trace(&[f64::INFINITY], &[1.0]), trace(&[1.0], &[1.0])],
-                ),
-                (mc, vec![trace(&[1.0], &[1.0])]),
-            ],
-        };
+        let panel = panel(
+            0.0,
+            &[(&[f64::INFINITY], &[1.0]), (&[1.0], &[1.0])],
+            &[(&[1.0], &[1.0])],
+        );
         let table = final_table(&[&panel], "");
         assert!(table.contains("| toy | BPG | inf"), "{table}");
     }
