@@ -47,6 +47,8 @@ run "acrobot IS family (gaussian_mlp policy file)" estimate "$dir/acrobot.parque
 # Generation to Parquet (sampling in parallel, encoding on its own thread), ~10 M steps each.
 gen() {
   local domain=$1 episodes=$2
+  # Not timed: replacing the previous run's file would count the file system's freeing of it.
+  rm -f "$dir/gen.parquet"
   local t0=$EPOCHREALTIME
   local out; out=$("$bin" generate "$domain" --episodes "$episodes" --seed 1 --truth-episodes 2 -o "$dir/gen.parquet" | head -1)
   local t1=$EPOCHREALTIME

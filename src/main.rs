@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     let cli = cli::Cli::parse();
     // Ctrl-C: long loops stop at their next check and nothing half-done is written; a second
     // Ctrl-C exits at once.
@@ -18,6 +19,22 @@ fn main() -> ExitCode {
     match cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => exit_for(&err),
+    }
+}
+
+/// Asks glibc's allocator to keep freed memory for the next allocation instead of returning
+/// it to the system at once: generation and the estimators fill and free column buffers of
+/// megabytes per chunk on several threads, and by default each comes back from the kernel as
+/// fresh zeroed pages (about a tenth of `ripe generate acrobot`'s time went to those page
+/// faults). Allocations of up to 64 MiB come from the heap, which is trimmed only when more
+/// than 512 MiB of it is free.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes two tuning parameters of the allocator, before any thread
+    // is started.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
     }
 }
 

@@ -160,8 +160,9 @@ pub fn generate<E: Environment>(
     };
     let eval_column = options.eval_prob_column.then_some(eval);
     // Encoding runs on its own thread, fed in episode order, while the next chunks are sampled:
-    // Parquet encoding is sequential and would otherwise leave a core idle.
-    let (sender, receiver) = std::sync::mpsc::sync_channel::<crate::io::Steps>(2);
+    // Parquet encoding is sequential and would otherwise leave a core idle. Up to 8 chunks wait
+    // for it, so that sampling does not stop each time a row group is closed.
+    let (sender, receiver) = std::sync::mpsc::sync_channel::<crate::io::Steps>(8);
     let (sampled, written) = std::thread::scope(|scope| {
         let writer = scope.spawn(|| -> Result<(Option<ParquetSink>, u64)> {
             let mut sink: Option<ParquetSink> = None;

@@ -11,8 +11,9 @@ use crate::error::Result;
 use crate::io::{Steps, Values};
 use crate::policies::Policy;
 
-/// Episodes generated per parallel chunk.
-const CHUNK_EPISODES: usize = 8192;
+/// Episodes generated per parallel chunk: its columns, a few megabytes, are freed and allocated
+/// again chunk after chunk, which the allocator serves from memory it keeps (see `src/main.rs`).
+const CHUNK_EPISODES: usize = 1024;
 
 /// How many episodes, of what length, from which seed.
 #[derive(Debug, Clone, Copy, PartialEq)]

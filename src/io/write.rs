@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use arrow_array::{RecordBatch, new_empty_array};
 use arrow_ipc::writer::StreamWriter;
-use arrow_schema::SchemaRef;
+use arrow_schema::{DataType, SchemaRef};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_writer::{
     ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory, compute_leaves,
@@ -56,7 +56,16 @@ impl Default for WriteOptions {
 }
 
 impl WriteOptions {
-    fn properties(&self) -> WriterProperties {
+    /// The writer's settings for a file of `schema`.
+    ///
+    /// Column encodings: `episode` and `step` are sorted runs whose deltas are small (0 or 1,
+    /// and 1 or a drop at each new episode), which delta encoding packs into a few bits per
+    /// row, where a dictionary would hash every row. Where the states are continuous (a list
+    /// column), the float columns hold mostly distinct values, which a dictionary would hash
+    /// only to fall back to plain encoding when it fills: they are written plain from the
+    /// start. Discrete columns (integers, and every column of a tabular domain's log, whose
+    /// rewards and probabilities take a few values) keep the dictionary, which keeps them small.
+    fn properties(&self, schema: &arrow_schema::Schema) -> WriterProperties {
         let compression = match self.codec {
             Codec::None => Compression::UNCOMPRESSED,
             Codec::Snappy => Compression::SNAPPY,
@@ -67,17 +76,25 @@ impl WriteOptions {
             .iter()
             .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
             .collect();
-        // Episode ids are sorted runs: their deltas are 0 or 1, which delta encoding packs into a
-        // bit or two per row, where a dictionary would hash every row into a dictionary as large
-        // as the episodes and then fall back to plain.
-        let episode = ColumnPath::from("episode");
-        WriterProperties::builder()
+        let continuous = schema
+            .field_with_name("state")
+            .is_ok_and(|f| matches!(f.data_type(), DataType::FixedSizeList(..)));
+        let mut builder = WriterProperties::builder()
             .set_compression(compression)
             .set_max_row_group_row_count(Some(self.row_group_size.max(1)))
             .set_key_value_metadata((!kv.is_empty()).then_some(kv))
-            .set_column_dictionary_enabled(episode.clone(), false)
-            .set_column_encoding(episode, Encoding::DELTA_BINARY_PACKED)
-            .build()
+            .set_dictionary_enabled(!continuous);
+        for field in schema.fields() {
+            let path = ColumnPath::from(field.name().as_str());
+            if matches!(field.name().as_str(), "episode" | "step") {
+                builder = builder
+                    .set_column_dictionary_enabled(path.clone(), false)
+                    .set_column_encoding(path, Encoding::DELTA_BINARY_PACKED);
+            } else if continuous && field.data_type() == &DataType::Int64 {
+                builder = builder.set_column_dictionary_enabled(path, true);
+            }
+        }
+        builder.build()
     }
 }
 
@@ -101,6 +118,56 @@ pub struct ParquetSink {
     /// The sink's own threads: encoding never waits for a pool that may be busy sampling, or
     /// blocked waiting for this very sink (generation inside a parallel loop of trials).
     pool: rayon::ThreadPool,
+    /// The row groups written so far, on their way to the disk while the next are encoded.
+    writeback: Writeback,
+}
+
+/// Pushes a file's written bytes to the disk in the background while the rest is encoded, so
+/// that the `sync_all` before the rename waits only for the last row group instead of the
+/// whole file: a thread of its own runs `sync_data` on a second handle of the file each time
+/// it is told that a row group was appended (once for several that came while it synced).
+struct Writeback {
+    notify: Option<std::sync::mpsc::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+}
+
+impl Writeback {
+    fn new(file: &std::fs::File) -> std::io::Result<Self> {
+        let file = file.try_clone()?;
+        let (notify, appended) = std::sync::mpsc::channel::<()>();
+        let thread = std::thread::Builder::new()
+            .name("ripe-writeback".into())
+            .spawn(move || {
+                while appended.recv().is_ok() {
+                    while appended.try_recv().is_ok() {}
+                    file.sync_data()?;
+                }
+                Ok(())
+            })?;
+        Ok(Writeback {
+            notify: Some(notify),
+            thread: Some(thread),
+        })
+    }
+
+    /// Asks for a sync of what the file holds now.
+    fn start(&self) {
+        if let Some(n) = &self.notify {
+            // A send fails only when the thread has stopped on an error, which `wait` returns.
+            let _ = n.send(());
+        }
+    }
+
+    /// Stops the thread once it has synced what it was asked to, with its error.
+    fn wait(&mut self) -> std::io::Result<()> {
+        self.notify = None;
+        match self.thread.take() {
+            Some(t) => t
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("the background sync panicked"))),
+            None => Ok(()),
+        }
+    }
 }
 
 impl ParquetSink {
@@ -120,7 +187,8 @@ impl ParquetSink {
             .map_err(|e| Error::io(&dir, e))?;
         let start =
             |e: ParquetError| Error::Internal(format!("cannot start a Parquet writer: {e}"));
-        let properties = options.properties();
+        let writeback = Writeback::new(tmp.as_file()).map_err(|e| Error::io(dest, e))?;
+        let properties = options.properties(&schema);
         let max_rows = properties.max_row_group_row_count().unwrap_or(usize::MAX);
         // The ArrowWriter adds the Arrow schema to the file's metadata; its parts then encode.
         let (file, factory) = ArrowWriter::try_new(tmp, schema.clone(), Some(properties))
@@ -145,6 +213,7 @@ impl ParquetSink {
                 .thread_name(|i| format!("ripe-parquet-{i}"))
                 .build()
                 .map_err(|e| Error::Internal(format!("cannot start the Parquet encoders: {e}")))?,
+            writeback,
         })
     }
 
@@ -197,9 +266,11 @@ impl ParquetSink {
             for chunk in chunks {
                 chunk.append_to_row_group(&mut group)?;
             }
-            group.close().map(drop)
+            group.close()?;
+            self.file.flush().map_err(ParquetError::from)
         };
         append().map_err(|e| write_error(&self.dest, e))?;
+        self.writeback.start();
         Ok(())
     }
 
@@ -209,6 +280,9 @@ impl ParquetSink {
     /// An I/O error when closing or renaming fails (the temporary file is then removed).
     pub fn finish(mut self) -> Result<()> {
         self.flush()?;
+        self.writeback
+            .wait()
+            .map_err(|e| Error::io(&self.dest, e))?;
         let dest = self.dest;
         let tmp = self.file.into_inner().map_err(|e| write_error(&dest, e))?;
         publish(tmp, &dest)
@@ -519,4 +593,84 @@ pub fn steps_to_batch(steps: crate::io::Steps) -> Result<RecordBatch> {
     }
     RecordBatch::try_new(schema, columns)
         .map_err(|e| Error::Internal(format!("cannot assemble a trajectory batch: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+
+    use super::*;
+    use crate::io::{Steps, Values};
+
+    /// Two episodes of three steps with `state` and `action` as given.
+    fn steps(state: Values, action: Values) -> Steps {
+        Steps {
+            episode: vec![0, 0, 0, 1, 1, 1],
+            step: vec![0, 1, 2, 0, 1, 2],
+            reward: vec![-1.0, -1.0, 10.0, -1.0, -1.0, 10.0],
+            state: Some(state),
+            action: Some(action),
+            behavior_prob: Some(vec![0.25; 6]),
+            eval_prob: Some(vec![0.5; 6]),
+            terminal: Some(vec![false, false, true, false, false, true]),
+            ..Steps::default()
+        }
+    }
+
+    /// Writes `steps` and returns, per leaf column, its path and whether any of its pages is
+    /// dictionary-encoded, and whether it is delta-encoded.
+    fn encodings(steps: Steps) -> Vec<(String, bool, bool)> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.parquet");
+        let schema = std::sync::Arc::new(trajectory_schema(&steps));
+        let mut sink = ParquetSink::create(&path, schema, &WriteOptions::default()).unwrap();
+        sink.write(&steps_to_batch(steps).unwrap()).unwrap();
+        sink.finish().unwrap();
+        let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
+        let group = reader.metadata().row_group(0);
+        group
+            .columns()
+            .iter()
+            .map(|c| {
+                let e: Vec<Encoding> = c.encodings().collect();
+                (
+                    c.column_path().string(),
+                    e.contains(&Encoding::RLE_DICTIONARY)
+                        || e.contains(&Encoding::PLAIN_DICTIONARY),
+                    e.contains(&Encoding::DELTA_BINARY_PACKED),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn continuous_floats_are_plain_discrete_columns_keep_the_dictionary() {
+        let continuous = encodings(steps(
+            Values::Vector {
+                dim: 2,
+                data: (0..12).map(|i| f64::from(i) * 0.37).collect(),
+            },
+            Values::Discrete(vec![0, 1, 1, 0, 2, 1]),
+        ));
+        for &(ref path, dictionary, delta) in &continuous {
+            match path.as_str() {
+                "episode" | "step" => assert!(delta && !dictionary, "{path}"),
+                "action" => assert!(dictionary, "{path}"),
+                "terminal" => {}
+                _ => assert!(!dictionary && !delta, "{path} in a continuous log"),
+            }
+        }
+        assert!(continuous.iter().any(|(p, ..)| p.starts_with("state.")));
+        let discrete = encodings(steps(
+            Values::Discrete(vec![0, 1, 2, 0, 4, 5]),
+            Values::Discrete(vec![0, 1, 1, 0, 2, 1]),
+        ));
+        for &(ref path, dictionary, delta) in &discrete {
+            match path.as_str() {
+                "episode" | "step" => assert!(delta && !dictionary, "{path}"),
+                "terminal" => {}
+                _ => assert!(dictionary, "{path} in a discrete log"),
+            }
+        }
+    }
 }

@@ -31,7 +31,6 @@ use faer::{Accum, MatMut, MatRef, Par};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::features::dot;
 use super::scratch::with_scratch;
 use crate::domains::env::EnvRng;
 
@@ -83,8 +82,8 @@ pub fn fast_tanh(x: f64) -> f64 {
 /// # Formula
 /// Cody & Waite's reduction: n = round(y / ln 2) (by adding and subtracting 1.5·2⁵², whose
 /// low mantissa bits then hold n), r = y − n·ln 2 in two parts so that it is exact, |r| ≤
-/// ln 2 / 2; e^r by its Taylor series to r¹³ (truncation below 5e-18 relative), times 2ⁿ
-/// built from the exponent bits.
+/// ln 2 / 2; e^r by its Taylor series to r¹³ (truncation below 5e-18 relative) by Horner's
+/// rule in fused multiply-adds, times 2ⁿ built from the exponent bits.
 #[inline(always)]
 fn exp_near(y: f64) -> f64 {
     const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
@@ -93,7 +92,7 @@ fn exp_near(y: f64) -> f64 {
     let t = y * std::f64::consts::LOG2_E + SHIFT;
     let n = t - SHIFT;
     let r = (y - n * LN2_HI) - n * LN2_LO;
-    // 1/k! for k = 13 down to 1, by Horner's rule.
+    // 1/k! for k = 13 down to 1.
     const INV_FACT: [f64; 13] = [
         1.0 / 6_227_020_800.0,
         1.0 / 479_001_600.0,
@@ -109,7 +108,10 @@ fn exp_near(y: f64) -> f64 {
         0.5,
         1.0,
     ];
-    let p = INV_FACT.iter().fold(0.0, |acc, &c| acc * r + c) * r + 1.0;
+    let p = INV_FACT[1..]
+        .iter()
+        .fold(INV_FACT[0], |acc, &c| acc.mul_add(r, c))
+        .mul_add(r, 1.0);
     let n_bits = t.to_bits().wrapping_sub(SHIFT.to_bits());
     p * f64::from_bits(n_bits.wrapping_add(1023) << 52)
 }
@@ -134,8 +136,9 @@ pub struct Mlp {
     panels: Vec<f64>,
 }
 
-/// Output units computed together by [`affine`], four accumulators each.
-const PANEL: usize = 4;
+/// Output units computed together by [`affine`], four accumulators each: eight units fill two
+/// AVX2 registers per accumulator, eight independent chains of fused multiply-adds.
+const PANEL: usize = 8;
 
 impl Mlp {
     /// The network of layer `sizes` (input, hidden…, output) with parameters `params` in the
@@ -335,12 +338,16 @@ impl Mlp {
     /// The forward pass keeping every layer's output in `acts` (`activations_len()` long:
     /// x, h_1, …, h_{L−1}, y); returns y, the tail of `acts`.
     ///
-    /// On x86-64 with AVX2 the same code runs in 256-bit registers: the same operations in the
-    /// same order, so the same bits (no fused multiply-add), about twice as fast.
+    /// Every multiply-add is fused (`f64::mul_add`: one rounding), which gives the same bits on
+    /// every machine. On x86-64 with AVX2 and FMA the code runs in 256-bit registers with
+    /// the FMA instructions, the same operations in the same order; elsewhere `mul_add` is the
+    /// platform's fused multiply-add (an instruction on aarch64, a libm call on x86-64 CPUs
+    /// without FMA, which are slow but give the same bits).
     pub fn forward_into<'a>(&self, x: &[f64], acts: &'a mut [f64]) -> &'a [f64] {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX2 and FMA, checked just above.
             unsafe { self.forward_avx2(x, acts) };
         } else {
             self.forward_layers(x, acts);
@@ -351,12 +358,12 @@ impl Mlp {
         &acts[end - self.output_dim()..end]
     }
 
-    /// [`Mlp::forward_layers`] compiled for AVX2.
+    /// [`Mlp::forward_layers`] compiled for AVX2 and FMA.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn forward_avx2(&self, x: &[f64], acts: &mut [f64]) {
         self.forward_layers(x, acts);
     }
@@ -381,7 +388,7 @@ impl Mlp {
                 .zip(w[nin * grouped..].chunks_exact(nin))
                 .zip(&rest[grouped..nout])
             {
-                *o = b + dot(row, input);
+                *o = b + fused_dot(row, input);
             }
             if l + 1 < layers {
                 self.activation.apply(output);
@@ -423,8 +430,9 @@ impl Mlp {
     }
 
     /// Adds `bias` to every row of `output` and, when `activate`, applies the activation,
-    /// compiled for AVX-512F or AVX2 where the CPU has it (the activation is most of a batched
-    /// pass; the same operations either way, so the same bits).
+    /// compiled for AVX-512F or AVX2 (with FMA, which tanh's polynomial uses) where the CPU has
+    /// them (the activation is most of a batched pass; the same operations either way, so the
+    /// same bits).
     fn bias_activation(&self, output: &mut [f64], bias: &[f64], activate: bool) {
         #[inline(always)]
         fn run(activation: Activation, output: &mut [f64], bias: &[f64], activate: bool) {
@@ -445,15 +453,19 @@ impl Mlp {
                 }
             };
         }
-        compiled_for!(run_avx2, "avx2");
-        compiled_for!(run_avx512, "avx512f");
+        compiled_for!(run_avx2, "avx2,fma");
+        compiled_for!(run_avx512, "avx512f,fma");
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F, checked just above.
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX-512F and FMA, checked just above.
             unsafe { run_avx512(self.activation, output, bias, activate) };
             return;
-        } else if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
+        } else if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX2 and FMA, checked just above.
             unsafe { run_avx2(self.activation, output, bias, activate) };
             return;
         }
@@ -510,10 +522,10 @@ impl Mlp {
     }
 }
 
-/// `out[i] = bias[i] + dot(W_i, x)` for the rows in `panels` (`out.len()` a multiple of
-/// [`PANEL`], `panels` as [`Mlp::refresh_panels`] lays them out), with the very additions of
-/// [`dot`] (four accumulators over j mod 4, then the tail), so every output has the same bits;
-/// [`PANEL`] rows at a time, so they run in vector registers.
+/// `out[i] = bias[i] + fused_dot(W_i, x)` for the rows in `panels` (`out.len()` a multiple of
+/// [`PANEL`], `panels` as [`Mlp::refresh_panels`] lays them out), with the very operations of
+/// [`fused_dot`] (four accumulators over j mod 4, then the tail), so every output has the same
+/// bits wherever its row sits; [`PANEL`] rows at a time, so they run in vector registers.
 #[inline(always)]
 fn affine(panels: &[f64], bias: &[f64], x: &[f64], out: &mut [f64]) {
     let nin = x.len();
@@ -528,20 +540,38 @@ fn affine(panels: &[f64], bias: &[f64], x: &[f64], out: &mut [f64]) {
         for (cols, xs) in head.chunks_exact(4 * PANEL).zip(x.chunks_exact(4)) {
             for (k, (acc, col)) in acc.iter_mut().zip(cols.chunks_exact(PANEL)).enumerate() {
                 for (a, &w) in acc.iter_mut().zip(col) {
-                    *a += w * xs[k];
+                    *a = w.mul_add(xs[k], *a);
                 }
             }
         }
         let mut tail = [0.0; PANEL];
         for (col, &xj) in tail_cols.chunks_exact(PANEL).zip(&x[body..]) {
             for (t, &w) in tail.iter_mut().zip(col) {
-                *t += w * xj;
+                *t = w.mul_add(xj, *t);
             }
         }
         for r in 0..PANEL {
             out[r] = bias[r] + ((acc[0][r] + acc[1][r]) + (acc[2][r] + acc[3][r]) + tail[r]);
         }
     }
+}
+
+/// Σ_j w_j x_j with four accumulators over j mod 4 and one for the tail, each step a fused
+/// multiply-add (one rounding), then ((a₀ + a₁) + (a₂ + a₃)) + tail.
+#[inline(always)]
+fn fused_dot(w: &[f64], x: &[f64]) -> f64 {
+    let body = x.len() / 4 * 4;
+    let mut acc = [0.0; 4];
+    for (ws, xs) in w[..body].chunks_exact(4).zip(x.chunks_exact(4)) {
+        for ((a, &wj), &xj) in acc.iter_mut().zip(ws).zip(xs) {
+            *a = wj.mul_add(xj, *a);
+        }
+    }
+    let tail = w[body..]
+        .iter()
+        .zip(&x[body..])
+        .fold(0.0, |t, (&wj, &xj)| wj.mul_add(xj, t));
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[cfg(test)]
@@ -579,7 +609,7 @@ mod tests {
         let j = |net: &Mlp| {
             let mut y = vec![0.0; net.output_dim()];
             net.forward(x, &mut y);
-            dot(&y, c)
+            fused_dot(&y, c)
         };
         let mut acts = vec![0.0; net.activations_len()];
         let mut deltas = vec![0.0; net.deltas_len()];
@@ -647,6 +677,40 @@ mod tests {
         assert!(worst < 5e-16, "{worst:e}");
         assert_eq!(exp_near(0.0), 1.0);
         assert!(exp_near(f64::NAN).is_nan());
+    }
+
+    /// The fused multiply-adds give the same bits in vector registers as one at a time, and a
+    /// unit's output does not depend on whether its row falls in a panel or after the last.
+    #[test]
+    fn forward_bits_do_not_depend_on_the_code_path_or_the_row() {
+        let mut rng = crate::domains::env::EnvRng::seed_from_u64(3);
+        let net = Mlp::glorot(&[7, 33, 6, 5], Activation::Tanh, &mut rng).unwrap();
+        let mut acts = vec![0.0; net.activations_len()];
+        let mut plain = vec![0.0; net.activations_len()];
+        for _ in 0..50 {
+            let x = random_vec(&mut rng, 7, 2.0);
+            net.forward_into(&x, &mut acts);
+            net.forward_layers(&x, &mut plain);
+            assert_eq!(acts, plain);
+        }
+        // One layer of PANEL + 1 rows: the last lies after the panel; rotated, it is row 0.
+        let (nin, nout) = (7, PANEL + 1);
+        let params = random_vec(&mut rng, nin * nout + nout, 1.0);
+        let rotated: Vec<f64> = (0..nout)
+            .flat_map(|i| params[((i + PANEL) % nout) * nin..][..nin].to_vec())
+            .chain((0..nout).map(|i| params[nin * nout + (i + PANEL) % nout]))
+            .collect();
+        let a = Mlp::new(&[nin, nout], Activation::Tanh, params).unwrap();
+        let b = Mlp::new(&[nin, nout], Activation::Tanh, rotated).unwrap();
+        let (mut ya, mut yb) = (vec![0.0; nout], vec![0.0; nout]);
+        for _ in 0..50 {
+            let x = random_vec(&mut rng, nin, 2.0);
+            a.forward(&x, &mut ya);
+            b.forward(&x, &mut yb);
+            for i in 0..nout {
+                assert_eq!(ya[(i + PANEL) % nout].to_bits(), yb[i].to_bits());
+            }
+        }
     }
 
     #[test]
