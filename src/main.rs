@@ -23,10 +23,10 @@ fn main() -> ExitCode {
 }
 
 /// Asks glibc's allocator to keep freed memory for the next allocation instead of returning
-/// it to the system at once: generation and the estimators fill and free column buffers of
-/// megabytes per chunk on several threads, and by default each comes back from the kernel as
-/// fresh zeroed pages (about a tenth of `ripe generate acrobot`'s time went to those page
-/// faults). Allocations of up to 64 MiB come from the heap, which is trimmed only when more
+/// it to the system at once: generation fills and frees column buffers of megabytes per
+/// chunk on several threads, and by default each comes back from the kernel as fresh zeroed
+/// pages (about a tenth of `ripe generate acrobot`'s time went to those page faults; other
+/// commands that stream chunks allocate the same way, but were not measured). Allocations of up to 64 MiB come from the heap, which is trimmed only when more
 /// than 512 MiB of it is free.
 fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
