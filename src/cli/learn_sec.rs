@@ -46,9 +46,15 @@ pub struct SecArgs {
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
 
-    /// α of the normalised gradient steps (default: 1; the LDS 0.05, Cart Pole 0.1).
-    #[arg(long, value_name = "ALPHA")]
+    /// Normalised gradient steps of length α in place of the domain's default step (the grid
+    /// world and Mountain Car: normalised steps, α = 1; the LDS and Cart Pole: TRPO).
+    #[arg(long, value_name = "ALPHA", conflicts_with = "max_kl")]
     pub step_size: Option<f64>,
+
+    /// TRPO steps with KL bound ε in place of the domain's default step (the LDS: 0.01, Cart
+    /// Pole: 0.001, as in Sections 6.4.1.3–6.4.1.4).
+    #[arg(long, value_name = "EPS")]
+    pub max_kl: Option<f64>,
 
     /// Independent trials, each with its own seed.
     #[arg(long, default_value_t = 1, value_name = "K")]
@@ -84,6 +90,7 @@ pub fn run(args: SecArgs) -> anyhow::Result<()> {
         iterations: args.iterations,
         estimators: args.estimator,
         step_size: args.step_size,
+        max_kl: args.max_kl,
     };
     let result = learn(experiment, &scale, &options, &mut |line| {
         eprintln!("{line}")

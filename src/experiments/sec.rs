@@ -11,14 +11,16 @@
 //!   α = 1; MC and SEC (counts); the batches' mean return.
 //! - `sec-lds` (Fig. 6.4a, Section 6.4.1.3): the `lds`, a linear-Gaussian π_θ on (1, s) from
 //!   W = 0, σ = 1, batches of 1000 steps; MC and SEC (least squares on the same features, a
-//!   state-independent σ). The dissertation runs TRPO here; ripe has no trust-region learner
-//!   of its own in this module, so both estimators drive the same normalised gradient step
-//!   (α = [`LDS_STEP`]): the comparison is of the gradient estimators, not of TRPO.
+//!   state-independent σ); TRPO steps with ε = [`LDS_MAX_KL`] as in the dissertation
+//!   ([`StepRule::TrustRegion`]: Baselines' settings, standardised returns-to-go and no
+//!   learned value function).
 //! - `sec-cartpole` (Fig. 6.4b, Section 6.4.1.4): `cartpole` with L = [`CARTPOLE_HORIZON`], a
 //!   softmax network of 2 × 32 tanh units (Glorot-initialised from the trial's seed, the same
 //!   for every estimator), batches of 200 steps; MC, SEC Neural Network and SEC Linear
-//!   ([`crate::learn::sec_network`]); normalised gradient steps (α = [`CARTPOLE_STEP`])
-//!   instead of TRPO (ε = 0.001), as for the LDS.
+//!   ([`crate::learn::sec_network`]); TRPO steps with ε = [`CARTPOLE_MAX_KL`], as for the LDS.
+//!
+//! [`SecOptions`] can replace an experiment's step: normalised gradient steps of a given α
+//! (`step_size`) or trust-region steps of a given ε (`max_kl`).
 //!
 //! Trial k of a batch size draws from a seed derived from (seed, experiment, m, k) alone,
 //! the same for every estimator (so their first batches coincide and differences are
@@ -41,6 +43,7 @@ use crate::domains::sample::episode_rng;
 use crate::error::{Error, Result};
 use crate::learn::batch::BatchSize;
 use crate::learn::batch_pg::{BatchPgOptions, Iteration, StepRule, run as learn};
+use crate::learn::fisher::TrustRegionPolicy;
 use crate::learn::sec::{Estimator, PhiModel};
 use crate::learn::sec_network::NetworkFit;
 use crate::policies::Policy;
@@ -58,12 +61,12 @@ pub const GRIDWORLD_ITERATIONS: usize = 100;
 pub const MOUNTAIN_CAR_ITERATIONS: usize = 1000;
 /// Iterations of `sec-lds` (chosen: 200 batches of 1000 steps).
 pub const LDS_ITERATIONS: usize = 200;
-/// α of the LDS's normalised steps (chosen).
-pub const LDS_STEP: f64 = 0.05;
+/// ε of the LDS's TRPO steps (Section 6.4.1.3).
+pub const LDS_MAX_KL: f64 = 0.01;
 /// Iterations of `sec-cartpole` (chosen: 250 batches of 200 steps, 50,000 steps).
 pub const CARTPOLE_ITERATIONS: usize = 250;
-/// α of Cart Pole's normalised steps (chosen).
-pub const CARTPOLE_STEP: f64 = 0.1;
+/// ε of Cart Pole's TRPO steps (Section 6.4.1.4).
+pub const CARTPOLE_MAX_KL: f64 = 0.001;
 /// L of `sec-cartpole`: Gym's CartPole-v0 limit (Section 6.4.1.4 does not state it).
 pub const CARTPOLE_HORIZON: usize = 200;
 /// π_θ's hidden layers in Cart Pole (Section 6.4.1.4).
@@ -103,7 +106,7 @@ fn entropy(it: &Iteration) -> Option<f64> {
 struct Setup<'a, E> {
     env: &'a E,
     /// π_θ0 from the trial's seed.
-    initial: &'a (dyn Fn(u64) -> Box<dyn Policy> + Sync),
+    initial: &'a (dyn Fn(u64) -> Box<dyn TrustRegionPolicy> + Sync),
     estimators: Vec<Estimator>,
     batch: fn(u64) -> BatchSize,
     horizon: usize,
@@ -288,18 +291,30 @@ pub struct SecOptions {
     /// Only the estimators of these names (`mc`, `sec`, `independent`, `random`; `None`: all
     /// the experiment runs).
     pub estimators: Option<Vec<String>>,
-    /// α of the steps (`None`: the experiment's).
+    /// α of normalised gradient steps (plain ones where the experiment takes plain steps) in
+    /// place of the experiment's step (`None`: the experiment's).
     pub step_size: Option<f64>,
+    /// ε of trust-region steps in place of the experiment's step (`None`: the experiment's).
+    pub max_kl: Option<f64>,
 }
 
 impl SecOptions {
-    /// `default` with this α.
-    fn step(&self, default: StepRule) -> StepRule {
-        match (default, self.step_size) {
-            (StepRule::Normalized(_), Some(a)) => StepRule::Normalized(a),
-            (StepRule::Plain(_), Some(a)) => StepRule::Plain(a),
-            (rule, None) => rule,
-        }
+    /// `default` with this α or ε.
+    ///
+    /// # Errors
+    /// A usage error when both are given.
+    fn step(&self, default: StepRule) -> Result<StepRule> {
+        Ok(match (default, self.step_size, self.max_kl) {
+            (_, Some(_), Some(_)) => {
+                return Err(Error::usage(
+                    "give a step size α or a KL bound ε for the steps, not both",
+                ));
+            }
+            (_, None, Some(max_kl)) => StepRule::TrustRegion(max_kl),
+            (StepRule::Plain(_), Some(a), None) => StepRule::Plain(a),
+            (_, Some(a), None) => StepRule::Normalized(a),
+            (rule, None, None) => rule,
+        })
     }
 
     /// The estimators of `all` that are asked for.
@@ -328,7 +343,7 @@ impl SecOptions {
 }
 
 /// A tabular softmax with θ = 0 over `states` × `actions`.
-fn uniform_softmax(states: usize, actions: usize) -> Box<dyn Policy> {
+fn uniform_softmax(states: usize, actions: usize) -> Box<dyn TrustRegionPolicy> {
     Box::new(
         SoftmaxPolicy::new(&vec![vec![0.0; actions]; states], 1.0)
             .expect("a table of zeros is a valid softmax"),
@@ -375,6 +390,7 @@ pub fn run(
                 Some(exact_value(&world, &table, 1.0, gridworld::HORIZON))
             };
             let initial = |_| uniform_softmax(gridworld::NUM_STATES, gridworld::NUM_ACTIONS);
+            let step = options.step(StepRule::Normalized(1.0))?;
             let setup = Setup {
                 env: &world,
                 initial: &initial,
@@ -386,7 +402,7 @@ pub fn run(
                 ])?,
                 batch: BatchSize::Episodes,
                 horizon: gridworld::HORIZON,
-                step: options.step(StepRule::Normalized(1.0)),
+                step,
                 iterations,
                 value: &exact,
             };
@@ -420,7 +436,7 @@ pub fn run(
             ] {
                 files.push((file.to_string(), figure(&curves, m, names, metric, text)));
             }
-            notes.push("gridworld-pg: 4×4, +100 at (3,3), −10 at (1,1), −1 else, L = 100, γ = 1; π_θ0 uniform (θ = 0); normalised steps, α = 1 (Section 6.4.1.1).".into());
+            notes.push(format!("gridworld-pg: 4×4, +100 at (3,3), −10 at (1,1), −1 else, L = 100, γ = 1; π_θ0 uniform (θ = 0); {step} (the dissertation: normalised steps, α = 1, Section 6.4.1.1)."));
             notes.push("EMD: Σ_s d_𝒯(s) · ½ Σ_a |π_𝒯(a|s) − π_θ(a|s)| over the batch's states (ground distance 1 between different actions); entropy Σ_s d_𝒯(s) H(π_θ(·|s)).".into());
             sections = vec![headline(
                 &curves,
@@ -432,6 +448,7 @@ pub fn run(
         Experiment::SecMountainCar => {
             let car = MountainCar::default();
             let initial = |_| uniform_softmax(car.num_observations(), mountain_car::NUM_ACTIONS);
+            let step = options.step(StepRule::Normalized(1.0))?;
             let setup = Setup {
                 env: &car,
                 initial: &initial,
@@ -441,7 +458,7 @@ pub fn run(
                 ])?,
                 batch: BatchSize::Episodes,
                 horizon: mountain_car::HORIZON,
-                step: options.step(StepRule::Normalized(1.0)),
+                step,
                 iterations,
                 value: &|_| None,
             };
@@ -461,7 +478,7 @@ pub fn run(
                     ),
                 ));
             }
-            notes.push("mountain-car: 6 × 8 cells, 3 actions, −1 a decision, L = 100 decisions, γ = 1; π_θ0 uniform; normalised steps, α = 1 (Section 6.4.1.2). Return = the mean return of each iteration's batch.".into());
+            notes.push(format!("mountain-car: 6 × 8 cells, 3 actions, −1 a decision, L = 100 decisions, γ = 1; π_θ0 uniform; {step} (the dissertation: normalised steps, α = 1, Section 6.4.1.2). Return = the mean return of each iteration's batch."));
             sections = vec![headline(
                 &curves,
                 mean_return,
@@ -475,13 +492,14 @@ pub fn run(
                 FeatureMap::new(&FeatureSpec::Identity { dim: 4 }).map_err(Error::Internal)?;
             let initial = {
                 let features = features.clone();
-                move |_| -> Box<dyn Policy> {
+                move |_| -> Box<dyn TrustRegionPolicy> {
                     Box::new(
                         GaussianLinearPolicy::zeros(features.clone(), &[0.0, 0.0], true)
                             .expect("σ = 1 is valid"),
                     )
                 }
             };
+            let step = options.step(StepRule::TrustRegion(LDS_MAX_KL))?;
             let setup = Setup {
                 env: &env,
                 initial: &initial,
@@ -491,7 +509,7 @@ pub fn run(
                 ])?,
                 batch: |m| BatchSize::Steps(m as usize),
                 horizon: lds::HORIZON,
-                step: options.step(StepRule::Normalized(LDS_STEP)),
+                step,
                 iterations,
                 value: &|_| None,
             };
@@ -507,7 +525,7 @@ pub fn run(
                     ("Fig. 6.4a: LDS", "mean return of the batch"),
                 ),
             ));
-            notes.push(format!("lds: L = 20, γ = 1; π_θ0: A ~ N(W (1, s), diag σ²), W = 0, σ = 1, σ learned; π_φ by least squares on (1, s) with a state-independent σ; normalised gradient steps α = {LDS_STEP} for both estimators instead of the dissertation's TRPO (ε = 0.01)."));
+            notes.push(format!("lds: L = 20, γ = 1; π_θ0: A ~ N(W (1, s), diag σ²), W = 0, σ = 1, σ learned; π_φ by least squares on (1, s) with a state-independent σ; {step} (the dissertation: TRPO, ε = {LDS_MAX_KL})."));
             sections = vec![headline(
                 &curves,
                 mean_return,
@@ -517,7 +535,7 @@ pub fn run(
         }
         Experiment::SecCartpole => {
             let env = CartPole::with_horizon(CARTPOLE_HORIZON).map_err(Error::Internal)?;
-            let initial = |seed: u64| -> Box<dyn Policy> {
+            let initial = |seed: u64| -> Box<dyn TrustRegionPolicy> {
                 // A stream of its own, apart from the episodes' (numbered from 0).
                 let mut rng = episode_rng(seed, u64::MAX);
                 let mut sizes = vec![4];
@@ -527,6 +545,7 @@ pub fn run(
                     Mlp::glorot(&sizes, Activation::Tanh, &mut rng).expect("the sizes are valid");
                 Box::new(SoftmaxMlpPolicy::new(net).expect("two outputs"))
             };
+            let step = options.step(StepRule::TrustRegion(CARTPOLE_MAX_KL))?;
             let setup = Setup {
                 env: &env,
                 initial: &initial,
@@ -537,7 +556,7 @@ pub fn run(
                 ])?,
                 batch: |m| BatchSize::Steps(m as usize),
                 horizon: CARTPOLE_HORIZON,
-                step: options.step(StepRule::Normalized(CARTPOLE_STEP)),
+                step,
                 iterations,
                 value: &|_| None,
             };
@@ -554,7 +573,7 @@ pub fn run(
                 ),
             ));
             let fit = NetworkFit::default();
-            notes.push(format!("cartpole: L = {CARTPOLE_HORIZON}, γ = 1, +1 a step; π_θ a softmax network 4–32–32–2 (tanh), Glorot-initialised per trial; π_φ from θ by {} full-batch Adam steps at {} on the batch's negative log-likelihood, all parameters (sec-network) or the output layer's (sec-linear); normalised gradient steps α = {CARTPOLE_STEP} for every estimator instead of the dissertation's TRPO (ε = 0.001).", fit.steps, fit.learning_rate));
+            notes.push(format!("cartpole: L = {CARTPOLE_HORIZON}, γ = 1, +1 a step; π_θ a softmax network 4–32–32–2 (tanh), Glorot-initialised per trial; π_φ from θ by {} full-batch Adam steps at {} on the batch's negative log-likelihood, all parameters (sec-network) or the output layer's (sec-linear); {step} (the dissertation: TRPO, ε = {CARTPOLE_MAX_KL}).", fit.steps, fit.learning_rate));
             sections = vec![headline(
                 &curves,
                 mean_return,
@@ -585,6 +604,32 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_step_size_or_a_kl_bound_replaces_the_default_step() {
+        let with = |step_size, max_kl| SecOptions {
+            step_size,
+            max_kl,
+            ..SecOptions::default()
+        };
+        let trpo = StepRule::TrustRegion(LDS_MAX_KL);
+        assert_eq!(with(None, None).step(trpo).unwrap(), trpo);
+        assert_eq!(
+            with(Some(0.05), None).step(trpo).unwrap(),
+            StepRule::Normalized(0.05)
+        );
+        assert_eq!(
+            with(None, Some(0.02))
+                .step(StepRule::Normalized(1.0))
+                .unwrap(),
+            StepRule::TrustRegion(0.02)
+        );
+        assert_eq!(
+            with(Some(0.5), None).step(StepRule::Plain(1.0)).unwrap(),
+            StepRule::Plain(0.5)
+        );
+        assert!(with(Some(0.05), Some(0.01)).step(trpo).is_err());
+    }
 
     #[test]
     fn sec_learns_faster_than_mc_in_the_grid_world() {

@@ -8,7 +8,15 @@
 //! g = (1/m) Σ_j w_j q̂_j ∂/∂θ ln π_θi(A_j|S_j) (eqs. 6.2 and 6.4; q̂_j the observed return
 //! from step j, [`super::batch`]),
 //! θ_{i+1} = θ_i + α g (Algorithm 1 step 4), or θ_i + α g/‖g‖ with normalised gradients (the
-//! grid world's and Mountain Car's REINFORCE, Sections 6.4.1.1–6.4.1.2; no step when g = 0).
+//! grid world's and Mountain Car's REINFORCE, Sections 6.4.1.1–6.4.1.2; no step when g = 0),
+//! or by the trust-region step of TRPO with KL bound ε (the LDS and Cart Pole, Sections
+//! 6.4.1.3–6.4.1.4, which run OpenAI Baselines' TRPO): [`super::trust_region`] on the surrogate
+//! (1/m) Σ_j π_θ'(A_j|S_j)/π_θ(A_j|S_j) · w_j Â_j, whose gradient at θ' = θ is g with q̂
+//! replaced by Â. For SEC the ratio times w_j is π_θ'/π_φ, the surrogate with π_φ in place of
+//! the sampling policy. Â_j = (q̂_j − q̄)/s_q, the returns-to-go standardised over the batch, as
+//! Baselines standardises its advantages; Baselines' advantages also subtract a learned value
+//! function (GAE with γ = λ = 1), which ripe does not fit, so the only baseline is the batch
+//! mean q̄.
 //!
 //! Streams: batch i's episodes are numbered on from batch i − 1's under the run's seed, so
 //! estimators started from the same θ_0 with the same seed see the same first batch; the
@@ -18,21 +26,38 @@
 use serde::Serialize;
 
 use super::batch::{Batch, BatchSize};
+use super::fisher::TrustRegionPolicy;
 use super::sampling_error::{SamplingError, sampling_error};
 use super::sec::{Estimator, weights};
+use super::trust_region::{SurrogateBatch, TrustRegionOptions, trust_region_step};
 use crate::domains::env::{Environment, Point, Space};
 use crate::domains::sample::episode_rng;
 use crate::error::{Error, Result};
 use crate::policies::Policy;
 
 /// The step θ ← θ + Δ.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case", tag = "rule", content = "alpha")]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StepRule {
     /// Δ = α g.
     Plain(f64),
     /// Δ = α g / ‖g‖.
     Normalized(f64),
+    /// TRPO's step with KL bound ε and OpenAI Baselines' other settings
+    /// ([`TrustRegionOptions::with_max_kl`]), on the module's surrogate.
+    TrustRegion(f64),
+}
+
+impl std::fmt::Display for StepRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepRule::Plain(alpha) => write!(f, "plain gradient steps, α = {alpha}"),
+            StepRule::Normalized(alpha) => write!(f, "normalised gradient steps, α = {alpha}"),
+            StepRule::TrustRegion(max_kl) => write!(
+                f,
+                "TRPO steps, ε = {max_kl} (OpenAI Baselines' settings; standardised returns-to-go, no learned value function)"
+            ),
+        }
+    }
 }
 
 /// Settings of one learning run.
@@ -66,6 +91,9 @@ pub struct Iteration {
     pub sampling_error: Option<SamplingError>,
     /// The mean weight of batch i's steps (1 for Monte Carlo).
     pub mean_weight: f64,
+    /// KL̄(θ_i, θ_{i+1}) over batch i's states, measured, for trust-region steps (0 when the
+    /// line search took no step); `None` for the other rules.
+    pub step_kl: Option<f64>,
 }
 
 /// g = (1/m) Σ_j w_j q̂_j ∂/∂θ ln π_θ(A_j|S_j) over `batch` (w_j = 1 without `weights`).
@@ -113,6 +141,7 @@ pub fn ascend(policy: &mut dyn Policy, grad: &[f64], rule: StepRule) {
             let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
             if norm > 0.0 { alpha / norm } else { 0.0 }
         }
+        StepRule::TrustRegion(_) => 0.0,
     };
     if scale == 0.0 {
         return;
@@ -124,6 +153,43 @@ pub fn ascend(policy: &mut dyn Policy, grad: &[f64], rule: StepRule) {
         .map(|(p, g)| p + scale * g)
         .collect();
     policy.set_params(&theta);
+}
+
+/// w_j Â_j of the module's trust-region surrogate: Â the returns-to-go `q` standardised
+/// (all 0 when they do not vary).
+pub fn trust_region_coefficients(q: &[f64], weights: Option<&[f64]>) -> Vec<f64> {
+    let n = q.len().max(1) as f64;
+    let mean = q.iter().sum::<f64>() / n;
+    let sd = (q.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let scale = if sd > 0.0 { 1.0 / sd } else { 0.0 };
+    q.iter()
+        .enumerate()
+        .map(|(j, x)| weights.map_or(1.0, |w| w[j]) * (x - mean) * scale)
+        .collect()
+}
+
+/// θ ← θ_{i+1} by `rule` from batch i with weights `w`; the measured KL̄ of a trust-region step.
+fn update(
+    policy: &mut dyn TrustRegionPolicy,
+    batch: &Batch,
+    w: Option<&[f64]>,
+    rule: StepRule,
+) -> Result<Option<f64>> {
+    let StepRule::TrustRegion(max_kl) = rule else {
+        let grad = gradient(policy, batch, w);
+        ascend(policy, &grad, rule);
+        return Ok(None);
+    };
+    let coefficients = trust_region_coefficients(batch.returns_to_go(), w);
+    let (observations, actions): (Vec<Point>, Vec<Point>) =
+        batch.pairs().map(|(s, a)| (s.clone(), a.clone())).unzip();
+    let surrogate = SurrogateBatch {
+        observations: &observations,
+        actions: &actions,
+        coefficients: &coefficients,
+    };
+    let report = trust_region_step(policy, &surrogate, &TrustRegionOptions::with_max_kl(max_kl))?;
+    Ok(Some(report.kl))
 }
 
 /// Salts of the second and third seeds of a run (independent batches, RANDOM weights).
@@ -139,7 +205,7 @@ const RANDOM_SALT: u64 = 0x5EC0_BA5E;
 /// fit the domain; [`Error::Interrupted`] after Ctrl-C.
 pub fn run<E: Environment>(
     env: &E,
-    policy: &mut dyn Policy,
+    policy: &mut dyn TrustRegionPolicy,
     estimator: &Estimator,
     options: &BatchPgOptions,
     value: &dyn Fn(&dyn Policy) -> Option<f64>,
@@ -147,6 +213,10 @@ pub fn run<E: Environment>(
     let empty = matches!(options.batch, BatchSize::Episodes(0) | BatchSize::Steps(0));
     let alpha = match options.step {
         StepRule::Plain(a) | StepRule::Normalized(a) => a,
+        StepRule::TrustRegion(max_kl) => {
+            TrustRegionOptions::with_max_kl(max_kl).validate()?;
+            max_kl
+        }
     };
     if options.iterations == 0 || empty || options.horizon == 0 || !alpha.is_finite() {
         return Err(Error::usage(
@@ -191,7 +261,7 @@ pub fn run<E: Environment>(
             Some(n) => sampling_error(policy, &batch, n)?,
             None => None,
         };
-        out.push(Iteration {
+        let mut record = Iteration {
             iteration,
             steps_before,
             mean_return: batch.mean_return(),
@@ -200,10 +270,11 @@ pub fn run<E: Environment>(
             mean_weight: w
                 .as_ref()
                 .map_or(1.0, |w| w.iter().sum::<f64>() / w.len().max(1) as f64),
-        });
+            step_kl: None,
+        };
         steps_before += batch.len() as u64;
-        let grad = gradient(policy, &batch, w.as_deref());
-        ascend(policy, &grad, options.step);
+        record.step_kl = update(policy, &batch, w.as_deref(), options.step)?;
+        out.push(record);
     }
     Ok(out)
 }
@@ -296,6 +367,86 @@ mod tests {
         // Monte Carlo weights by π_𝒯 = (3/4, 1/4) instead: 3/4 · 2 · 3/4 − 1/4 · 8 · 1/4 = 5/8.
         let mc = gradient(&policy, &batch, None);
         assert!((mc[0] - 0.625).abs() < 1e-14, "{mc:?}");
+    }
+
+    #[test]
+    fn trust_region_coefficients_standardise_the_returns_by_hand() {
+        // q = (1, 2, 3): q̄ = 2, s_q = √(2/3), Â = (−√1.5, 0, √1.5); times w = (1, 2, ½).
+        let c = trust_region_coefficients(&[1.0, 2.0, 3.0], Some(&[1.0, 2.0, 0.5]));
+        let r = 1.5f64.sqrt();
+        for (got, want) in c.iter().zip([-r, 0.0, 0.5 * r]) {
+            assert!((got - want).abs() < 1e-15, "{c:?}");
+        }
+        assert_eq!(trust_region_coefficients(&[4.0, 4.0], None), vec![0.0, 0.0]);
+    }
+
+    #[test]
+    fn trust_region_steps_keep_their_kl_bound_and_learn_the_lds() {
+        use crate::domains::lds::{self, Lds};
+        use crate::learn::sec::PhiModel;
+        use crate::policies::features::{FeatureMap, FeatureSpec};
+        use crate::policies::gaussian::GaussianLinearPolicy;
+        // From W = 0, σ = 1 the batches' mean return is about −29; 20 TRPO steps of ε = 0.01
+        // bring it to about −10 (measured: −9.5 over 4 trials).
+        let env = Lds::default();
+        let features = FeatureMap::new(&FeatureSpec::Identity { dim: 4 }).unwrap();
+        let max_kl = 0.01;
+        let options = BatchPgOptions {
+            iterations: 20,
+            batch: BatchSize::Steps(1000),
+            horizon: lds::HORIZON,
+            step: StepRule::TrustRegion(max_kl),
+            seed: 3,
+        };
+        for estimator in [
+            Estimator::MonteCarlo,
+            Estimator::Sec(PhiModel::LeastSquares(features.clone())),
+        ] {
+            let mut policy =
+                GaussianLinearPolicy::zeros(features.clone(), &[0.0, 0.0], true).unwrap();
+            let runs = run(&env, &mut policy, &estimator, &options, &|_| None).unwrap();
+            let kls: Vec<f64> = runs.iter().map(|it| it.step_kl.unwrap()).collect();
+            assert!(
+                kls.iter().all(|&kl| (0.0..=max_kl).contains(&kl)),
+                "{kls:?}"
+            );
+            let taken = kls.iter().filter(|&&kl| kl > 0.0).count();
+            assert!(taken >= 15, "{taken} steps of 20 taken: {kls:?}");
+            let first = runs[0].mean_return;
+            let last = runs[17..].iter().map(|it| it.mean_return).sum::<f64>() / 3.0;
+            assert!(last > first + 10.0, "{estimator}: {first} → {last}");
+        }
+    }
+
+    #[test]
+    fn trust_region_steps_keep_their_kl_bound_on_the_cartpole_network() {
+        use crate::domains::cartpole::CartPole;
+        use crate::domains::env::EnvRng;
+        use crate::learn::sec::PhiModel;
+        use crate::learn::sec_network::NetworkFit;
+        use crate::policies::mlp::{Activation, Mlp};
+        use crate::policies::softmax_mlp::SoftmaxMlpPolicy;
+        let env = CartPole::with_horizon(200).unwrap();
+        let max_kl = 0.001;
+        let options = BatchPgOptions {
+            iterations: 4,
+            batch: BatchSize::Steps(200),
+            horizon: 200,
+            step: StepRule::TrustRegion(max_kl),
+            seed: 5,
+        };
+        let sec = Estimator::Sec(PhiModel::LastLayer(NetworkFit::default()));
+        let mut rng = EnvRng::seed_from_u64(9);
+        let net = Mlp::glorot(&[4, 32, 32, 2], Activation::Tanh, &mut rng).unwrap();
+        let mut policy = SoftmaxMlpPolicy::new(net).unwrap();
+        let before = policy.params();
+        let runs = run(&env, &mut policy, &sec, &options, &|_| None).unwrap();
+        for it in &runs {
+            let kl = it.step_kl.unwrap();
+            assert!((0.0..=max_kl).contains(&kl), "{kl}");
+        }
+        assert!(runs.iter().any(|it| it.step_kl.unwrap() > 0.0));
+        assert_ne!(policy.params(), before);
     }
 
     #[test]

@@ -248,7 +248,7 @@ fn target_step<P: TrustRegionPolicy>(
 /// # Errors
 /// A usage error for invalid options; [`Error::Interrupted`] after Ctrl-C; whatever
 /// `on_batch` returns.
-pub fn learn<E: Environment, P: TrustRegionPolicy>(
+pub fn learn<E: Environment, P: TrustRegionPolicy + Clone>(
     env: &E,
     learner: Learner,
     target: &mut P,

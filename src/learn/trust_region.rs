@@ -1,5 +1,6 @@
 //! The trust-region step of TRPO (Schulman et al., 2015), used by Chapter 4 for both the target
-//! and the behavior policy (Section 4.4.1.3, Appendix F.2).
+//! and the behavior policy (Section 4.4.1.3, Appendix F.2) and by Chapter 6's batch policy
+//! gradient on the LDS and Cart Pole (Sections 6.4.1.3–6.4.1.4, [`super::batch_pg`]).
 //!
 //! # Formula
 //! Over a batch of N state-action pairs (s_t, a_t) with coefficients c_t, drawn with the
@@ -12,9 +13,11 @@
 //! [`super::fisher`]) with damping δ; the full step Δ = √(2ε / xᵀ(F + δI)x) · x, the step
 //! whose quadratic KL model equals ε; then a backtracking line search θ' = θ + 0.5^k Δ,
 //! k = 0, 1, …, `backtracks` − 1, accepting the first θ' whose measured KL̄ ≤ ε and whose
-//! surrogate improves, L(θ') > L(θ). When none qualifies θ stays.
+//! surrogate improves, L(θ') > L(θ). When none qualifies θ stays. Candidates are compared
+//! with π_θ's [`ActionDistribution`]s at the batch's states, taken before the search, so the
+//! step needs only the one policy (it works on trait objects).
 
-use super::fisher::TrustRegionPolicy;
+use super::fisher::{ActionDistribution, TrustRegionPolicy};
 use crate::domains::env::Point;
 use crate::error::{Error, Result};
 
@@ -144,7 +147,7 @@ struct BatchFisher {
 }
 
 impl BatchFisher {
-    fn new<P: TrustRegionPolicy>(policy: &P, observations: &[Point]) -> Self {
+    fn new<P: TrustRegionPolicy + ?Sized>(policy: &P, observations: &[Point]) -> Self {
         let mut factors = Vec::new();
         for s in observations {
             policy.fisher_factors(s, &mut factors);
@@ -171,13 +174,35 @@ impl BatchFisher {
 }
 
 /// KL̄(θ, θ') over `observations`.
-pub fn mean_kl<P: TrustRegionPolicy>(old: &P, new: &P, observations: &[Point]) -> f64 {
+pub fn mean_kl(
+    old: &dyn TrustRegionPolicy,
+    new: &dyn TrustRegionPolicy,
+    observations: &[Point],
+) -> f64 {
     let total: f64 = observations.iter().map(|s| old.kl(new, s)).sum();
     total / observations.len().max(1) as f64
 }
 
+/// KL̄ of `policy` from the distributions `old` that θ had at `observations`.
+fn kl_from<P: TrustRegionPolicy + ?Sized>(
+    old: &[ActionDistribution],
+    policy: &P,
+    observations: &[Point],
+) -> f64 {
+    let total: f64 = old
+        .iter()
+        .zip(observations)
+        .map(|(d, s)| d.kl(&policy.distribution(s)))
+        .sum();
+    total / observations.len().max(1) as f64
+}
+
 /// L(θ') with ratios against the log-probabilities `old_log_probs` of θ.
-fn surrogate<P: TrustRegionPolicy>(policy: &P, batch: &SurrogateBatch<'_>, old: &[f64]) -> f64 {
+fn surrogate<P: TrustRegionPolicy + ?Sized>(
+    policy: &P,
+    batch: &SurrogateBatch<'_>,
+    old: &[f64],
+) -> f64 {
     let total: f64 = batch
         .observations
         .iter()
@@ -189,7 +214,7 @@ fn surrogate<P: TrustRegionPolicy>(policy: &P, batch: &SurrogateBatch<'_>, old: 
 }
 
 /// g = ∇L(θ) = (1/N) Σ_t c_t ∇ ln π_θ(a_t|s_t).
-pub fn surrogate_gradient<P: TrustRegionPolicy>(
+pub fn surrogate_gradient<P: TrustRegionPolicy + ?Sized>(
     policy: &P,
     batch: &SurrogateBatch<'_>,
 ) -> Vec<f64> {
@@ -215,7 +240,7 @@ pub fn surrogate_gradient<P: TrustRegionPolicy>(
 /// # Errors
 /// A usage error for invalid options; an internal error when the batch's columns differ in
 /// length.
-pub fn trust_region_step<P: TrustRegionPolicy>(
+pub fn trust_region_step<P: TrustRegionPolicy + ?Sized>(
     policy: &mut P,
     batch: &SurrogateBatch<'_>,
     options: &TrustRegionOptions,
@@ -255,8 +280,12 @@ pub fn trust_region_step<P: TrustRegionPolicy>(
         .zip(batch.actions)
         .map(|(s, a)| policy.log_prob(s, a))
         .collect();
+    let old: Vec<ActionDistribution> = batch
+        .observations
+        .iter()
+        .map(|s| policy.distribution(s))
+        .collect();
     let before = surrogate(policy, batch, &old_log_probs);
-    let mut candidate = policy.clone();
     let mut fraction = 1.0;
     for k in 0..options.backtracks {
         let step: Vec<f64> = theta
@@ -264,11 +293,10 @@ pub fn trust_region_step<P: TrustRegionPolicy>(
             .zip(&x)
             .map(|(t, xi)| t + fraction * scale * xi)
             .collect();
-        candidate.set_params(&step);
-        let kl = mean_kl(policy, &candidate, batch.observations);
-        let improvement = surrogate(&candidate, batch, &old_log_probs) - before;
+        policy.set_params(&step);
+        let kl = kl_from(&old, &*policy, batch.observations);
+        let improvement = surrogate(&*policy, batch, &old_log_probs) - before;
         if kl <= options.max_kl && improvement > 0.0 {
-            *policy = candidate;
             return Ok(StepReport {
                 accepted: true,
                 kl,
@@ -279,6 +307,7 @@ pub fn trust_region_step<P: TrustRegionPolicy>(
         }
         fraction *= 0.5;
     }
+    policy.set_params(&theta);
     Ok(report)
 }
 

@@ -51,6 +51,11 @@ impl SoftmaxPolicy {
         &self.probs[s * self.num_actions..(s + 1) * self.num_actions]
     }
 
+    /// |A|.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
     fn num_states(&self) -> usize {
         self.theta.len() / self.num_actions.max(1)
     }
