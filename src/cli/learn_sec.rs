@@ -56,6 +56,10 @@ pub struct SecArgs {
     #[arg(long, value_name = "EPS")]
     pub max_kl: Option<f64>,
 
+    /// TRPO steps on the standardised returns-to-go, without the linear value baseline.
+    #[arg(long)]
+    pub no_baseline: bool,
+
     /// Independent trials, each with its own seed.
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub trials: usize,
@@ -91,6 +95,7 @@ pub fn run(args: SecArgs) -> anyhow::Result<()> {
         estimators: args.estimator,
         step_size: args.step_size,
         max_kl: args.max_kl,
+        no_baseline: args.no_baseline,
     };
     let result = learn(experiment, &scale, &options, &mut |line| {
         eprintln!("{line}")

@@ -12,8 +12,8 @@
 //! - `sec-lds` (Fig. 6.4a, Section 6.4.1.3): the `lds`, a linear-Gaussian π_θ on (1, s) from
 //!   W = 0, σ = 1, batches of 1000 steps; MC and SEC (least squares on the same features, a
 //!   state-independent σ); TRPO steps with ε = [`LDS_MAX_KL`] as in the dissertation
-//!   ([`StepRule::TrustRegion`]: Baselines' settings, standardised returns-to-go and no
-//!   learned value function).
+//!   ([`StepRule::TrustRegion`]: Baselines' settings, standardised advantages over a linear
+//!   value baseline in place of Baselines' value network).
 //! - `sec-cartpole` (Fig. 6.4b, Section 6.4.1.4): `cartpole` with L = [`CARTPOLE_HORIZON`], a
 //!   softmax network of 2 × 32 tanh units (Glorot-initialised from the trial's seed, the same
 //!   for every estimator), batches of 200 steps; MC, SEC Neural Network and SEC Linear
@@ -296,25 +296,40 @@ pub struct SecOptions {
     pub step_size: Option<f64>,
     /// ε of trust-region steps in place of the experiment's step (`None`: the experiment's).
     pub max_kl: Option<f64>,
+    /// Trust-region steps without the value baseline ([`crate::learn::value_baseline`]).
+    pub no_baseline: bool,
 }
 
 impl SecOptions {
-    /// `default` with this α or ε.
+    /// `default` with this α or ε, and without the baseline if asked.
     ///
     /// # Errors
-    /// A usage error when both are given.
+    /// A usage error when both α and ε are given, or no baseline for steps that have none.
     fn step(&self, default: StepRule) -> Result<StepRule> {
-        Ok(match (default, self.step_size, self.max_kl) {
+        let rule = match (default, self.step_size, self.max_kl) {
             (_, Some(_), Some(_)) => {
                 return Err(Error::usage(
                     "give a step size α or a KL bound ε for the steps, not both",
                 ));
             }
-            (_, None, Some(max_kl)) => StepRule::TrustRegion(max_kl),
+            (_, None, Some(max_kl)) => StepRule::TrustRegion {
+                max_kl,
+                baseline: true,
+            },
             (StepRule::Plain(_), Some(a), None) => StepRule::Plain(a),
             (_, Some(a), None) => StepRule::Normalized(a),
             (rule, None, None) => rule,
-        })
+        };
+        match rule {
+            StepRule::TrustRegion { max_kl, .. } if self.no_baseline => Ok(StepRule::TrustRegion {
+                max_kl,
+                baseline: false,
+            }),
+            _ if self.no_baseline => Err(Error::usage(
+                "only trust-region (TRPO) steps use a value baseline, so there is none to leave out",
+            )),
+            rule => Ok(rule),
+        }
     }
 
     /// The estimators of `all` that are asked for.
@@ -499,7 +514,10 @@ pub fn run(
                     )
                 }
             };
-            let step = options.step(StepRule::TrustRegion(LDS_MAX_KL))?;
+            let step = options.step(StepRule::TrustRegion {
+                max_kl: LDS_MAX_KL,
+                baseline: true,
+            })?;
             let setup = Setup {
                 env: &env,
                 initial: &initial,
@@ -545,7 +563,10 @@ pub fn run(
                     Mlp::glorot(&sizes, Activation::Tanh, &mut rng).expect("the sizes are valid");
                 Box::new(SoftmaxMlpPolicy::new(net).expect("two outputs"))
             };
-            let step = options.step(StepRule::TrustRegion(CARTPOLE_MAX_KL))?;
+            let step = options.step(StepRule::TrustRegion {
+                max_kl: CARTPOLE_MAX_KL,
+                baseline: true,
+            })?;
             let setup = Setup {
                 env: &env,
                 initial: &initial,
@@ -612,7 +633,10 @@ mod tests {
             max_kl,
             ..SecOptions::default()
         };
-        let trpo = StepRule::TrustRegion(LDS_MAX_KL);
+        let trpo = StepRule::TrustRegion {
+            max_kl: LDS_MAX_KL,
+            baseline: true,
+        };
         assert_eq!(with(None, None).step(trpo).unwrap(), trpo);
         assert_eq!(
             with(Some(0.05), None).step(trpo).unwrap(),
@@ -622,13 +646,28 @@ mod tests {
             with(None, Some(0.02))
                 .step(StepRule::Normalized(1.0))
                 .unwrap(),
-            StepRule::TrustRegion(0.02)
+            StepRule::TrustRegion {
+                max_kl: 0.02,
+                baseline: true
+            }
         );
         assert_eq!(
             with(Some(0.5), None).step(StepRule::Plain(1.0)).unwrap(),
             StepRule::Plain(0.5)
         );
         assert!(with(Some(0.05), Some(0.01)).step(trpo).is_err());
+        let bare = SecOptions {
+            no_baseline: true,
+            ..SecOptions::default()
+        };
+        assert_eq!(
+            bare.step(trpo).unwrap(),
+            StepRule::TrustRegion {
+                max_kl: LDS_MAX_KL,
+                baseline: false
+            }
+        );
+        assert!(bare.step(StepRule::Normalized(1.0)).is_err());
     }
 
     #[test]

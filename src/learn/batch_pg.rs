@@ -13,10 +13,9 @@
 //! 6.4.1.3–6.4.1.4, which run OpenAI Baselines' TRPO): [`super::trust_region`] on the surrogate
 //! (1/m) Σ_j π_θ'(A_j|S_j)/π_θ(A_j|S_j) · w_j Â_j, whose gradient at θ' = θ is g with q̂
 //! replaced by Â. For SEC the ratio times w_j is π_θ'/π_φ, the surrogate with π_φ in place of
-//! the sampling policy. Â_j = (q̂_j − q̄)/s_q, the returns-to-go standardised over the batch, as
-//! Baselines standardises its advantages; Baselines' advantages also subtract a learned value
-//! function (GAE with γ = λ = 1), which ripe does not fit, so the only baseline is the batch
-//! mean q̄.
+//! the sampling policy. As in Baselines (GAE with γ = λ = 1), Â_j is q̂_j − v̂(S_j, t_j),
+//! standardised over the batch; v̂ is [`super::value_baseline`]'s linear fit on the batches
+//! before (Baselines fits a value network); without the baseline, Â_j is q̂_j standardised.
 //!
 //! Streams: batch i's episodes are numbered on from batch i − 1's under the run's seed, so
 //! estimators started from the same θ_0 with the same seed see the same first batch; the
@@ -30,6 +29,7 @@ use super::fisher::TrustRegionPolicy;
 use super::sampling_error::{SamplingError, sampling_error};
 use super::sec::{Estimator, weights};
 use super::trust_region::{SurrogateBatch, TrustRegionOptions, trust_region_step};
+use super::value_baseline::LinearValueBaseline;
 use crate::domains::env::{Environment, Point, Space};
 use crate::domains::sample::episode_rng;
 use crate::error::{Error, Result};
@@ -44,7 +44,12 @@ pub enum StepRule {
     Normalized(f64),
     /// TRPO's step with KL bound ε and OpenAI Baselines' other settings
     /// ([`TrustRegionOptions::with_max_kl`]), on the module's surrogate.
-    TrustRegion(f64),
+    TrustRegion {
+        /// ε.
+        max_kl: f64,
+        /// Whether Â subtracts the value baseline (else Â_j = q̂_j before standardising).
+        baseline: bool,
+    },
 }
 
 impl std::fmt::Display for StepRule {
@@ -52,9 +57,14 @@ impl std::fmt::Display for StepRule {
         match self {
             StepRule::Plain(alpha) => write!(f, "plain gradient steps, α = {alpha}"),
             StepRule::Normalized(alpha) => write!(f, "normalised gradient steps, α = {alpha}"),
-            StepRule::TrustRegion(max_kl) => write!(
+            StepRule::TrustRegion { max_kl, baseline } => write!(
                 f,
-                "TRPO steps, ε = {max_kl} (OpenAI Baselines' settings; standardised returns-to-go, no learned value function)"
+                "TRPO steps, ε = {max_kl} (OpenAI Baselines' settings; {})",
+                if *baseline {
+                    "standardised advantages over a linear value baseline"
+                } else {
+                    "standardised returns-to-go, no value baseline"
+                }
             ),
         }
     }
@@ -141,7 +151,7 @@ pub fn ascend(policy: &mut dyn Policy, grad: &[f64], rule: StepRule) {
             let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
             if norm > 0.0 { alpha / norm } else { 0.0 }
         }
-        StepRule::TrustRegion(_) => 0.0,
+        StepRule::TrustRegion { .. } => 0.0,
     };
     if scale == 0.0 {
         return;
@@ -155,8 +165,8 @@ pub fn ascend(policy: &mut dyn Policy, grad: &[f64], rule: StepRule) {
     policy.set_params(&theta);
 }
 
-/// w_j Â_j of the module's trust-region surrogate: Â the returns-to-go `q` standardised
-/// (all 0 when they do not vary).
+/// w_j Â_j of the module's trust-region surrogate: Â the advantages `q` standardised (all 0
+/// when they do not vary).
 pub fn trust_region_coefficients(q: &[f64], weights: Option<&[f64]>) -> Vec<f64> {
     let n = q.len().max(1) as f64;
     let mean = q.iter().sum::<f64>() / n;
@@ -168,19 +178,30 @@ pub fn trust_region_coefficients(q: &[f64], weights: Option<&[f64]>) -> Vec<f64>
         .collect()
 }
 
-/// θ ← θ_{i+1} by `rule` from batch i with weights `w`; the measured KL̄ of a trust-region step.
+/// θ ← θ_{i+1} by `rule` from batch i with weights `w`, and the trust-region steps' baseline
+/// refitted; the measured KL̄ of a trust-region step.
 fn update(
     policy: &mut dyn TrustRegionPolicy,
     batch: &Batch,
     w: Option<&[f64]>,
     rule: StepRule,
+    baseline: &mut LinearValueBaseline,
 ) -> Result<Option<f64>> {
-    let StepRule::TrustRegion(max_kl) = rule else {
+    let StepRule::TrustRegion {
+        max_kl,
+        baseline: subtract,
+    } = rule
+    else {
         let grad = gradient(policy, batch, w);
         ascend(policy, &grad, rule);
         return Ok(None);
     };
-    let coefficients = trust_region_coefficients(batch.returns_to_go(), w);
+    let advantages = if subtract {
+        baseline.advantages(batch)
+    } else {
+        batch.returns_to_go().to_vec()
+    };
+    let coefficients = trust_region_coefficients(&advantages, w);
     let (observations, actions): (Vec<Point>, Vec<Point>) =
         batch.pairs().map(|(s, a)| (s.clone(), a.clone())).unzip();
     let surrogate = SurrogateBatch {
@@ -189,6 +210,7 @@ fn update(
         coefficients: &coefficients,
     };
     let report = trust_region_step(policy, &surrogate, &TrustRegionOptions::with_max_kl(max_kl))?;
+    baseline.fit(batch);
     Ok(Some(report.kl))
 }
 
@@ -213,7 +235,7 @@ pub fn run<E: Environment>(
     let empty = matches!(options.batch, BatchSize::Episodes(0) | BatchSize::Steps(0));
     let alpha = match options.step {
         StepRule::Plain(a) | StepRule::Normalized(a) => a,
-        StepRule::TrustRegion(max_kl) => {
+        StepRule::TrustRegion { max_kl, .. } => {
             TrustRegionOptions::with_max_kl(max_kl).validate()?;
             max_kl
         }
@@ -229,6 +251,7 @@ pub fn run<E: Environment>(
     };
     let second_seed = options.seed ^ INDEPENDENT_SALT;
     let (mut next, mut next_second, mut steps_before) = (0, 0, 0);
+    let mut baseline = LinearValueBaseline::new();
     let mut out = Vec::with_capacity(options.iterations);
     for iteration in 0..options.iterations {
         crate::progress::check()?;
@@ -273,7 +296,7 @@ pub fn run<E: Environment>(
             step_kl: None,
         };
         steps_before += batch.len() as u64;
-        record.step_kl = update(policy, &batch, w.as_deref(), options.step)?;
+        record.step_kl = update(policy, &batch, w.as_deref(), options.step, &mut baseline)?;
         out.push(record);
     }
     Ok(out)
@@ -387,34 +410,40 @@ mod tests {
         use crate::policies::features::{FeatureMap, FeatureSpec};
         use crate::policies::gaussian::GaussianLinearPolicy;
         // From W = 0, σ = 1 the batches' mean return is about −29; 20 TRPO steps of ε = 0.01
-        // bring it to about −10 (measured: −9.5 over 4 trials).
+        // bring it to about −10 without the baseline (measured: −9.5 over 4 trials), further
+        // with it.
         let env = Lds::default();
         let features = FeatureMap::new(&FeatureSpec::Identity { dim: 4 }).unwrap();
         let max_kl = 0.01;
-        let options = BatchPgOptions {
-            iterations: 20,
-            batch: BatchSize::Steps(1000),
-            horizon: lds::HORIZON,
-            step: StepRule::TrustRegion(max_kl),
-            seed: 3,
-        };
-        for estimator in [
-            Estimator::MonteCarlo,
-            Estimator::Sec(PhiModel::LeastSquares(features.clone())),
-        ] {
-            let mut policy =
-                GaussianLinearPolicy::zeros(features.clone(), &[0.0, 0.0], true).unwrap();
-            let runs = run(&env, &mut policy, &estimator, &options, &|_| None).unwrap();
-            let kls: Vec<f64> = runs.iter().map(|it| it.step_kl.unwrap()).collect();
-            assert!(
-                kls.iter().all(|&kl| (0.0..=max_kl).contains(&kl)),
-                "{kls:?}"
-            );
-            let taken = kls.iter().filter(|&&kl| kl > 0.0).count();
-            assert!(taken >= 15, "{taken} steps of 20 taken: {kls:?}");
-            let first = runs[0].mean_return;
-            let last = runs[17..].iter().map(|it| it.mean_return).sum::<f64>() / 3.0;
-            assert!(last > first + 10.0, "{estimator}: {first} → {last}");
+        for baseline in [true, false] {
+            let options = BatchPgOptions {
+                iterations: 20,
+                batch: BatchSize::Steps(1000),
+                horizon: lds::HORIZON,
+                step: StepRule::TrustRegion { max_kl, baseline },
+                seed: 3,
+            };
+            for estimator in [
+                Estimator::MonteCarlo,
+                Estimator::Sec(PhiModel::LeastSquares(features.clone())),
+            ] {
+                let mut policy =
+                    GaussianLinearPolicy::zeros(features.clone(), &[0.0, 0.0], true).unwrap();
+                let runs = run(&env, &mut policy, &estimator, &options, &|_| None).unwrap();
+                let kls: Vec<f64> = runs.iter().map(|it| it.step_kl.unwrap()).collect();
+                assert!(
+                    kls.iter().all(|&kl| (0.0..=max_kl).contains(&kl)),
+                    "{kls:?}"
+                );
+                let taken = kls.iter().filter(|&&kl| kl > 0.0).count();
+                assert!(taken >= 15, "{taken} steps of 20 taken: {kls:?}");
+                let first = runs[0].mean_return;
+                let last = runs[17..].iter().map(|it| it.mean_return).sum::<f64>() / 3.0;
+                assert!(
+                    last > first + 10.0,
+                    "{estimator}, baseline {baseline}: {first} → {last}"
+                );
+            }
         }
     }
 
@@ -432,7 +461,10 @@ mod tests {
             iterations: 4,
             batch: BatchSize::Steps(200),
             horizon: 200,
-            step: StepRule::TrustRegion(max_kl),
+            step: StepRule::TrustRegion {
+                max_kl,
+                baseline: true,
+            },
             seed: 5,
         };
         let sec = Estimator::Sec(PhiModel::LastLayer(NetworkFit::default()));

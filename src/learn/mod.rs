@@ -12,6 +12,7 @@
 //! - [`sampled`]: trajectories sampled online, kept as a ripe log (Chapter 4).
 //! - [`fisher`]: exact Fisher factors and KL divergences of the policy classes.
 //! - [`trust_region`]: TRPO's conjugate-gradient, KL-constrained step (Appendix F.2).
+//! - [`value_baseline`]: the linear state-value baseline of the TRPO steps of Chapter 6.
 //! - [`off_policy_pg`]: off-policy REINFORCE (eq. 4.2) and its step-size line search.
 //! - [`pps`]: parallel policy search (Algorithm 3) and its on-policy TRPO baseline.
 //! - [`bpg`]: behavior policy search by behavior policy gradient (Chapter 3).
@@ -36,3 +37,4 @@ pub mod sec;
 pub mod sec_network;
 pub mod train;
 pub mod trust_region;
+pub mod value_baseline;
