@@ -448,6 +448,41 @@ mod tests {
     }
 
     #[test]
+    fn the_value_baseline_is_refitted_and_changes_the_later_steps() {
+        use crate::domains::lds::{self, Lds};
+        use crate::policies::features::{FeatureMap, FeatureSpec};
+        use crate::policies::gaussian::GaussianLinearPolicy;
+        // Batch 0's advantages are its returns-to-go either way (v̂ = 0 before any fit); from
+        // batch 1 on, a baseline fitted on batch 0 changes them, so θ_2 differs.
+        let features = FeatureMap::new(&FeatureSpec::Identity { dim: 4 }).unwrap();
+        let theta = |iterations, baseline| {
+            let options = BatchPgOptions {
+                iterations,
+                batch: BatchSize::Steps(1000),
+                horizon: lds::HORIZON,
+                step: StepRule::TrustRegion {
+                    max_kl: 0.01,
+                    baseline,
+                },
+                seed: 8,
+            };
+            let mut policy =
+                GaussianLinearPolicy::zeros(features.clone(), &[0.0, 0.0], true).unwrap();
+            run(
+                &Lds::default(),
+                &mut policy,
+                &Estimator::MonteCarlo,
+                &options,
+                &|_| None,
+            )
+            .unwrap();
+            policy.params()
+        };
+        assert_eq!(theta(1, true), theta(1, false));
+        assert_ne!(theta(2, true), theta(2, false));
+    }
+
+    #[test]
     fn trust_region_steps_keep_their_kl_bound_on_the_cartpole_network() {
         use crate::domains::cartpole::CartPole;
         use crate::domains::env::EnvRng;
