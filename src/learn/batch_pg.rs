@@ -178,8 +178,8 @@ pub fn trust_region_coefficients(q: &[f64], weights: Option<&[f64]>) -> Vec<f64>
         .collect()
 }
 
-/// θ ← θ_{i+1} by `rule` from batch i with weights `w`, and the trust-region steps' baseline
-/// refitted; the measured KL̄ of a trust-region step.
+/// θ ← θ_{i+1} by `rule` from batch i with weights `w`, and the baseline refitted where the
+/// steps use it; the measured KL̄ of a trust-region step.
 fn update(
     policy: &mut dyn TrustRegionPolicy,
     batch: &Batch,
@@ -210,7 +210,9 @@ fn update(
         coefficients: &coefficients,
     };
     let report = trust_region_step(policy, &surrogate, &TrustRegionOptions::with_max_kl(max_kl))?;
-    baseline.fit(batch);
+    if subtract {
+        baseline.fit(batch);
+    }
     Ok(Some(report.kl))
 }
 
