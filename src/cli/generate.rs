@@ -6,12 +6,13 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use ripe::diagnose::arm_log::write_arm_steps_log;
 use ripe::diagnose::nao::Excitation;
+use ripe::diagnose::steps_log::{parse_joint_names, write_arm_steps_log, write_joint_steps_log};
 use ripe::domains::catalog::{self, Domain, DomainOptions, PolicyOverrides};
 use ripe::domains::generate::GenerateOptions;
 use ripe::io::write::{Codec, WriteOptions};
 use ripe::policy::load_policy;
+use ripe::sim::joints::Joint;
 use ripe::sim::walk_params::WalkParams;
 use ripe::sim::walk_rollouts::generate_walk_log;
 use ripe::sim::world::World;
@@ -26,12 +27,16 @@ pub enum Target {
     NaoWalk,
     /// Random step commands on the NAO's shoulder pitches, for `ripe diagnose`.
     NaoArmSteps,
+    /// Random step commands on any of the NAO's joints, for `ripe diagnose`.
+    NaoJointSteps,
 }
 
-/// Every target: the catalog's domains, then `nao-walk` and `nao-arm-steps`.
-const TARGETS: [Target; Domain::ALL.len() + 2] = {
-    let mut all = [Target::NaoWalk; Domain::ALL.len() + 2];
+/// Every target: the catalog's domains, then `nao-walk`, `nao-arm-steps` and
+/// `nao-joint-steps`.
+const TARGETS: [Target; Domain::ALL.len() + 3] = {
+    let mut all = [Target::NaoWalk; Domain::ALL.len() + 3];
     all[Domain::ALL.len() + 1] = Target::NaoArmSteps;
+    all[Domain::ALL.len() + 2] = Target::NaoJointSteps;
     let mut i = 0;
     while i < Domain::ALL.len() {
         all[i] = Target::Domain(Domain::ALL[i]);
@@ -56,6 +61,12 @@ impl clap::ValueEnum for Target {
                 "random step commands on the NAO's shoulder pitches in --world, read with \
                      --noise: a nao-arm log for ripe diagnose",
             )),
+            Target::NaoJointSteps => {
+                Some(clap::builder::PossibleValue::new("nao-joint-steps").help(
+                    "random step commands on the NAO's --joints in --world, its legs free (in a \
+                     harness), read with --noise: a nao-joints log for ripe diagnose",
+                ))
+            }
         }
     }
 }
@@ -67,7 +78,8 @@ impl clap::ValueEnum for Target {
 mountain-car, lds, cliff-world, cartpole, cartpole-swingup, acrobot. `ripe generate --list` shows each with its \
 source in the dissertation, spaces, horizon, discount and constants. `ripe generate nao-walk --world \
 real --policy theta.json` writes walk-engine rollouts of the bundled NAO simulator; `ripe generate \
-nao-arm-steps --world real --episodes 16` writes exciting measurements of its arm for ripe diagnose."
+nao-arm-steps --world real --episodes 16` writes exciting measurements of its arm for ripe diagnose, \
+`ripe generate nao-joint-steps --world real --joints legs` those of its legs."
 )]
 pub struct GenerateArgs {
     /// The domain.
@@ -130,10 +142,16 @@ pub struct GenerateArgs {
     #[arg(long, default_value_t = 1 << 20, value_name = "ROWS")]
     pub row_group_size: usize,
 
-    /// nao-arm-steps: the encoders' noise (rad, standard deviation).
+    /// nao-arm-steps, nao-joint-steps: the encoders' noise (rad, standard deviation).
     #[arg(long, default_value_t = 2e-4, value_name = "SIGMA")]
     pub noise: f64,
-    /// nao-walk, nao-arm-steps: the world, `sim`, `real` or a world file.
+
+    /// nao-joint-steps: the joints stepped, comma-separated Aldebaran names (LKneePitch,…),
+    /// or `all`, `legs` (the 11 leg joints) or `arms` (the 4 shoulder joints).
+    #[arg(long, default_value = "all", value_name = "LIST")]
+    pub joints: String,
+
+    /// nao-walk, nao-arm-steps, nao-joint-steps: the world, `sim`, `real` or a world file.
     #[arg(long, default_value = "sim", value_name = "WORLD")]
     pub world: String,
 
@@ -143,7 +161,8 @@ pub struct GenerateArgs {
     pub policy: Option<PathBuf>,
 
     /// nao-walk: end every episode at this many seconds (default: 7.5 in `sim`, 30 in other
-    /// worlds; an episode also ends at 4 m or a fall).
+    /// worlds; an episode also ends at 4 m or a fall). nao-arm-steps, nao-joint-steps: every
+    /// episode's length (default 2 s; heating shows over tens of seconds).
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
 
@@ -181,7 +200,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     let domain = match target {
         Target::Domain(d) => d,
         Target::NaoWalk => return nao_walk(&args, &write, output),
-        Target::NaoArmSteps => return nao_arm_steps(&args, output),
+        Target::NaoArmSteps | Target::NaoJointSteps => return joint_steps(&args, target, output),
     };
     let load = |p: &Option<PathBuf>, flag: &str| {
         p.as_ref()
@@ -261,23 +280,61 @@ fn nao_walk(
     ))
 }
 
-/// `ripe generate nao-arm-steps`.
-fn nao_arm_steps(args: &GenerateArgs, output: &std::path::Path) -> anyhow::Result<()> {
+/// `ripe generate nao-arm-steps` and `nao-joint-steps`.
+fn joint_steps(
+    args: &GenerateArgs,
+    target: Target,
+    output: &std::path::Path,
+) -> anyhow::Result<()> {
     let world = World::named_or_read(&args.world)
         .with_context(|| format!("reading --world {}", args.world))?;
-    let plan = Excitation {
+    let mut plan = Excitation {
         episodes: args.episodes as usize,
         noise: args.noise,
         ..Excitation::default()
     };
-    let rows = write_arm_steps_log(&world, &plan, args.seed, output)?;
+    if let Some(seconds) = args.time_limit {
+        let steps = seconds / world.control_dt;
+        if !(steps.is_finite() && steps >= 2.0) {
+            anyhow::bail!(ripe::Error::usage(format!(
+                "--time-limit must give an episode at least two control cycles ({} s) long, \
+                 got {seconds}",
+                2.0 * world.control_dt
+            )));
+        }
+        plan.steps = steps.round() as usize;
+    }
+    let (rows, which) = if target == Target::NaoArmSteps {
+        let rows = write_arm_steps_log(&world, &plan, args.seed, output)?;
+        (rows, "the shoulder pitches".to_string())
+    } else {
+        let joints = joint_list(&args.joints)?;
+        let rows = write_joint_steps_log(&world, &joints, &plan, args.seed, output)?;
+        (rows, format!("{} joints", joints.len()))
+    };
     super::say(format!(
-        "wrote {} episodes ({rows} steps) of random step commands on the shoulder pitches in \
-         world {} to {}",
+        "wrote {} episodes ({rows} steps) of random step commands on {which} in world {} to {}",
         plan.episodes,
         world.name,
         output.display()
     ))
+}
+
+/// The joints `--joints` names.
+fn joint_list(list: &str) -> anyhow::Result<Vec<Joint>> {
+    let all = Joint::ALL;
+    let joints = match list {
+        "all" => all.to_vec(),
+        "legs" => all[..11].to_vec(),
+        "arms" => all[11..].to_vec(),
+        names => parse_joint_names(names).ok_or_else(|| {
+            ripe::Error::usage(format!(
+                "--joints takes all, legs, arms or comma-separated joint names ({}), got {names:?}",
+                all.map(|j| j.name()).join(", ")
+            ))
+        })?,
+    };
+    Ok(joints)
 }
 
 fn list() -> anyhow::Result<()> {

@@ -94,6 +94,18 @@ impl Param {
         }
     }
 
+    /// Its value in the model, and for an integer parameter the values one step either side
+    /// within the range.
+    pub fn neighbours(&self) -> Vec<f64> {
+        match self.scale {
+            Scale::Integer => [self.current - 1.0, self.current, self.current + 1.0]
+                .into_iter()
+                .filter(|v| (self.lo..=self.hi).contains(v))
+                .collect(),
+            _ => vec![self.current],
+        }
+    }
+
     /// `count` grid points along the range (every integer for an integer parameter), with the
     /// current value among them.
     pub fn grid(&self, count: usize) -> Vec<f64> {

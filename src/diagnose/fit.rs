@@ -76,8 +76,10 @@ pub fn fit<R: Replay>(
 /// and each other's refitted part; all share the joint residual sum of squares.
 ///
 /// # Method
-/// The grid runs over the candidate's parameters with the others at their values in `model`;
-/// then Nelder–Mead over every continuous parameter, from the best grid point of each
+/// The grid runs over the candidate's parameters with the others at their values in `model`,
+/// their integer parameters also one step either side (a delay named against a stiff servo
+/// stands in for a shorter delay and a backlash: naming the backlash must be able to give
+/// the cycle back); then Nelder–Mead over every continuous parameter, from the best grid point of each
 /// assignment of the integer parameters when there are others (a delay fitted against a
 /// stiff servo is not the delay fitted with it), from the best grid point alone otherwise.
 pub fn fit_with<R: Replay>(
@@ -96,7 +98,7 @@ pub fn fit_with<R: Replay>(
         .enumerate()
         .map(|(i, p)| {
             if i < own {
-                vec![p.current]
+                p.neighbours()
             } else {
                 p.grid(p.points.unwrap_or(grid_size(candidate.params.len())))
             }

@@ -20,9 +20,9 @@
 //! - [`nao`]: the bundled NAO simulator's joints as a [`Replay`] (actuator effects per joint).
 //! - [`nao_body`]: the body on a walk log (gyroscope bias and noise, ground friction).
 //! - [`cartpole`]: cart-pole as a [`Replay`] (motor force, cart and pole friction, pole length).
-//! - [`arm_log`]: exciting step-command measurements of the arm written as a log to diagnose.
+//! - [`steps_log`]: exciting step-command measurements of NAO joints written as a log to
+//!   diagnose.
 
-pub mod arm_log;
 pub mod cartpole;
 pub mod criterion;
 pub mod effect;
@@ -33,6 +33,7 @@ pub mod nao_body;
 pub mod replay;
 pub mod report;
 pub mod search;
+pub mod steps_log;
 pub mod verify;
 
 pub use effect::{Candidate, Param, Scale};

@@ -23,6 +23,7 @@ use rayon::prelude::*;
 use super::effect::{Candidate, Param, Scale};
 use super::nao_body;
 use super::replay::{Mode, Replay, Trace};
+use super::steps_log::{JOINTS_DOMAIN, JOINTS_KEY, parse_joint_names};
 use crate::domains::env::EnvRng;
 use crate::domains::noise::standard_normal;
 use crate::domains::sample::episode_rng;
@@ -571,16 +572,41 @@ struct Layout {
 }
 
 impl Layout {
-    fn for_domain(domain: Option<&str>) -> Result<Layout> {
+    /// The joints' step responses of [`super::steps_log`]: S_t = (x_t, x_{t−1}).
+    fn steps(joints: Vec<Joint>) -> Layout {
+        let n = joints.len();
+        Layout {
+            joints,
+            angles: (0..n).collect(),
+            start: (n..2 * n).collect(),
+            state_dim: 2 * n,
+            action_dim: n,
+            body: None,
+        }
+    }
+
+    fn for_log(log: &LogSet) -> Result<Layout> {
+        let domain = log.metadata.domain.as_deref();
         match domain {
-            Some("nao-arm") => Ok(Layout {
-                joints: ARM_JOINTS.to_vec(),
-                angles: vec![0, 1],
-                start: vec![2, 3],
-                state_dim: 4,
-                action_dim: 2,
-                body: None,
-            }),
+            Some("nao-arm") => Ok(Layout::steps(ARM_JOINTS.to_vec())),
+            Some(JOINTS_DOMAIN) => {
+                let names = log
+                    .metadata
+                    .all
+                    .iter()
+                    .find_map(|(k, v)| (k == JOINTS_KEY).then_some(v.as_str()));
+                let joints = names.and_then(parse_joint_names).ok_or_else(|| {
+                    Error::data(
+                        Location::file(&log.files[0].path),
+                        format!(
+                            "a {JOINTS_DOMAIN} log names its joints in the metadata key \
+                             {JOINTS_KEY}, comma-separated NAO joint names; got {}",
+                            names.map_or("no such key".to_string(), |n| format!("{n:?}"))
+                        ),
+                    )
+                })?;
+                Ok(Layout::steps(joints))
+            }
             Some("nao-walk-engine") => Ok(Layout {
                 joints: Joint::ALL.to_vec(),
                 angles: (0..NUM_JOINTS).collect(),
@@ -590,8 +616,8 @@ impl Layout {
                 body: Some(std::array::from_fn(|i| 2 * NUM_JOINTS + i)),
             }),
             other => Err(Error::usage(format!(
-                "ripe diagnose reads NAO joint logs (ripe.domain nao-arm or nao-walk-engine), \
-                 this log's domain is {}",
+                "ripe diagnose reads NAO joint logs (ripe.domain nao-arm, nao-joints or \
+                 nao-walk-engine), this log's domain is {}",
                 other.map_or("not set".to_string(), |d| format!("{d:?}"))
             ))),
         }
@@ -698,14 +724,14 @@ impl Visitor for JointPass<'_> {
     }
 }
 
-/// The joints and measured episodes of a NAO log (`nao-arm` or `nao-walk-engine`), in file
-/// and row order.
+/// The joints and measured episodes of a NAO log (`nao-arm`, `nao-joints` or
+/// `nao-walk-engine`), in file and row order.
 ///
 /// # Errors
 /// A usage error for another domain; a data error naming the file, row, episode and column
 /// when the state or action has the wrong length or a non-finite value; the scan's errors.
 pub fn read_log(log: &LogSet) -> Result<(NaoJoints, Vec<JointEpisode>)> {
-    let layout = Layout::for_domain(log.metadata.domain.as_deref())?;
+    let layout = Layout::for_log(log)?;
     let options = ScanOptions::new(Needs {
         state: true,
         action: true,

@@ -87,16 +87,19 @@ pub fn sentence(f: &Finding) -> String {
             f.alternatives.join(" or ")
         )
     };
+    let with = f
+        .together
+        .as_ref()
+        .map_or(String::new(), |t| format!(" together with {t}"));
     format!(
         "{}: {} — {}; ΔBIC = {} (ΔAIC = {}) over no such effect, explaining {:.0}% of the \
-         structured residual when named{}.",
+         structured residual when named{with}{alt}.",
         f.candidate.site,
         f.candidate.effect,
         parameters(f),
         num(f.evidence.delta_bic),
         num(f.evidence.delta_aic),
         100.0 * f.explained,
-        alt
     )
 }
 

@@ -17,11 +17,14 @@
 //! scores by ΔBIC, a candidate whose variables no better one claimed this round is named when
 //! ΔBIC > `min_delta_bic`, it explains at least `min_explained` and its variables' residual
 //! RMS is above rounding and the fits' precision (see below): an effect outside the
-//! library is not forced into a name that removes a sliver of it. (Effects on disjoint
-//! variables do not interact, so naming the best of each in one round is the sequential
-//! greedy search, done faster.) Candidates within 2 of a named one's ΔBIC on shared
-//! variables are reported as alternatives the data cannot tell apart. A candidate named again refines
-//! the earlier finding. The search stops when a round names nothing, or after `max_rounds`;
+//! library is not forced into a name that removes a sliver of it. Where a round names nothing,
+//! pairs of the best candidates on each set of variables are fitted together and a pair may
+//! be named at once (`name_pairs`): two missing effects may each explain too little alone.
+//! (Effects on disjoint variables do not interact, so naming the best of each in one round is
+//! the sequential greedy search, done faster.) Candidates within 2 of a named one's ΔBIC on
+//! shared variables are reported as alternatives the data cannot tell apart. A candidate
+//! named again refines the earlier finding. The search stops when a round names nothing,
+//! alone or in a pair, or after `max_rounds`;
 //! then each finding is refitted jointly with the others on its variables, its integer parameters
 //! searched again (backfitting), and scored against the final model without it. A clean log
 //! names nothing.
@@ -127,6 +130,9 @@ pub struct Finding {
     /// Candidates on shared variables the data could not tell from it when it was named (ΔBIC
     /// within 2).
     pub alternatives: Vec<String>,
+    /// The effect it was named together with, where neither explained enough alone (the
+    /// pairs of the module's rules).
+    pub together: Option<String>,
 }
 
 /// A residual no candidate explains.
@@ -211,7 +217,19 @@ pub fn diagnose<R: Replay>(
             }
         }
         if round.named.is_empty() {
+            let named = name_pairs(
+                sim,
+                model,
+                &mut current,
+                &mut findings,
+                train,
+                &round,
+                options,
+            );
             rounds.push(round);
+            if named {
+                continue;
+            }
             break;
         }
         for &i in &round.named {
@@ -245,6 +263,7 @@ pub fn diagnose<R: Replay>(
                     evidence: best.evidence,
                     explained: best.explained,
                     alternatives,
+                    together: None,
                 }),
             }
         }
@@ -270,6 +289,162 @@ pub fn diagnose<R: Replay>(
         held_out_before: errors(sim, model, test),
         held_out_after: errors(sim, &current, test),
         model: current,
+    })
+}
+
+/// The best candidates of a round per set of variables that are tried in pairs.
+const PAIR_CANDIDATES: usize = 4;
+
+/// Where a round named nothing, names two effects at once on a set of variables: the
+/// residual a joint leaves may need two missing effects together (a backlash and an offset,
+/// each explaining a third of it alone, or nothing of it against a delay and a servo that
+/// stand in for both). Among the [`PAIR_CANDIDATES`] best-scoring candidates of each set of
+/// variables (ΔBIC above `min_delta_bic`, identified), each pair is fitted jointly, the second
+/// starting from its own fit, with the effects already named there refitted too. A pair is
+/// named when together they explain at least `min_explained` of the structured residual,
+/// each adds ΔBIC above `min_delta_bic` to the other alone, and both are identified in the
+/// joint fit; the best such pair of each set by residual sum of squares. Returns whether a
+/// pair was named.
+fn name_pairs<R: Replay>(
+    sim: &R,
+    original: &R::Model,
+    current: &mut R::Model,
+    findings: &mut Vec<Finding>,
+    episodes: &[R::Episode],
+    round: &Round,
+    options: &DiagnoseOptions,
+) -> bool {
+    let mut groups: Vec<(Vec<usize>, Vec<&Score>)> = Vec::new();
+    for s in &round.scores {
+        if s.evidence.delta_bic <= options.min_delta_bic || !identified(&s.candidate, &s.fit) {
+            continue;
+        }
+        let vars = &s.candidate.variables;
+        match groups.iter_mut().find(|(v, _)| v == vars) {
+            Some((_, g)) if g.len() < PAIR_CANDIDATES => g.push(s),
+            Some(_) => {}
+            None => groups.push((vars.clone(), vec![s])),
+        }
+    }
+    let base = residuals(sim, current, episodes, Mode::OpenLoop);
+    let model = &*current;
+    let pairs: Vec<Pair> = groups
+        .par_iter()
+        .filter(|(_, g)| g.len() >= 2)
+        .flat_map(|(vars, g)| {
+            let (rss_without, n) = sum_of_squares(&base, vars);
+            let structured = rss_without - noise_floor(n, noise_std(&base, vars));
+            (0..g.len())
+                .flat_map(|i| (i + 1..g.len()).map(move |j| (i, j)))
+                .filter_map(|(i, j)| {
+                    let fit = fit_pair(sim, original, model, findings, episodes, g[i], g[j])?;
+                    let explained = (rss_without - fit.rss) / structured.max(f64::MIN_POSITIVE);
+                    let adds = |alone: f64, k: usize| {
+                        Evidence::new(n, k, alone, fit.rss).delta_bic > options.min_delta_bic
+                    };
+                    let (ka, kb) = (fit.parts[0].1.params.len(), fit.parts[1].1.params.len());
+                    let evidence = Evidence::new(n, ka + kb, rss_without, fit.rss);
+                    (explained.min(1.0) >= options.min_explained
+                        && adds(g[i].fit.rss, kb)
+                        && adds(g[j].fit.rss, ka))
+                    .then(|| Pair {
+                        variables: vars.clone(),
+                        fit,
+                        explained: explained.min(1.0),
+                        evidence,
+                    })
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let mut named = false;
+    for (vars, _) in &groups {
+        let Some(pair) = pairs
+            .iter()
+            .filter(|p| &p.variables == vars)
+            .min_by(|a, b| a.fit.rss.total_cmp(&b.fit.rss))
+        else {
+            continue;
+        };
+        let best = &pair.fit;
+        for (candidate, fit) in &best.refitted {
+            *current = sim.apply(current, candidate, &fit.params);
+            if let Some(f) = findings
+                .iter_mut()
+                .find(|f| f.candidate.label() == candidate.label())
+            {
+                f.fit = fit.clone();
+            }
+        }
+        let labels = [best.parts[0].0.label(), best.parts[1].0.label()];
+        for (k, (candidate, fit)) in best.parts.iter().enumerate() {
+            *current = sim.apply(current, candidate, &fit.params);
+            findings.push(Finding {
+                candidate: candidate.clone(),
+                fit: fit.clone(),
+                evidence: pair.evidence,
+                explained: pair.explained,
+                alternatives: Vec::new(),
+                together: Some(labels[1 - k].clone()),
+            });
+        }
+        named = true;
+    }
+    named
+}
+
+/// Two candidates fitted together ([`fit_pair`]).
+struct PairFit {
+    /// The two candidates (their `current` values those without them) and their fits.
+    parts: [(Candidate, Fit); 2],
+    /// The effects already named on their variables, refitted with them.
+    refitted: Vec<(Candidate, Fit)>,
+    /// The joint residual sum of squares.
+    rss: f64,
+}
+
+/// A pair that [`name_pairs`] may name.
+struct Pair {
+    /// The variables both act on.
+    variables: Vec<usize>,
+    /// The joint fit.
+    fit: PairFit,
+    /// The share of the structured residual they explain together.
+    explained: f64,
+    /// The pair against the model without both.
+    evidence: Evidence,
+}
+
+/// Fits `a` and `b` jointly under `model` (`b` starting from its own fit, the findings on
+/// their variables refitted too); `None` unless both are identified in the joint fit.
+fn fit_pair<R: Replay>(
+    sim: &R,
+    original: &R::Model,
+    model: &R::Model,
+    findings: &[Finding],
+    episodes: &[R::Episode],
+    a: &Score,
+    b: &Score,
+) -> Option<PairFit> {
+    let with_b = sim.apply(model, &b.candidate, &b.fit.params);
+    let library = library_at(sim, original, &with_b);
+    let at = |label: &str| library.iter().find(|c| c.label() == label).cloned();
+    let mut others: Vec<Candidate> = findings
+        .iter()
+        .filter(|f| interacts(&f.candidate, &a.candidate))
+        .filter_map(|f| at(&f.candidate.label()))
+        .collect();
+    others.push(at(&b.candidate.label())?);
+    let (fit_a, mut parts) = fit_with(sim, &with_b, &at(&a.candidate.label())?, &others, episodes);
+    let fit_b = parts.pop()?;
+    if !(identified(&a.candidate, &fit_a) && identified(&b.candidate, &fit_b)) {
+        return None;
+    }
+    let rss = fit_a.rss;
+    Some(PairFit {
+        parts: [(a.candidate.clone(), fit_a), (b.candidate.clone(), fit_b)],
+        refitted: others.into_iter().zip(parts).collect(),
+        rss,
     })
 }
 
@@ -426,6 +601,7 @@ fn name_noise<R: Replay>(
                 evidence,
                 explained,
                 alternatives: Vec::new(),
+                together: None,
             });
         }
     }

@@ -119,10 +119,15 @@ fn hide(world: &World, joint: Joint, h: &Hidden) -> World {
 }
 
 fn arm(real: &World, plan: &Excitation, seed: u64) -> Diagnosis<World> {
-    let episodes = excite(real, &ARM_JOINTS, plan, seed);
+    measure(real, &ARM_JOINTS, plan, seed)
+}
+
+/// Diagnoses `sim` from step responses of `joints` measured in `real`.
+fn measure(real: &World, joints: &[Joint], plan: &Excitation, seed: u64) -> Diagnosis<World> {
+    let episodes = excite(real, joints, plan, seed);
     let sim = World::bundled("sim").unwrap();
     diagnose(
-        &NaoJoints::new(ARM_JOINTS.to_vec()),
+        &NaoJoints::new(joints.to_vec()),
         &sim,
         &episodes,
         &DiagnoseOptions::default(),
@@ -276,13 +281,16 @@ fn differs(effect: &str, real: &ActuatorParams, sim: &ActuatorParams) -> bool {
     }
 }
 
-#[test]
-fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
-    let (sim, real) = (
-        World::bundled("sim").unwrap(),
-        World::bundled("real").unwrap(),
-    );
-    let d = arm(&real, &plan(), 9);
+/// Asserts that every finding of `d` on `joints` is a way `real`'s file differs from `sim`'s,
+/// and that the effects acting through the joint's kinematics come out at the file's values:
+/// the rate limit, the delay, the gain, the backlash and the offset (k_p comes out scaled by
+/// the sim's inertia over the real one, which a joint replay cannot tell apart from it).
+fn assert_findings_are_the_files(
+    d: &Diagnosis<World>,
+    sim: &World,
+    real: &World,
+    joints: &[Joint],
+) {
     assert!(!d.findings.is_empty());
     for f in &d.findings {
         let j = Joint::from_name(&f.candidate.site).unwrap();
@@ -292,10 +300,6 @@ fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
             f.candidate.label()
         );
     }
-    // Refitted together, the effects the file sets that act through the joint's kinematics
-    // come out at its values: the 2 rad/s rate limit, the 3-cycle delay, the 0.97 gain and the
-    // 0.015 rad backlash. (k_p, k_d and the frictions come out scaled by the sim's inertia over
-    // the real one, which a joint replay cannot tell apart from them.)
     let fitted = |effect: &str, joint: Joint| -> f64 {
         let label = format!("{effect} on {}", joint.name());
         d.findings
@@ -305,13 +309,24 @@ fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
             .fit
             .params[0]
     };
-    for joint in ARM_JOINTS {
+    for &joint in joints {
         let want = real.joint(joint);
         assert_eq!(fitted("command delay", joint), want.delay_steps as f64);
         let rate = want.max_rate.unwrap();
         assert!((fitted("rate limit", joint) - rate).abs() < 0.02 * rate);
         assert!((fitted("gain error", joint) - want.gain).abs() < 0.01 * want.gain);
-        assert!((fitted("backlash", joint) - want.backlash).abs() < 0.1 * want.backlash);
+        let backlash = fitted("backlash", joint);
+        assert!(
+            (backlash - want.backlash).abs() < 0.1 * want.backlash,
+            "{backlash}"
+        );
+        if want.offset != 0.0 {
+            let offset = fitted("offset error", joint);
+            assert!(
+                (offset - want.offset).abs() < 0.05 * want.offset.abs(),
+                "{offset}"
+            );
+        }
         let scale = sim.joint(joint).servo.inertia / want.servo.inertia;
         let kp = fitted("PD-gain change", joint);
         assert!(
@@ -319,6 +334,17 @@ fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
             "{kp}"
         );
     }
+}
+
+#[test]
+fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
+    let (sim, real) = (
+        World::bundled("sim").unwrap(),
+        World::bundled("real").unwrap(),
+    );
+    let d = arm(&real, &plan(), 9);
+    // The 2 rad/s rate limit, the 3-cycle delay, the 0.97 gain and the 0.015 rad backlash.
+    assert_findings_are_the_files(&d, &sim, &real, &ARM_JOINTS);
     let delay = d
         .findings
         .iter()
@@ -337,6 +363,39 @@ fn the_bundled_real_worlds_arm_findings_are_what_its_file_contains() {
     );
     assert!(d.unexplained.is_empty(), "{:?}", d.unexplained);
     assert_shrinks(&d, 0.8, "real");
+}
+
+#[test]
+fn the_bundled_real_worlds_leg_findings_from_a_harness_log_are_what_its_file_contains() {
+    // The legs stepped with the robot in a harness: a hip, a knee and an ankle, whose file
+    // sets a 2-cycle delay, a 5 rad/s rate limit, gain 0.97 and a softer servo on every joint,
+    // backlash 0.015 rad (0.03 and an offset of −0.01 rad on the right ankle).
+    let (sim, real) = (
+        World::bundled("sim").unwrap(),
+        World::bundled("real").unwrap(),
+    );
+    let joints = [Joint::LHipRoll, Joint::RKneePitch, Joint::RAnklePitch];
+    let d = measure(&real, &joints, &plan(), 9);
+    assert_findings_are_the_files(&d, &sim, &real, &joints);
+    // The right ankle's offset and gain error each explain too little of what is left alone:
+    // they are named as a pair.
+    let offset = d
+        .findings
+        .iter()
+        .find(|f| f.candidate.label() == "offset error on RAnklePitch")
+        .unwrap();
+    assert_eq!(
+        offset.together.as_deref(),
+        Some("gain error on RAnklePitch")
+    );
+    // The ankle keeps a residual of about twice the encoders' noise level (see the README).
+    assert!(
+        d.held_out_after.open_loop_rms < 0.01 * d.held_out_before.open_loop_rms,
+        "{:?} -> {:?}",
+        d.held_out_before,
+        d.held_out_after
+    );
+    assert_shrinks(&d, 0.8, "real legs");
 }
 
 #[test]
@@ -499,6 +558,40 @@ fn ripe_diagnose_finds_the_real_arms_delay_in_a_generated_step_log() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(!dir.join("bad.parquet").exists());
+}
+
+#[test]
+fn ripe_diagnose_reads_a_harness_log_of_the_joints_generate_stepped() {
+    let (report, out) = generate_and_diagnose(
+        "diagnose_joint_steps",
+        "nao-joint-steps",
+        "4",
+        &["--joints", "LKneePitch", "--time-limit", "1.5"],
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("LKneePitch: command delay — delay_steps = 2.000"),
+        "{text}"
+    );
+    let world = World::read(&report.join("world.json")).unwrap();
+    let knee = world.joint(Joint::LKneePitch);
+    assert_eq!(knee.delay_steps, 2);
+    assert!((knee.max_rate.unwrap() - 5.0).abs() < 0.1, "{knee:?}");
+    let dir = report.parent().unwrap();
+    for bad in [
+        &["--joints", "LKneePitch,Elbow"][..],
+        &["--time-limit", "0.01"],
+    ] {
+        let out = common::ripe()
+            .args(["generate", "nao-joint-steps"])
+            .args(bad)
+            .arg("--output")
+            .arg(dir.join("bad.parquet"))
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{bad:?}");
+        assert!(!dir.join("bad.parquet").exists());
+    }
 }
 
 #[test]
