@@ -310,7 +310,8 @@ fn joint_steps(
     } else {
         let joints = joint_list(&args.joints)?;
         let rows = write_joint_steps_log(&world, &joints, &plan, args.seed, output)?;
-        (rows, format!("{} joints", joints.len()))
+        let s = if joints.len() == 1 { "" } else { "s" };
+        (rows, format!("{} joint{s}", joints.len()))
     };
     super::say(format!(
         "wrote {} episodes ({rows} steps) of random step commands on {which} in world {} to {}",
