@@ -303,8 +303,8 @@ const PAIR_CANDIDATES: usize = 4;
 /// starting from its own fit, with the effects already named there refitted too. A pair is
 /// named when together they explain at least `min_explained` of the structured residual,
 /// each adds ΔBIC above `min_delta_bic` to the other alone, and both are identified in the
-/// joint fit; the best such pair of each set by residual sum of squares. Returns whether a
-/// pair was named.
+/// joint fit; the best such pair of each set by residual sum of squares, and no two pairs on
+/// a shared variable. Returns whether a pair was named.
 fn name_pairs<R: Replay>(
     sim: &R,
     original: &R::Model,
@@ -357,7 +357,8 @@ fn name_pairs<R: Replay>(
                 .collect::<Vec<_>>()
         })
         .collect();
-    let mut named = false;
+    // As a round names singles: at most one pair on any variable, the best sets first.
+    let mut taken: Vec<usize> = Vec::new();
     for (vars, _) in &groups {
         let Some(pair) = pairs
             .iter()
@@ -366,6 +367,10 @@ fn name_pairs<R: Replay>(
         else {
             continue;
         };
+        if vars.iter().any(|v| taken.contains(v)) {
+            continue;
+        }
+        taken.extend(vars);
         let best = &pair.fit;
         for (candidate, fit) in &best.refitted {
             *current = sim.apply(current, candidate, &fit.params);
@@ -388,9 +393,8 @@ fn name_pairs<R: Replay>(
                 together: Some(labels[1 - k].clone()),
             });
         }
-        named = true;
     }
-    named
+    !taken.is_empty()
 }
 
 /// Two candidates fitted together ([`fit_pair`]).
