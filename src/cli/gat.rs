@@ -6,10 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use ripe::grounding::GroundingOptions;
 use ripe::grounding::gsl::{GslOptions, Method, Source};
 use ripe::grounding::regressor::ModelSpec;
 use ripe::grounding::task::{self, Task};
+use ripe::grounding::{ForwardFit, GroundingOptions};
 use ripe::io::write::LogWriter;
 use ripe::sim::world::World;
 
@@ -23,11 +23,11 @@ pub struct GatArgs {
     #[arg(long, value_name = "TASK")]
     pub task: Task,
 
-    /// The world playing the real robot: a bundled name (sim, real) or a world file.
+    /// The world playing the real robot: a bundled name (sim, real, real-arm) or a world file.
     #[arg(long, value_name = "WORLD")]
     pub real: String,
 
-    /// The simulator's world: a bundled name (sim, real) or a world file.
+    /// The simulator's world: a bundled name (sim, real, real-arm) or a world file.
     #[arg(long, value_name = "WORLD")]
     pub sim: String,
 
@@ -65,6 +65,13 @@ pub struct GatArgs {
         value_name = "MODEL,..."
     )]
     pub models: Vec<ModelSpec>,
+
+    /// How the forward model f is fitted: one-step (least squares on one-step changes) or
+    /// open-loop (then refined so that f run on its own predictions follows the real
+    /// episodes; a linear f of at most 400 coefficients, an MLP is kept as trained) (GAT)
+    /// [default: open-loop on nao-arm, one-step on the walks].
+    #[arg(long, value_name = "FIT")]
+    pub forward_fit: Option<ForwardFit>,
 
     /// n: real trajectories of the current policy per grounding (GAT) [default: 50 on
     /// nao-arm; as on the robot, 10 on nao-walk-linear and 15 on nao-walk-engine].
@@ -124,6 +131,7 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         grounding: GroundingOptions {
             history: args.history,
             candidates: args.models.clone(),
+            forward_fit: args.forward_fit.unwrap_or(defaults.grounding.forward_fit),
             ..GroundingOptions::default()
         },
         iterations: args.iterations.unwrap_or(defaults.iterations),

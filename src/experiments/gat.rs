@@ -1,7 +1,8 @@
 //! `ripe experiment gat-arm` (Figs. 7.5 and 7.6, Section 7.4.2.1) and `gat-walk-linear`
-//! (Section 7.4.2.2): a NAO task learned in the `sim` world and transferred to `real`, with
-//! GAT, No Ground ("No Modification") and NOISE-ENVELOPE, K trials each
-//! ([`crate::grounding::gsl`]).
+//! (Section 7.4.2.2): a NAO task learned in the `sim` world and transferred to `real` (the
+//! arm: to `real-arm`, [`ARM_REAL_WORLD`]), with GAT, No Ground ("No Modification") and
+//! NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]). `gat-arm` also draws Fig. 7.6
+//! and measures each world's best constant target ([`super::constant_commands`]).
 //!
 //! Per trial and method: the GSL loop at [`GslOptions::default`]'s reduced scale (the
 //! dissertation: 50 CMA-ES generations of 150 candidates, 20 rollouts each, 10 trials), from
@@ -15,6 +16,7 @@
 
 use std::fmt::Write as _;
 
+use super::constant_commands::Sweep;
 use super::step_response;
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
@@ -30,6 +32,12 @@ use crate::grounding::transform::JointEnvironment;
 use crate::sim::nao_arm::{GOAL, HORIZON, NaoArm};
 use crate::sim::nao_walk_linear::{self, FallPenalty, NaoWalkLinear};
 use crate::sim::world::World;
+
+/// The world `gat-arm` evaluates in: Section 7.4.1.2's premise is that the simulator's
+/// policies fall short in M, and `real`'s shoulders reach 0.97 of a command, so that `sim`'s
+/// best constant target (0.80 rad) is within 0.01 rad of `real`'s (0.81); `real-arm`'s fall
+/// 10% short (README, `ripe gat`).
+pub const ARM_REAL_WORLD: &str = "real-arm";
 
 /// Real trajectories of each final evaluation.
 pub const FINAL_EPISODES: u64 = 20;
@@ -89,6 +97,8 @@ pub(crate) fn generation_files(task: Task, rows: &[(usize, &GslResult)]) -> [(St
 struct Study {
     experiment: Experiment,
     task: Task,
+    /// The bundled world playing the real robot.
+    real_world: &'static str,
     /// The return's header and (scale, decimals) in the table.
     return_label: &'static str,
     return_format: (f64, usize),
@@ -97,8 +107,9 @@ struct Study {
     /// The figure's file, title and y label; its bars show the measure, or the return.
     figure: (&'static str, &'static str, &'static str),
     figure_of_return: bool,
-    /// Whether to draw Fig. 7.6 ([`super::step_response`]) with trial 0's first GAT grounding.
-    step_response: bool,
+    /// Whether to draw Fig. 7.6 ([`super::step_response`]) and measure the constant targets
+    /// ([`super::constant_commands`]) with trial 0's first GAT grounding (the arm's).
+    arm_grounding: bool,
     /// The first note.
     setting: &'static str,
 }
@@ -112,10 +123,11 @@ pub fn run(
     iterations: Option<usize>,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let real_arm = NaoArm::new(&World::bundled("real")?);
+    let real_arm = NaoArm::new(&World::bundled(ARM_REAL_WORLD)?);
     let study = Study {
         experiment: Experiment::GatArm,
         task: Task::NaoArm,
+        real_world: ARM_REAL_WORLD,
         return_label: "real return (mean ± 95%)",
         return_format: (1.0, 0),
         measure: ("distance to target, rad (mean ± 95%)", "distance", 4),
@@ -125,8 +137,8 @@ pub fn run(
             "mean distance to target (rad)",
         ),
         figure_of_return: false,
-        step_response: true,
-        setting: "task `nao-arm` (Section 7.4.1.2), learned in world `sim`, evaluated in world `real`; lower distance is better (Fig. 7.5)",
+        arm_grounding: true,
+        setting: "task `nao-arm` (Section 7.4.1.2), learned in world `sim`, evaluated in world `real-arm` (`real` with shoulder pitches that fall 10% short of their commands); lower distance is better (Fig. 7.5)",
     };
     compare(&study, scale, iterations, progress, |theta| {
         final_evaluation(&real_arm, theta)
@@ -147,6 +159,7 @@ pub fn run_walk(
     let study = Study {
         experiment: Experiment::GatWalkLinear,
         task: Task::NaoWalkLinear,
+        real_world: "real",
         return_label: "forward distance in real, cm (mean ± 95%; 0 for a fall)",
         return_format: (100.0, 2),
         measure: ("falls of the final episodes (mean ± 95%)", "falls", 1),
@@ -156,7 +169,7 @@ pub fn run_walk(
             "forward distance in real (m; 0 for a fall)",
         ),
         figure_of_return: true,
-        step_response: false,
+        arm_grounding: false,
         setting: "task `nao-walk-linear` (Section 7.4.1.3), learned in world `sim` (a fall costs 25), evaluated in world `real` (a fall scores 0)",
     };
     compare(&study, scale, iterations, progress, |theta| {
@@ -172,7 +185,7 @@ fn compare(
     progress: &mut dyn FnMut(&str),
     evaluate: impl Fn(&[f64]) -> Result<(f64, f64)> + Sync,
 ) -> Result<ExperimentResult> {
-    let (real, sim) = (World::bundled("real")?, World::bundled("sim")?);
+    let (real, sim) = (World::bundled(study.real_world)?, World::bundled("sim")?);
     let n = scale.sizes[0];
     let task = study.task;
     let defaults = task.default_options();
@@ -265,16 +278,24 @@ fn compare(
         .and_then(|(_, runs)| runs.first())
         .and_then(|o| o.result.iterations.first())
         .and_then(|it| it.grounding.as_ref());
-    if let (true, Some(grounding)) = (study.step_response, first_grounding) {
+    let mut tables = vec![table];
+    if let (true, Some(grounding)) = (study.arm_grounding, first_grounding) {
         files.push((
             "fig7_6.svg".to_string(),
             step_response::figure((&real, &sim), grounding, defaults.alpha, FINAL_SEED)?,
         ));
+        let sweep = Sweep::measure(
+            (&real, &sim),
+            (grounding, defaults.alpha),
+            (FINAL_EPISODES, FINAL_SEED),
+        )?;
+        files.push(("constant_commands.csv".to_string(), sweep.csv()));
+        tables.push(sweep.summary());
     }
     let notes = vec![
         study.setting.into(),
         format!(
-            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models; NOISE-ENVELOPE σ = {} rad",
+            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models, f fitted {}; NOISE-ENVELOPE σ = {} rad",
             iterations.unwrap_or(defaults.iterations),
             defaults.generations,
             defaults.population.unwrap_or(0),
@@ -282,6 +303,7 @@ fn compare(
             defaults.sim_episodes,
             defaults.alpha,
             defaults.grounding.history,
+            defaults.grounding.forward_fit,
             defaults.noise_std
         ),
         format!("final values: {FINAL_EPISODES} real trajectories on streams no run uses"),
@@ -290,7 +312,7 @@ fn compare(
         study.experiment,
         scale,
         notes,
-        vec![table],
+        tables,
         files,
     ))
 }

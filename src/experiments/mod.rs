@@ -19,6 +19,8 @@
 //!   Control and Linear Walk tasks, sim → real).
 //! - [`step_response`]: Fig. 7.6, the arm's response to a constant command in real, the
 //!   simulator and the grounded simulator (part of `gat-arm`).
+//! - [`constant_commands`]: each world's best constant Arm Control target, real, simulator
+//!   and grounded simulator (part of `gat-arm`).
 //! - [`gat_engine`]: `gat-walk-engine`, Tables 7.2 and 7.3 (the same comparison on the walk
 //!   engine's 15 parameters).
 //! - [`diagnose`]: `diagnose-arm` (issue 9): the `sim` world diagnosed from measured `real`
@@ -34,6 +36,7 @@
 pub mod bounds;
 pub mod bpg;
 pub mod bpg_control;
+pub mod constant_commands;
 pub mod diagnose;
 pub mod gat;
 pub mod gat_engine;

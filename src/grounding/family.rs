@@ -28,8 +28,12 @@ pub const ARM_EXPLORATION_STD: f64 = 0.005;
 /// π₀ of the Arm Control task: the constant target (rad) on both shoulder pitches, 57° short
 /// of hanging at π/2 and 12° short of the goal π/4 (Section 7.4.1.2 does not give its π₀).
 pub const ARM_INITIAL_TARGET: f64 = 1.0;
-/// CMA-ES's initial deviation of every Arm Control parameter.
-pub const ARM_SIGMA: f64 = 0.1;
+/// CMA-ES's initial deviation of every Arm Control parameter. A weight's change multiplies
+/// an angle near 1 rad, so the 0.1 of earlier versions moved a candidate's command by about
+/// 0.1 rad, ten times the width of the reward's peak; at 0.02 the best real return of 5
+/// trials of `ripe gat --task nao-arm --real real` (seed 0) rose from a mean of 151,219 to
+/// 505,512 for GAT and from 677,924 to 1,143,073 for No Ground.
+pub const ARM_SIGMA: f64 = 0.02;
 
 /// σ of the Linear Walk policy's joint targets (rad).
 pub const WALK_EXPLORATION_STD: f64 = 0.005;

@@ -6,6 +6,7 @@
 //!
 //! - [`history`]: joint logs and the history windows the models read.
 //! - [`regressor`]: least squares and MLPs, sine–cosine targets, model selection.
+//! - [`open_loop`]: a linear f refined on its open-loop (multi-step) error.
 //! - [`transform`]: f and f_sim⁻¹ together, the grounded environment, NOISE-ENVELOPE, and
 //!   recording joint logs from any [`transform::JointEnvironment`].
 //! - [`family`]: the policy families θ ↦ π_θ the loop searches.
@@ -18,11 +19,13 @@
 pub mod family;
 pub mod gsl;
 pub mod history;
+pub mod open_loop;
 pub mod regressor;
 pub mod task;
 pub mod transform;
 
 pub use history::{History, JointLog};
+pub use open_loop::{ForwardFit, OpenLoopScore};
 pub use regressor::{CandidateScore, Encoding, ModelSpec};
 pub use transform::{
     Grounded, Grounding, GroundingOptions, JointEnvironment, NoiseEnvelope, record, record_log,

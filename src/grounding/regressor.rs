@@ -147,6 +147,18 @@ impl Regressor {
         }
     }
 
+    /// The linear regressor of the same shape and encoding with coefficients `w`; `None` for
+    /// an MLP or a `w` of another length.
+    pub fn with_coefficients(&self, w: Vec<f64>) -> Option<Regressor> {
+        match &self.kind {
+            Kind::Linear(old) if old.len() == w.len() => Some(Regressor {
+                kind: Kind::Linear(w),
+                ..self.clone()
+            }),
+            _ => None,
+        }
+    }
+
     /// ŷ(u) into `out` (`u.len() == inputs()`, `out.len() == targets()`).
     pub fn predict(&self, u: &[f64], out: &mut [f64]) {
         let width = self.encoding.width(self.targets);

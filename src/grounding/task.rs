@@ -7,7 +7,8 @@ use std::str::FromStr;
 
 use super::family::{self, PolicyFamily};
 use super::gsl::{self, BatchSink, GslOptions, GslResult};
-use super::transform::JointEnvironment;
+use super::open_loop::ForwardFit;
+use super::transform::{GroundingOptions, JointEnvironment};
 use crate::domains::env::EnvInfo;
 use crate::error::{Error, Result};
 use crate::experiments::svg::{Series, time_series};
@@ -41,6 +42,12 @@ pub const ENGINE_ALPHA: f64 = WALK_ALPHA;
 /// ([`family::ENGINE_EXPLORATION_STD`]); not tuned.
 pub const ENGINE_NOISE_STD: f64 = 0.01;
 
+/// How f is fitted on `nao-arm`: open loop ([`crate::grounding::open_loop`]). Over 5 trials
+/// of `ripe gat --task nao-arm` (seed 0) GAT's best real return averaged 842,372 against
+/// 505,512 with the one-step fit in `real`, and 94,413 against 32,086 in `real-arm`; the
+/// walks' forward models have too many coefficients for it.
+pub const ARM_FORWARD_FIT: ForwardFit = ForwardFit::OpenLoop;
+
 /// A task of Section 7.4.1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Task {
@@ -66,8 +73,9 @@ impl Task {
     }
 
     /// The GSL settings this task runs with unless told otherwise: [`GslOptions::default`] on
-    /// `nao-arm`; on `nao-walk-linear` the robot's data budget of Section 7.4.1.3 (10 real
-    /// trajectories for f, 50 simulator ones for f_sim⁻¹), α = [`WALK_ALPHA`] and
+    /// `nao-arm` with f fitted open loop ([`ARM_FORWARD_FIT`]); on `nao-walk-linear` the
+    /// robot's data budget of Section 7.4.1.3 (10 real trajectories for f, 50 simulator ones
+    /// for f_sim⁻¹), α = [`WALK_ALPHA`] and
     /// NOISE-ENVELOPE's σ = [`WALK_NOISE_STD`]; on `nao-walk-engine` the robot's 15 real
     /// trajectories for f (Section 7.4.1.4) and 50 simulator ones for f_sim⁻¹, two iterations
     /// (Table 7.2's π₁ and π₂) of 10 CMA-ES generations of 150 candidates (the dissertation's,
@@ -75,7 +83,16 @@ impl Task {
     /// α = [`ENGINE_ALPHA`] and σ = [`ENGINE_NOISE_STD`].
     pub fn default_options(self) -> GslOptions {
         match self {
-            Task::NaoArm => GslOptions::default(),
+            Task::NaoArm => {
+                let defaults = GslOptions::default();
+                GslOptions {
+                    grounding: GroundingOptions {
+                        forward_fit: ARM_FORWARD_FIT,
+                        ..defaults.grounding
+                    },
+                    ..defaults
+                }
+            }
             Task::NaoWalkLinear => GslOptions {
                 real_episodes: 10,
                 sim_episodes: 50,

@@ -16,12 +16,13 @@
 use serde::Serialize;
 
 use super::history::{Direction, History, JointLog, samples};
+use super::open_loop::{self, ForwardFit, OpenLoopScore};
 use super::regressor::{CandidateScore, Encoding, ModelSpec, Regressor, RegressorFile, select};
 use crate::domains::env::{EnvInfo, EnvRng, Environment, Point, Transition};
 use crate::domains::noise::fill_normal;
 use crate::domains::sample::episode_rng;
 use crate::error::{Error, Result};
-use crate::learn::train::MlpTraining;
+use crate::learn::train::{MlpTraining, split_rows};
 use crate::policies::Policy;
 
 /// An environment whose actions are commands for J joints whose positions can be read.
@@ -41,17 +42,22 @@ pub struct GroundingOptions {
     pub encoding: Encoding,
     /// The model classes to choose from on held-out episodes.
     pub candidates: Vec<ModelSpec>,
+    /// How f is fitted: one step at a time, or refined open loop ([`open_loop`]; a linear f
+    /// only: an MLP that wins model selection is kept as trained).
+    pub forward_fit: ForwardFit,
     /// The split and the MLPs' training.
     pub training: MlpTraining,
 }
 
 impl Default for GroundingOptions {
-    /// Two steps of history, raw targets, linear models only (Section 7.4.1.2).
+    /// Two steps of history, raw targets, linear models only (Section 7.4.1.2), fitted one
+    /// step at a time.
     fn default() -> Self {
         GroundingOptions {
             history: 2,
             encoding: Encoding::Raw,
             candidates: vec![ModelSpec::Linear],
+            forward_fit: ForwardFit::OneStep,
             training: MlpTraining::default(),
         }
     }
@@ -67,6 +73,9 @@ pub struct Grounding {
     pub forward_scores: Vec<CandidateScore>,
     /// The candidates' errors for f_sim⁻¹ (on the simulator log's held-out episodes).
     pub inverse_scores: Vec<CandidateScore>,
+    /// The open-loop refinement of f, where asked for ([`ForwardFit::OpenLoop`]) and f is
+    /// linear.
+    pub forward_open_loop: Option<OpenLoopScore>,
 }
 
 impl Grounding {
@@ -83,12 +92,28 @@ impl Grounding {
             )));
         }
         let k = options.history;
+        let forward_samples = samples(real, k, Direction::Forward)?;
         let forward = select(
-            &samples(real, k, Direction::Forward)?,
+            &forward_samples,
             &options.candidates,
             options.encoding,
             &options.training,
         )?;
+        let (forward_model, forward_open_loop) = match options.forward_fit {
+            ForwardFit::OneStep => (forward.model, None),
+            // An MLP that won model selection is kept as trained.
+            ForwardFit::OpenLoop if forward.model.coefficients().is_none() => (forward.model, None),
+            ForwardFit::OpenLoop => {
+                // The episodes of model selection's split: one row per episode splits them
+                // as the rows of their steps were.
+                let ids: Vec<u64> = (0..real.episodes() as u64).collect();
+                let (train, validation) =
+                    split_rows(options.training.seed, &ids, options.training.validation);
+                let (model, score) =
+                    open_loop::refine(&forward.model, real, (&train, &validation), k)?;
+                (model, Some(score))
+            }
+        };
         let inverse = select(
             &samples(sim, k, Direction::Inverse)?,
             &options.candidates,
@@ -96,11 +121,12 @@ impl Grounding {
             &options.training,
         )?;
         Ok(Grounding {
-            forward: forward.model,
+            forward: forward_model,
             inverse: inverse.model,
             history: k,
             forward_scores: forward.scores,
             inverse_scores: inverse.scores,
+            forward_open_loop,
         })
     }
 
@@ -123,6 +149,7 @@ impl Grounding {
             inverse: self.inverse.to_file(),
             forward_scores: self.forward_scores.clone(),
             inverse_scores: self.inverse_scores.clone(),
+            forward_open_loop: self.forward_open_loop,
         }
     }
 
@@ -165,6 +192,8 @@ pub struct GroundingFile {
     pub forward_scores: Vec<CandidateScore>,
     /// The candidates' errors for f_sim⁻¹.
     pub inverse_scores: Vec<CandidateScore>,
+    /// The open-loop refinement of f, where it was asked for.
+    pub forward_open_loop: Option<OpenLoopScore>,
 }
 
 /// The simulator with its actions transformed by g.

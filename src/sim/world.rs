@@ -1,5 +1,6 @@
 //! World files (`schemas/world.schema.json`): every constant of the simulator and every
-//! actuator effect per joint, and the two bundled worlds `sim` and `real`.
+//! actuator effect per joint, and the bundled worlds `sim`, `real` and `real-arm` (`real`
+//! with shoulder pitches that fall 10% short of their commands, the Arm Control task's M).
 //!
 //! A world file gives one `actuator` for every joint and, under `joints`, per-joint overrides
 //! of any of its fields (by Aldebaran's joint name); the loaded [`World`] holds the resolved
@@ -127,13 +128,14 @@ struct WorldFile {
 }
 
 /// The bundled worlds' names.
-pub const BUNDLED: [&str; 2] = ["sim", "real"];
+pub const BUNDLED: [&str; 3] = ["sim", "real", "real-arm"];
 
 const SIM_JSON: &str = include_str!("../../sample_data/worlds/sim.json");
 const REAL_JSON: &str = include_str!("../../sample_data/worlds/real.json");
+const REAL_ARM_JSON: &str = include_str!("../../sample_data/worlds/real-arm.json");
 
 impl World {
-    /// The bundled world `name` (`"sim"` or `"real"`).
+    /// The bundled world `name` (one of [`BUNDLED`]).
     ///
     /// # Errors
     /// A usage error for any other name.
@@ -141,6 +143,7 @@ impl World {
         let text = match name {
             "sim" => SIM_JSON,
             "real" => REAL_JSON,
+            "real-arm" => REAL_ARM_JSON,
             other => {
                 return Err(Error::usage(format!(
                     "unknown world {other:?}: the bundled worlds are {BUNDLED:?}, or give a \
@@ -422,6 +425,30 @@ mod tests {
     }
 
     #[test]
+    fn real_arm_is_real_with_shoulder_pitches_that_fall_short() {
+        let (real, arm) = (
+            World::bundled("real").unwrap(),
+            World::bundled("real-arm").unwrap(),
+        );
+        for joint in Joint::ALL {
+            let (r, a) = (real.joint(joint), arm.joint(joint));
+            if matches!(joint, Joint::LShoulderPitch | Joint::RShoulderPitch) {
+                assert_eq!((r.gain, a.gain), (0.97, 1.1), "{joint:?}");
+                assert_eq!(&ActuatorParams { gain: r.gain, ..*a }, r, "{joint:?}");
+            } else {
+                assert_eq!(a, r, "{joint:?}");
+            }
+        }
+        let without_joints = |w: &World| World {
+            name: String::new(),
+            description: String::new(),
+            joints: [w.actuator; NUM_JOINTS],
+            ..w.clone()
+        };
+        assert_eq!(without_joints(&arm), without_joints(&real));
+    }
+
+    #[test]
     fn real_differs_from_sim_where_the_issue_says() {
         let (sim, real) = (
             World::bundled("sim").unwrap(),
@@ -558,7 +585,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas/world.schema.json");
         let schema: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        for text in [SIM_JSON, REAL_JSON] {
+        for text in [SIM_JSON, REAL_JSON, REAL_ARM_JSON] {
             let file: serde_json::Value = serde_json::from_str(text).unwrap();
             validate(&file, &schema, "world");
             let name = file["name"].as_str().unwrap();

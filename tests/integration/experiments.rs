@@ -254,20 +254,63 @@ fn named_file(result: &experiments::ExperimentResult, name: &str) -> String {
         .clone()
 }
 
-/// `gat-walk-linear` at a small scale (2 trials of one GSL iteration): one row per trial and
-/// method, π₀ standing still in real, every method's best policy walking forward.
-#[test]
-fn gat_walk_linear_reports_each_method_against_pi0() {
+/// `experiment` at a small scale: 2 trials of one GSL iteration, `size` real trajectories per
+/// grounding.
+fn one_gsl_iteration(experiment: Experiment, size: u64) -> ExperimentResult {
     let config = ExperimentConfig {
-        sizes: vec![10],
+        sizes: vec![size],
         trials: 2,
         seed: 0,
         truth_episodes: 0,
         iterations: Some(1),
         step_size: None,
     };
-    let result = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {})
-        .expect("the experiment runs");
+    experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
+}
+
+/// `gat-arm` at a small scale (2 trials of one GSL iteration): one row per trial and method,
+/// Fig. 7.5 and 7.6, and the constant targets' returns in real, `sim` and the grounded `sim`
+/// with the best of each world in the summary.
+#[test]
+fn gat_arm_reports_fig_7_5_and_each_worlds_best_constant_target() {
+    let result = one_gsl_iteration(Experiment::GatArm, 20);
+    let file = |name: &str| named_file(&result, name);
+    assert_eq!(file("gat_arm.csv").lines().count(), 1 + 2 * 3);
+    assert!(file("fig7_5.svg").starts_with("<svg"));
+    assert!(file("fig7_6.svg").starts_with("<svg"));
+    let sweep = file("constant_commands.csv");
+    let rows: Vec<Vec<f64>> = sweep
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 26, "{sweep}");
+    let best = |column: usize| {
+        rows.iter()
+            .max_by(|a, b| a[column].total_cmp(&b[column]))
+            .map(|r| r[0])
+            .unwrap()
+    };
+    // `real-arm`'s shoulder pitches fall 10% short of a command: it takes a stronger one
+    // (a smaller angle) than `sim` to hold the arm just short of 45°.
+    assert!(best(1) < best(2) - 0.03, "{sweep}");
+    let table = &result.sections[1];
+    assert!(
+        sweep.starts_with("target,real-arm,sim,grounded_sim\n"),
+        "{sweep}"
+    );
+    assert!(
+        table.contains(&format!("| real-arm | {:.2} |", best(1))),
+        "{table}"
+    );
+    assert!(table.contains("| grounded sim |"), "{table}");
+}
+
+/// `gat-walk-linear` at a small scale (2 trials of one GSL iteration): one row per trial and
+/// method, π₀ standing still in real, every method's best policy walking forward.
+#[test]
+fn gat_walk_linear_reports_each_method_against_pi0() {
+    let result = one_gsl_iteration(Experiment::GatWalkLinear, 10);
     let file = |name: &str| named_file(&result, name);
     let csv = file("gat_walk_linear.csv");
     let rows: Vec<Vec<&str>> = csv
@@ -294,16 +337,7 @@ fn gat_walk_linear_reports_each_method_against_pi0() {
 /// the dissertation's numbers.
 #[test]
 fn gat_walk_engine_reports_tables_7_2_and_7_3() {
-    let config = ExperimentConfig {
-        sizes: vec![15],
-        trials: 2,
-        seed: 0,
-        truth_episodes: 0,
-        iterations: Some(1),
-        step_size: None,
-    };
-    let result = experiments::run(Experiment::GatWalkEngine, &config, &mut |_| {})
-        .expect("the experiment runs");
+    let result = one_gsl_iteration(Experiment::GatWalkEngine, 15);
     let file = |name: &str| named_file(&result, name);
     let csv = file("gat_walk_engine.csv");
     let rows: Vec<Vec<&str>> = csv

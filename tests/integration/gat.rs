@@ -8,7 +8,7 @@ use ripe::grounding::family;
 use ripe::grounding::gsl::{GslOptions, GslResult, Method, Source};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
-use ripe::grounding::{Grounded, Grounding, GroundingOptions, record_log};
+use ripe::grounding::{ForwardFit, Grounded, Grounding, GroundingOptions, record_log};
 use ripe::learn::sampled::SampledBatch;
 use ripe::policy::{PolicySpec, load_policy};
 use ripe::sim::nao_arm::NaoArm;
@@ -48,6 +48,46 @@ fn run(real: &str, sim: &str, options: &GslOptions) -> GslResult {
 fn real_value(theta: &[f64]) -> f64 {
     let policy = family::nao_arm().policy(theta);
     monte_carlo_value(&NaoArm::new(&world("real")), &policy, 20, 0xFEED).0
+}
+
+/// The first arm joint's mean angle over cycles 150–200 of a constant command `b` in `env`.
+fn settled<E: ripe::grounding::JointEnvironment>(env: &E, b: f64) -> f64 {
+    let angles = ripe::experiments::step_response::response(env, b, (200, 5), |_| {});
+    angles[150..].iter().sum::<f64>() / 50.0
+}
+
+#[test]
+fn an_open_loop_f_settles_the_grounded_shoulder_nearer_real() {
+    // From π₀'s data (a constant 1.0 rad target, 50 + 50 trajectories, k = 6, α = 1), the
+    // grounded shoulder's settled angle under constant commands the data never saw, against
+    // `real`'s: least squares on one-step changes leaves it 0.05–0.13 rad off; f fitted open
+    // loop less than half of that.
+    let (real, sim) = (NaoArm::new(&world("real")), NaoArm::new(&world("sim")));
+    let policy = family::nao_arm().policy(family::nao_arm().initial());
+    let real_log = record_log(&real, &policy, 200, 11, (0, 50)).unwrap();
+    let sim_log = record_log(&sim, &policy, 200, 12, (0, 50)).unwrap();
+    let grounded = |forward_fit| {
+        let options = GroundingOptions {
+            history: 6,
+            forward_fit,
+            ..GroundingOptions::default()
+        };
+        let grounding = Grounding::fit(&real_log, &sim_log, &options).unwrap();
+        Grounded::new(sim.clone(), grounding, 1.0).unwrap()
+    };
+    let (one_step, open_loop) = (
+        grounded(ForwardFit::OneStep),
+        grounded(ForwardFit::OpenLoop),
+    );
+    for b in [0.75, 0.81, 0.9] {
+        let want = settled(&real, b);
+        let (a, c) = (settled(&one_step, b), settled(&open_loop, b));
+        println!("b = {b}: real {want:.4}, grounded one-step {a:.4}, open-loop {c:.4}");
+        assert!(
+            (c - want).abs() < 0.5 * (a - want).abs(),
+            "b = {b}: real {want}, one-step {a}, open-loop {c}"
+        );
+    }
 }
 
 #[test]
