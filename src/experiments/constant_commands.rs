@@ -26,17 +26,9 @@ pub fn targets() -> Vec<f64> {
 /// θ of the Arm Control family ([`family::nao_arm`]) for the constant target `b` on both
 /// shoulders: every intercept b, every weight 0.
 pub fn constant_theta(b: f64) -> Vec<f64> {
-    let mut theta = family::nao_arm().initial().to_vec();
-    let row = theta.len() / ARM_JOINTS.len();
-    for intercept in theta.iter_mut().step_by(row) {
-        *intercept = b;
-    }
-    for (i, w) in theta.iter_mut().enumerate() {
-        if i % row != 0 {
-            *w = 0.0;
-        }
-    }
-    theta
+    let n = family::nao_arm().initial().len();
+    let row = n / ARM_JOINTS.len();
+    (0..n).map(|i| if i % row == 0 { b } else { 0.0 }).collect()
 }
 
 /// The mean return of each constant target of [`targets`] in each world.

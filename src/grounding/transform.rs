@@ -92,9 +92,8 @@ impl Grounding {
             )));
         }
         let k = options.history;
-        let forward_samples = samples(real, k, Direction::Forward)?;
         let forward = select(
-            &forward_samples,
+            &samples(real, k, Direction::Forward)?,
             &options.candidates,
             options.encoding,
             &options.training,
