@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use ripe::grounding::gsl::{GslOptions, Method, Source};
+use ripe::grounding::gsl::{GslOptions, Method, SimData, Source};
 use ripe::grounding::regressor::ModelSpec;
 use ripe::grounding::task::{self, Task};
 use ripe::grounding::{ForwardFit, GroundingOptions};
@@ -83,10 +83,18 @@ pub struct GatArgs {
     pub sim_episodes: Option<u64>,
 
     /// σ (rad) of the current policy's actions while it collects the grounding data, where
-    /// larger than its own: data farther from its mean for f and f_sim⁻¹ (GAT) [default: the
-    /// policy's own σ, as in Algorithm 5].
+    /// larger than its own: data farther from its mean for f and f_sim⁻¹ (GAT) [default: 0.05
+    /// on nao-arm; on the walks the policy's own σ, as in Algorithm 5].
     #[arg(long, value_name = "SIGMA")]
     pub grounding_std: Option<f64>,
+
+    /// Where the simulator's data for f_sim⁻¹ comes from after the first grounding: plain
+    /// (the current policy in the simulator, Algorithm 5) or grounded (the current policy in
+    /// the simulator grounded by the previous g, fitted on the commands g applied; its
+    /// episodes in sim_trial{k}.parquet carry the policy's actions) (GAT) [default: grounded
+    /// on nao-arm, plain on the walks].
+    #[arg(long, value_name = "DATA")]
+    pub sim_data: Option<SimData>,
 
     /// Real trajectories per evaluation of a generation's best policy.
     #[arg(long, default_value_t = GslOptions::default().eval_episodes, value_name = "N")]
@@ -137,7 +145,8 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         iterations: args.iterations.unwrap_or(defaults.iterations),
         real_episodes: args.real_episodes.unwrap_or(defaults.real_episodes),
         sim_episodes: args.sim_episodes.unwrap_or(defaults.sim_episodes),
-        grounding_std: args.grounding_std,
+        grounding_std: args.grounding_std.or(defaults.grounding_std),
+        sim_data: args.sim_data.unwrap_or(defaults.sim_data),
         eval_episodes: args.eval_episodes,
         rollouts: args.rollouts,
         generations: args.generations,

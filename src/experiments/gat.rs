@@ -295,12 +295,17 @@ fn compare(
     let notes = vec![
         study.setting.into(),
         format!(
-            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models, f fitted {}; NOISE-ENVELOPE σ = {} rad",
+            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, linear models, f fitted {}; NOISE-ENVELOPE σ = {} rad",
             iterations.unwrap_or(defaults.iterations),
             defaults.generations,
             defaults.population.unwrap_or(0),
             defaults.rollouts,
             defaults.sim_episodes,
+            defaults.grounding_std.map_or_else(
+                || "the policy's own σ".to_string(),
+                |s| format!("σ = {s} rad")
+            ),
+            defaults.sim_data,
             defaults.alpha,
             defaults.grounding.history,
             defaults.grounding.forward_fit,

@@ -6,8 +6,9 @@
 //! # Algorithm
 //! From θ₀, with v̂(π₀) measured in real on `eval_episodes` trajectories, iteration i:
 //! 1. (GAT only) roll out π_i for `real_episodes` trajectories in real and `sim_episodes` in
-//!    the simulator (lines 3–4), fit f and f_sim⁻¹ ([`Grounding::fit`], lines 5–6) and wrap the
-//!    simulator in g with smoothing α ([`Grounded`], line 7). No Ground trains in the plain
+//!    the simulator (lines 3–4; with [`SimData::Grounded`], from the second iteration on, in
+//!    the simulator grounded by the previous g), fit f and f_sim⁻¹ ([`Grounding::fit`],
+//!    lines 5–6) and wrap the simulator in g with smoothing α ([`Grounded`], line 7). No Ground trains in the plain
 //!    simulator, NOISE-ENVELOPE in [`NoiseEnvelope`] (σ = `noise_std`); neither collects data.
 //! 2. optimise (line 8): CMA-ES from θ_i for `generations` generations (within the family's
 //!    bounds, if it has them), each candidate's
@@ -101,6 +102,45 @@ impl std::fmt::Display for Method {
     }
 }
 
+/// Where the simulator's grounding data of π_i comes from, for i ≥ 1 (iteration 0 has no
+/// grounding yet and uses the plain simulator).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SimData {
+    /// π_i in the plain simulator (Algorithm 5, line 4).
+    #[default]
+    Plain,
+    /// π_i in the simulator grounded by the previous iteration's g, recorded with the
+    /// commands g applied: still the simulator's own transitions, but in the states where the
+    /// grounded simulator runs π_i. In the plain simulator a policy that suits real may leave
+    /// those states at once (on `nao-arm`, `sim`'s quicker shoulders lift π₁'s arms past 45°,
+    /// ending the episode, within 4–6 steps), which leaves f_sim⁻¹ no data where it is used.
+    Grounded,
+}
+
+impl std::fmt::Display for SimData {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SimData::Plain => "plain",
+            SimData::Grounded => "grounded",
+        })
+    }
+}
+
+impl FromStr for SimData {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "plain" => Ok(SimData::Plain),
+            "grounded" => Ok(SimData::Grounded),
+            _ => Err(Error::usage(format!(
+                "unknown simulator data {s:?}: expected plain or grounded"
+            ))),
+        }
+    }
+}
+
 /// Settings of a GSL run (module docs).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GslOptions {
@@ -122,6 +162,8 @@ pub struct GslOptions {
     /// ([`crate::policy::PolicySpec::with_min_std`]); `None` for π_i as it is (Algorithm 5). A wider σ shows
     /// f and f_sim⁻¹ commands farther from π_i's mean.
     pub grounding_std: Option<f64>,
+    /// Where the simulator's grounding data comes from after the first grounding (GAT).
+    pub sim_data: SimData,
     /// Real trajectories per evaluated policy.
     pub eval_episodes: u64,
     /// m: simulator episodes per CMA-ES candidate.
@@ -154,6 +196,7 @@ impl Default for GslOptions {
             real_episodes: 50,
             sim_episodes: 50,
             grounding_std: None,
+            sim_data: SimData::Plain,
             eval_episodes: 5,
             rollouts: 1,
             generations: 10,
@@ -383,8 +426,16 @@ where
         };
         let (grounding, found) = match options.method {
             Method::Gat => {
-                let grounding =
-                    ground((real, sim), &family.policy(&theta), i, options, &mut ledger)?;
+                let previous = iterations
+                    .last()
+                    .and_then(|r: &IterationRecord| r.grounding.as_ref());
+                let grounding = ground(
+                    (real, sim),
+                    &family.policy(&theta),
+                    (i, previous),
+                    options,
+                    &mut ledger,
+                )?;
                 let env = Grounded::new(sim.clone(), grounding.clone(), options.alpha)?;
                 (Some(grounding), search.optimise(&env, &mut ledger)?)
             }
@@ -539,10 +590,10 @@ where
 
 /// Algorithm 5, lines 3–6: π_i's trajectories in real and in the simulator, and f and
 /// f_sim⁻¹ fitted on them.
-fn ground<R: JointEnvironment, S: JointEnvironment>(
+fn ground<R: JointEnvironment, S: JointEnvironment + Clone>(
     (real, sim): (&R, &S),
     policy: &dyn Policy,
-    i: usize,
+    (i, previous): (usize, Option<&Grounding>),
     options: &GslOptions,
     ledger: &mut Ledger<'_, '_>,
 ) -> Result<Grounding> {
@@ -566,12 +617,14 @@ fn ground<R: JointEnvironment, S: JointEnvironment>(
         (stream(options, REAL_DATA, i, 0), options.real_episodes),
         ledger,
     )?;
-    let sim_log = collect(
-        (sim, Source::Sim),
-        policy,
-        (stream(options, SIM_DATA, i, 0), options.sim_episodes),
-        ledger,
-    )?;
+    let sim_stream = (stream(options, SIM_DATA, i, 0), options.sim_episodes);
+    let sim_log = match (options.sim_data, previous) {
+        (SimData::Grounded, Some(g)) => {
+            let grounded = Grounded::new(sim.clone(), g.clone(), options.alpha)?;
+            collect((&grounded, Source::Sim), policy, sim_stream, ledger)?
+        }
+        _ => collect((sim, Source::Sim), policy, sim_stream, ledger)?,
+    };
     let mut grounding = options.grounding.clone();
     grounding.training.seed = stream(options, FIT, i, 0);
     Grounding::fit(&real_log, &sim_log, &grounding)

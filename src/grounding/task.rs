@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::str::FromStr;
 
 use super::family::{self, PolicyFamily};
-use super::gsl::{self, BatchSink, GslOptions, GslResult};
+use super::gsl::{self, BatchSink, GslOptions, GslResult, SimData};
 use super::open_loop::ForwardFit;
 use super::transform::{GroundingOptions, JointEnvironment};
 use crate::domains::env::EnvInfo;
@@ -48,6 +48,22 @@ pub const ENGINE_NOISE_STD: f64 = 0.01;
 /// walks' forward models have too many coefficients for it.
 pub const ARM_FORWARD_FIT: ForwardFit = ForwardFit::OpenLoop;
 
+/// Where the simulator's grounding data comes from on `nao-arm` after the first grounding:
+/// the simulator grounded by the previous g ([`SimData::Grounded`]). In the plain simulator
+/// π₁ lifts the arms past 45° within 4–6 steps, and f_sim⁻¹ fitted on those steps drives the
+/// grounded arm away from the target: over 5 trials each of `ripe gat --task nao-arm --real
+/// real-arm` at seeds 0 and 1, the best grounded return of the second iteration stayed under
+/// 300 in 7 of 10 trials, against 18,476–124,199 in the first.
+pub const ARM_SIM_DATA: SimData = SimData::Grounded;
+
+/// σ (rad) of π_i's actions while it collects the grounding data on `nao-arm`, ten times the
+/// policy's own [`family::ARM_EXPLORATION_STD`]: π₀ commands a constant angle, so its own σ
+/// leaves f and f_sim⁻¹ little variation in the command to fit. With [`ARM_SIM_DATA`], the mean
+/// distance to the target of GAT's final policies (`ripe experiment gat-arm`, 10 trials) was
+/// 0.297 and 0.395 rad at seeds 0 and 1 with the policy's own σ, 0.240 and 0.256 at 0.02, and
+/// 0.205 and 0.198 at 0.05 (seeds 2 and 3, held out: 0.216 and 0.203).
+pub const ARM_GROUNDING_STD: f64 = 0.05;
+
 /// A task of Section 7.4.1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Task {
@@ -73,7 +89,9 @@ impl Task {
     }
 
     /// The GSL settings this task runs with unless told otherwise: [`GslOptions::default`] on
-    /// `nao-arm` with f fitted open loop ([`ARM_FORWARD_FIT`]); on `nao-walk-linear` the
+    /// `nao-arm` with f fitted open loop ([`ARM_FORWARD_FIT`]), grounding data of σ
+    /// [`ARM_GROUNDING_STD`] and, after the first grounding, the simulator's data from the
+    /// grounded simulator ([`ARM_SIM_DATA`]); on `nao-walk-linear` the
     /// robot's data budget of Section 7.4.1.3 (10 real trajectories for f, 50 simulator ones
     /// for f_sim⁻¹), α = [`WALK_ALPHA`] and
     /// NOISE-ENVELOPE's σ = [`WALK_NOISE_STD`]; on `nao-walk-engine` the robot's 15 real
@@ -90,6 +108,8 @@ impl Task {
                         forward_fit: ARM_FORWARD_FIT,
                         ..defaults.grounding
                     },
+                    sim_data: ARM_SIM_DATA,
+                    grounding_std: Some(ARM_GROUNDING_STD),
                     ..defaults
                 }
             }

@@ -31,6 +31,11 @@ pub trait JointEnvironment: Environment {
     fn joints(&self) -> usize;
     /// x_t of `state` into `out` (J long).
     fn positions(&self, state: &Self::State, out: &mut [f64]);
+    /// The J commands the joints received on the step into `state`, where the agent chose
+    /// `action`: g(s, a) in a [`Grounded`] simulator, `action` itself by default.
+    fn applied<'a>(&self, _state: &'a Self::State, action: &'a [f64]) -> &'a [f64] {
+        action
+    }
 }
 
 /// How to fit the grounding models.
@@ -312,6 +317,10 @@ impl<E: JointEnvironment> JointEnvironment for Grounded<E> {
     fn positions(&self, state: &Self::State, out: &mut [f64]) {
         self.env.positions(&state.inner, out);
     }
+
+    fn applied<'a>(&self, state: &'a Self::State, _action: &'a [f64]) -> &'a [f64] {
+        &state.last_applied
+    }
 }
 
 /// NOISE-ENVELOPE: the simulator with N(0, σ²) added to every command (Jakobi et al., 1995).
@@ -377,7 +386,8 @@ impl<E: JointEnvironment> JointEnvironment for NoiseEnvelope<E> {
 }
 
 /// One episode of `policy` in `env` (at most `horizon` steps, on the stream of `episode` under
-/// `seed`) as joint positions x_0 … x_T and the policy's commands a_0 … a_{T−1}, for
+/// `seed`) as joint positions x_0 … x_T and the commands a_0 … a_{T−1} the joints received
+/// ([`JointEnvironment::applied`]: the policy's, or g's in a grounded simulator), for
 /// [`JointLog::push`] (Algorithm 5's rolloutN, one trajectory).
 pub fn record<E: JointEnvironment>(
     env: &E,
@@ -398,7 +408,7 @@ pub fn record<E: JointEnvironment>(
         env.observe(&state, &mut obs);
         policy.sample(&obs, &mut rng, &mut action);
         let tr = env.step(&mut state, &action, &mut rng);
-        commands.extend_from_slice(action.as_vector().unwrap_or(&[]));
+        commands.extend_from_slice(env.applied(&state, action.as_vector().unwrap_or(&[])));
         env.positions(&state, &mut x);
         positions.extend_from_slice(&x);
         if tr.terminal {

@@ -5,7 +5,7 @@ use crate::common;
 
 use ripe::domains::truth::monte_carlo_value;
 use ripe::grounding::family;
-use ripe::grounding::gsl::{GslOptions, GslResult, Method, Source};
+use ripe::grounding::gsl::{GslOptions, GslResult, Method, SimData, Source};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
 use ripe::grounding::{ForwardFit, Grounded, Grounding, GroundingOptions, record_log};
@@ -88,6 +88,72 @@ fn an_open_loop_f_settles_the_grounded_shoulder_nearer_real() {
             "b = {b}: real {want}, one-step {a}, open-loop {c}"
         );
     }
+}
+
+/// The mean over 10 episodes of the RMS difference of the first arm joint's angle from
+/// `real`'s, over the steps both episodes last, and the mean episode length in `env`.
+fn arm_gap<E: ripe::grounding::JointEnvironment>(
+    env: &E,
+    real: &NaoArm,
+    policy: &dyn ripe::policies::Policy,
+) -> (f64, f64) {
+    let (mut gap, mut length) = (0.0, 0.0);
+    for e in 0..10 {
+        let (x, _) = ripe::grounding::record(env, policy, 200, 77, e);
+        let (r, _) = ripe::grounding::record(real, policy, 200, 77, e);
+        let pairs: Vec<(f64, f64)> = x.iter().zip(&r).step_by(2).map(|(a, b)| (*a, *b)).collect();
+        let mean = pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>() / pairs.len() as f64;
+        gap += mean.sqrt() / 10.0;
+        length += (x.len() / 2 - 1) as f64 / 10.0;
+    }
+    (gap, length)
+}
+
+#[test]
+fn the_grounded_simulators_data_fits_f_sim_inverse_where_the_plain_simulators_ends() {
+    // π₁ commands 0.75 rad: `real-arm`'s shoulders hold the arms short of 45° all episode,
+    // `sim`'s quicker ones lift them past it within a few steps, ending the episode. So π₁'s
+    // plain-simulator data covers only the first steps, and an f_sim⁻¹ fitted on it sends the
+    // re-grounded arm far from real's (SimData::Plain). The same simulator's transitions
+    // under g₀'s commands, the grounding fitted on π₀'s data, stay where real's arm goes
+    // (SimData::Grounded), and the re-grounded arm follows real's closely, closer than g₀'s.
+    let (real, sim) = (NaoArm::new(&world("real-arm")), NaoArm::new(&world("sim")));
+    let arm = family::nao_arm();
+    // θ₀ is a constant target of 1.0 rad (biases 1, weights 0): 0.75·θ₀ targets 0.75.
+    let theta: Vec<f64> = arm.initial().iter().map(|v| 0.75 * v).collect();
+    let (pi0, pi1) = (arm.policy(arm.initial()), arm.policy(&theta));
+    let options = GroundingOptions {
+        history: 6,
+        ..GroundingOptions::default()
+    };
+    let fit = |real_log: &ripe::grounding::JointLog, sim_log: &ripe::grounding::JointLog| {
+        let g = Grounding::fit(real_log, sim_log, &options).unwrap();
+        Grounded::new(sim.clone(), g, 1.0).unwrap()
+    };
+    let g0 = fit(
+        &record_log(&real, &pi0, 200, 1, (0, 50)).unwrap(),
+        &record_log(&sim, &pi0, 200, 2, (0, 50)).unwrap(),
+    );
+    let real_log = record_log(&real, &pi1, 200, 3, (0, 50)).unwrap();
+    let plain_log = record_log(&sim, &pi1, 200, 4, (0, 50)).unwrap();
+    let grounded_log = record_log(&g0, &pi1, 200, 4, (0, 50)).unwrap();
+    let (plain_steps, grounded_steps) = (
+        plain_log.transitions() as f64 / 50.0,
+        grounded_log.transitions() as f64 / 50.0,
+    );
+    let (g0_gap, _) = arm_gap(&g0, &real, &pi1);
+    let (plain_gap, _) = arm_gap(&fit(&real_log, &plain_log), &real, &pi1);
+    let (grounded_gap, grounded_length) = arm_gap(&fit(&real_log, &grounded_log), &real, &pi1);
+    println!(
+        "π₁'s simulator data: {plain_steps} steps an episode plain, {grounded_steps} grounded; \
+         RMS gap to real's arm: g₀ {g0_gap:.4}, re-grounded on plain data {plain_gap:.4}, \
+         on grounded data {grounded_gap:.4} rad ({grounded_length} steps)"
+    );
+    assert!(plain_steps < 10.0 && grounded_steps > 150.0);
+    assert!(
+        grounded_gap < 0.2 * plain_gap && grounded_gap < 0.5 * g0_gap && grounded_length > 150.0,
+        "g₀ {g0_gap}, plain {plain_gap}, grounded {grounded_gap} ({grounded_length} steps)"
+    );
 }
 
 #[test]
@@ -342,6 +408,29 @@ fn same_seed_same_bytes_on_one_and_two_threads() {
         };
         assert_eq!(bytes(1), bytes(2), "{method}");
     }
+    // The second grounding's simulator data from the first grounded simulator.
+    let options = GslOptions {
+        generations: 3,
+        sim_data: SimData::Grounded,
+        ..small(Method::Gat, 5)
+    };
+    let on = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run("real-arm", "sim", &options))
+    };
+    let one = on(1);
+    assert_eq!(
+        one.iterations.len(),
+        2,
+        "the run stopped before re-grounding"
+    );
+    assert_eq!(
+        serde_json::to_string(&one).unwrap(),
+        serde_json::to_string(&on(2)).unwrap()
+    );
     let a = run(
         "real",
         "sim",
@@ -399,10 +488,14 @@ fn bad_options_are_usage_errors() {
     };
     assert!(options.validate().is_ok());
     assert!("gat-ish".parse::<Method>().unwrap_err().is_usage());
+    for data in [SimData::Plain, SimData::Grounded] {
+        assert_eq!(data.to_string().parse::<SimData>().unwrap(), data);
+    }
+    assert!("real".parse::<SimData>().unwrap_err().is_usage());
 }
 
 #[test]
-fn ripe_gat_rejects_an_unknown_task_and_a_missing_world() {
+fn ripe_gat_rejects_unknown_names_and_a_missing_world() {
     let out = common::temp_dir("gat_bad_input");
     let run = |args: &[&str]| {
         let o = common::ripe()
@@ -420,6 +513,21 @@ fn ripe_gat_rejects_an_unknown_task_and_a_missing_world() {
     let (code, err) = run(&["--task", "nao-leg", "--real", "real", "--sim", "sim"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("nao-leg") && err.contains("nao-arm"), "{err}");
+    let (code, err) = run(&[
+        "--task",
+        "nao-arm",
+        "--real",
+        "real",
+        "--sim",
+        "sim",
+        "--sim-data",
+        "replayed",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("replayed") && err.contains("grounded"),
+        "{err}"
+    );
     let (code, err) = run(&[
         "--task",
         "nao-arm",

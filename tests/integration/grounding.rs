@@ -228,6 +228,36 @@ fn one_step_predictions_match_held_out_real_transitions() {
 }
 
 #[test]
+fn a_grounded_simulators_log_holds_the_commands_g_applied() {
+    // The simulator's joints reach their command in one step (x_{t+1} = a_t), so a log of the
+    // simulator's own transitions has x_{t+1} = command_t: the grounded log's commands are g's,
+    // which differ from the policy's (real's gains and delay make g move them).
+    let grounded = Grounded::new(
+        Joints::sim(),
+        ground(&Joints::real(), &GroundingOptions::default()),
+        1.0,
+    )
+    .unwrap();
+    let policy = sinusoid(0.05);
+    for e in 0..3 {
+        let (x, g) = record(&grounded, &policy, HORIZON, 4, e);
+        let next = &x[JOINTS..];
+        let off = next
+            .iter()
+            .zip(&g)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(off < 1e-12, "x_(t+1) − g_t up to {off}");
+        let (_, a) = record(&Joints::sim(), &policy, HORIZON, 4, e);
+        assert!(
+            rms(&a, &g) > 0.05,
+            "g moved the commands by {}",
+            rms(&a, &g)
+        );
+    }
+}
+
+#[test]
 fn alpha_zero_is_the_plain_simulator_bit_for_bit() {
     let grounding = ground(&Joints::real(), &GroundingOptions::default());
     let grounded = Grounded::new(Joints::sim(), grounding, 0.0).unwrap();
