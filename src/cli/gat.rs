@@ -154,6 +154,9 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         seed: args.seed,
     };
     options.validate()?;
+    if options.method == Method::Gat {
+        options.grounding.check(args.task.info(&sim).action.dim())?;
+    }
     if args.trials == 0 {
         return Err(ripe::Error::usage("--trials must be at least 1").into());
     }

@@ -401,6 +401,9 @@ where
             sim.joints()
         )));
     }
+    if options.method == Method::Gat {
+        options.grounding.check(real.joints())?;
+    }
     let mut ledger = Ledger {
         real: 0,
         sim: 0,

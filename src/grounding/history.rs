@@ -202,6 +202,12 @@ pub enum Direction {
     Inverse,
 }
 
+/// The width of a sample's input for `joints` joints and a history of `steps`: the window
+/// w_t ((2k − 1)·J values) and the command or change (J).
+pub fn input_width(joints: usize, steps: usize) -> usize {
+    2 * steps * joints
+}
+
 /// The samples of every transition of `log` with a history of `steps` (module docs).
 ///
 /// # Errors
@@ -212,7 +218,7 @@ pub fn samples(log: &JointLog, steps: usize, direction: Direction) -> Result<Sam
         return Err(Error::usage("no joint trajectories to fit a model on"));
     }
     let mut out = Samples {
-        inputs_dim: 2 * steps * j,
+        inputs_dim: input_width(j, steps),
         targets_dim: j,
         ..Samples::default()
     };

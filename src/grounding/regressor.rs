@@ -42,7 +42,8 @@ pub enum Encoding {
 }
 
 impl Encoding {
-    fn width(self, dim: usize) -> usize {
+    /// The encoded width of `dim` targets.
+    pub fn width(self, dim: usize) -> usize {
         match self {
             Encoding::Raw => dim,
             Encoding::SinCos => 2 * dim,

@@ -15,7 +15,7 @@
 
 use serde::Serialize;
 
-use super::history::{Direction, History, JointLog, samples};
+use super::history::{Direction, History, JointLog, input_width, samples};
 use super::open_loop::{self, ForwardFit, OpenLoopScore};
 use super::regressor::{CandidateScore, Encoding, ModelSpec, Regressor, RegressorFile, select};
 use crate::domains::env::{EnvInfo, EnvRng, Environment, Point, Transition};
@@ -65,6 +65,27 @@ impl Default for GroundingOptions {
             forward_fit: ForwardFit::OneStep,
             training: MlpTraining::default(),
         }
+    }
+}
+
+impl GroundingOptions {
+    /// Checks, before any data is collected, that an open-loop fit can take f on `joints`
+    /// joints: where every candidate is linear, f has (2kJ + 1)·(encoded J) coefficients.
+    ///
+    /// # Errors
+    /// A usage error where an all-linear f would have more than
+    /// [`open_loop::MAX_COEFFICIENTS`] (an MLP candidate may win and be kept as trained).
+    pub fn check(&self, joints: usize) -> Result<()> {
+        let linear = self.candidates.iter().all(|c| *c == ModelSpec::Linear);
+        let n = (input_width(joints, self.history) + 1) * self.encoding.width(joints);
+        if self.forward_fit == ForwardFit::OpenLoop && linear && n > open_loop::MAX_COEFFICIENTS {
+            return Err(Error::usage(format!(
+                "an open-loop fit takes a forward model of at most {} coefficients; a linear one on {joints} joints with {} steps of history has {n}: use --forward-fit one-step, fewer joints or a shorter history",
+                open_loop::MAX_COEFFICIENTS,
+                self.history
+            )));
+        }
+        Ok(())
     }
 }
 

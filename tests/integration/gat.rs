@@ -481,6 +481,22 @@ fn bad_options_are_usage_errors() {
             .unwrap_err();
         assert!(err.is_usage(), "{err}");
     }
+    // A linear f of (2·50·2 + 1)·2 = 402 coefficients, more than an open-loop fit takes:
+    // refused before any trajectory is sampled.
+    let wide = GslOptions {
+        grounding: GroundingOptions {
+            history: 50,
+            forward_fit: ForwardFit::OpenLoop,
+            ..GroundingOptions::default()
+        },
+        ..GslOptions::default()
+    };
+    let err = Task::NaoArm
+        .run((&world("real"), &world("sim")), &wide, &mut |_, _| {
+            panic!("a trajectory was sampled")
+        })
+        .unwrap_err();
+    assert!(err.is_usage() && err.to_string().contains("402"), "{err}");
     // No Ground collects no data: zero data episodes are fine there.
     let options = GslOptions {
         real_episodes: 0,
@@ -528,6 +544,27 @@ fn ripe_gat_rejects_unknown_names_and_a_missing_world() {
         err.contains("replayed") && err.contains("grounded"),
         "{err}"
     );
+    // The walk's linear f has too many coefficients to fit open loop: said before any data
+    // is collected, and no results folder is made.
+    let fresh = out.join("never");
+    let o = common::ripe()
+        .args([
+            "gat",
+            "--task",
+            "nao-walk-linear",
+            "--real",
+            "real",
+            "--sim",
+            "sim",
+        ])
+        .args(["--forward-fit", "open-loop", "--out"])
+        .arg(&fresh)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("2715") && err.contains("one-step"), "{err}");
+    assert!(!fresh.exists());
     let (code, err) = run(&[
         "--task",
         "nao-arm",
