@@ -545,26 +545,14 @@ fn ripe_gat_rejects_unknown_names_and_a_missing_world() {
         "{err}"
     );
     // The walk's linear f has too many coefficients to fit open loop: said before any data
-    // is collected, and no results folder is made.
-    let fresh = out.join("never");
-    let o = common::ripe()
-        .args([
-            "gat",
-            "--task",
-            "nao-walk-linear",
-            "--real",
-            "real",
-            "--sim",
-            "sim",
-        ])
-        .args(["--forward-fit", "open-loop", "--out"])
-        .arg(&fresh)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    // is collected.
+    let walk: Vec<&str> = "--task nao-walk-linear --real real --sim sim --forward-fit open-loop"
+        .split(' ')
+        .collect();
+    let (code, err) = run(&walk);
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("2715") && err.contains("one-step"), "{err}");
-    assert!(!fresh.exists());
+    assert!(!out.join("real_trial0.parquet").exists());
     let (code, err) = run(&[
         "--task",
         "nao-arm",
