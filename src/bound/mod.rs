@@ -39,6 +39,7 @@ pub mod percentile;
 pub mod regression;
 pub mod resample;
 pub mod sample;
+pub mod stream;
 
 use serde::Serialize;
 

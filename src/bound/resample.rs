@@ -1,68 +1,19 @@
 //! The bootstrap engine: b resamples of the m episodes with replacement (Algorithm 6, lines
 //! 1–3), evaluated in parallel.
 //!
-//! Resample k draws its m episode indices from its own random stream: a xoshiro256++
-//! generator whose state is the first 256 bits of the ChaCha8 stream `set_stream(k)` of the
-//! seed. Each resample, and so the sorted distribution, is the same on any number of threads.
-//! ChaCha8 keys the streams apart; xoshiro256++ makes the draws, at a third of ChaCha8's cost
-//! per word (this is most of the bootstrap's time: m words a resample).
+//! Resample k draws its m episode indices from its own random stream ([`ResampleStream`]),
+//! so each resample, and so the sorted distribution, is the same on any number of threads.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
 use super::matrix::{self, StepMatrix};
 use super::sample::Statistic;
+use super::stream::{ResampleStream, split_product};
 use crate::error::Result;
 use crate::progress::Progress;
 
-/// The random stream of resample `k`.
-pub fn resample_rng(seed: u64, k: u64) -> Xoshiro256PlusPlus {
-    let mut keyed = ChaCha8Rng::seed_from_u64(seed);
-    keyed.set_stream(k);
-    let mut state = [0u8; 32];
-    keyed.fill_bytes(&mut state);
-    Xoshiro256PlusPlus::from_seed(state)
-}
-
 /// Words drawn from the stream at a time.
 const WORDS: usize = 256;
-
-/// A resample's stream as 32-bit words: each 64-bit output gives its low half, then its
-/// high half.
-struct Words<'a> {
-    rng: &'a mut Xoshiro256PlusPlus,
-    spare: Option<u32>,
-}
-
-impl Words<'_> {
-    /// The next `out.len()` words.
-    #[inline]
-    fn fill(&mut self, out: &mut [u32]) {
-        let out = match (self.spare.take(), out.split_first_mut()) {
-            (Some(w), Some((first, rest))) => {
-                *first = w;
-                rest
-            }
-            (spare, _) => {
-                self.spare = spare;
-                out
-            }
-        };
-        let mut pairs = out.chunks_exact_mut(2);
-        for pair in &mut pairs {
-            let r = self.rng.next_u64();
-            pair[0] = r as u32;
-            pair[1] = (r >> 32) as u32;
-        }
-        if let [last] = pairs.into_remainder() {
-            let r = self.rng.next_u64();
-            *last = r as u32;
-            self.spare = Some((r >> 32) as u32);
-        }
-    }
-}
 
 /// Fills `out` with `m` indices uniform on 0..m.
 ///
@@ -72,42 +23,62 @@ impl Words<'_> {
 /// word per index almost always. The words are taken from the stream a block at a time and
 /// mapped together (a rejected word is skipped, so the next word is its redraw): the same
 /// indices as drawing them one by one.
-pub fn draw(rng: &mut Xoshiro256PlusPlus, m: u32, out: &mut Vec<u32>) {
+pub fn draw(rng: &mut ResampleStream, m: u32, out: &mut Vec<u32>) {
     draw_indices(rng, m, m as usize, out);
 }
 
 /// Fills `out` with `count` indices uniform on 0..m, as [`draw`].
-fn draw_indices(rng: &mut Xoshiro256PlusPlus, m: u32, count: usize, out: &mut Vec<u32>) {
+fn draw_indices(rng: &mut ResampleStream, m: u32, count: usize, out: &mut Vec<u32>) {
     out.clear();
+    draw_blocks(rng, m, count, |block| out.extend_from_slice(block));
+}
+
+/// Draws `count` indices uniform on 0..m, as [`draw`], and hands them to `take` in order,
+/// up to [`WORDS`] at a time: a resample's estimate can be summed while its draws are in
+/// L1, without writing them out.
+fn draw_blocks(words: &mut ResampleStream, m: u32, count: usize, mut take: impl FnMut(&[u32])) {
     let threshold = m.wrapping_neg() % m.max(1);
-    let mut words = Words { rng, spare: None };
-    let mut block = [0u32; WORDS];
+    // Each word's index and remainder (`split_product`).
     let mut index = [0u32; WORDS];
-    while out.len() < count {
-        let want = (count - out.len()).min(WORDS);
-        words.fill(&mut block[..want]);
-        // Branch-free over the block: every index, and the smallest remainder p mod 2³².
-        let mut low = u32::MAX;
-        for (j, &u) in index.iter_mut().zip(&block[..want]) {
-            let p = u64::from(u) * u64::from(m);
-            *j = (p >> 32) as u32;
-            low = low.min(p as u32);
-        }
-        if low >= threshold {
-            out.extend_from_slice(&index[..want]);
+    let mut rest = [0u32; WORDS];
+    let mut left = count;
+    while left > 0 {
+        let want = left.min(WORDS);
+        // The smallest remainder: below the threshold, some word is rejected.
+        let low = if want == WORDS && words.at_step() {
+            words.products(m, &mut index, &mut rest)
         } else {
-            out.extend(block[..want].iter().filter_map(|&u| {
-                let p = u64::from(u) * u64::from(m);
-                (p as u32 >= threshold).then_some((p >> 32) as u32)
-            }));
-        }
+            let mut block = [0u32; WORDS];
+            words.fill(&mut block[..want]);
+            let mut low = u32::MAX;
+            for ((j, r), &u) in index.iter_mut().zip(&mut rest).zip(&block[..want]) {
+                (*j, *r) = split_product(u, m);
+                low = low.min(*r);
+            }
+            low
+        };
+        // A rejected word is dropped, and the next word is its redraw.
+        let kept = if low >= threshold {
+            want
+        } else {
+            let mut kept = 0;
+            for i in 0..want {
+                if rest[i] >= threshold {
+                    index[kept] = index[i];
+                    kept += 1;
+                }
+            }
+            kept
+        };
+        take(&index[..kept]);
+        left -= kept;
     }
 }
 
 /// The indices of resample `k` of `m` episodes.
 pub fn resample(seed: u64, k: u64, m: u32) -> Vec<u32> {
     let mut out = Vec::with_capacity(m as usize);
-    draw(&mut resample_rng(seed, k), m, &mut out);
+    draw(&mut ResampleStream::new(seed, k), m, &mut out);
     out
 }
 
@@ -208,23 +179,54 @@ impl Buffers {
         let n = self.m as usize;
         let rows = resamples.len();
         let mut direct: Vec<Vec<Option<f64>>> = vec![Vec::new(); stats.len()];
+        // Means and ratios are summed as the draws come; the list of draws is kept only
+        // for a statistic that needs it whole.
+        let keep = stats
+            .iter()
+            .zip(matrices)
+            .any(|(s, matrix)| matrix.is_none() && s.sums().is_none());
+        let counting = !self.counts.is_empty();
         for (r, k) in resamples.enumerate() {
-            draw(&mut resample_rng(seed, k as u64), self.m, &mut self.draws);
-            if !self.counts.is_empty() {
-                // Count in the small integer tally (it stays in cache), then write the row
-                // in order, clearing the tally for the next resample.
-                for &j in &self.draws {
-                    self.tally[j as usize] += 1;
-                }
+            let mut sums: Vec<_> = stats
+                .iter()
+                .zip(matrices)
+                .map(|(s, matrix)| matrix.is_none().then(|| s.sums()).flatten())
+                .collect();
+            let (tally, draws) = (&mut self.tally, &mut self.draws);
+            draws.clear();
+            draw_blocks(
+                &mut ResampleStream::new(seed, k as u64),
+                self.m,
+                n,
+                |block| {
+                    // Count in the small integer tally (it stays in cache).
+                    if counting {
+                        for &j in block {
+                            tally[j as usize] += 1;
+                        }
+                    }
+                    for s in sums.iter_mut().flatten() {
+                        s.add(block);
+                    }
+                    if keep {
+                        draws.extend_from_slice(block);
+                    }
+                },
+            );
+            if counting {
+                // Write the row in order, clearing the tally for the next resample.
                 let row = &mut self.counts[r * n..(r + 1) * n];
                 for (c, t) in row.iter_mut().zip(&mut self.tally) {
                     *c = *t as f32;
                     *t = 0;
                 }
             }
-            for ((s, matrix), out) in stats.iter().zip(matrices).zip(&mut direct) {
-                if matrix.is_none() {
-                    out.push(s.replicate(&self.draws, k as u64));
+            for (((s, matrix), sum), out) in stats.iter().zip(matrices).zip(&sums).zip(&mut direct)
+            {
+                match (matrix, sum) {
+                    (Some(_), _) => {}
+                    (None, Some(sum)) => out.push(sum.finish()),
+                    (None, None) => out.push(s.replicate(&self.draws, k as u64)),
                 }
             }
         }
@@ -254,7 +256,7 @@ mod tests {
     }
 
     /// `count` indices one word at a time, as Lemire's method is written.
-    fn draw_one_by_one(words: &mut Words<'_>, m: u32, count: usize) -> Vec<u32> {
+    fn draw_one_by_one(words: &mut ResampleStream, m: u32, count: usize) -> Vec<u32> {
         let threshold = m.wrapping_neg() % m.max(1);
         let mut next = || {
             let mut w = [0];
@@ -284,25 +286,30 @@ mod tests {
             (1000, 1000),
             (3 << 30, 3001),
         ] {
+            let want = draw_one_by_one(&mut ResampleStream::new(9, 2), m, count);
             let mut block = Vec::new();
-            draw_indices(&mut resample_rng(9, 2), m, count, &mut block);
-            let mut rng = resample_rng(9, 2);
-            let mut words = Words {
-                rng: &mut rng,
-                spare: None,
-            };
-            assert_eq!(block, draw_one_by_one(&mut words, m, count), "m = {m}");
+            draw_indices(&mut ResampleStream::new(9, 2), m, count, &mut block);
+            assert_eq!(block, want, "m = {m}");
         }
-        // Words come in the order of the 64-bit outputs, low half first.
-        let mut rng = resample_rng(9, 2);
-        let r = resample_rng(9, 2).next_u64();
-        let mut w = [0; 3];
-        Words {
-            rng: &mut rng,
-            spare: None,
+    }
+
+    #[test]
+    fn summed_draws_equal_the_estimate_on_the_drawn_list() {
+        // Means and ratios are summed block by block in `replicates`; the estimate on the
+        // resample's list of indices must be the same bits.
+        let x: Vec<f64> = (0..1001).map(|i| f64::from(i).sin()).collect();
+        let g: Vec<f64> = (0..1001).map(|i| f64::from(i).cos()).collect();
+        let mean = Statistic::Mean(x.clone());
+        let ratio = Statistic::Ratio {
+            w: x.iter().map(|v| v.abs()).collect(),
+            g,
+        };
+        let got = replicates(&[&mean, &ratio], 1001, 4, 6, None).unwrap();
+        for (k, (&m, &r)) in got[0].iter().zip(&got[1]).enumerate() {
+            let draws = resample(4, k as u64, 1001);
+            assert_eq!(m, mean.evaluate(&draws));
+            assert_eq!(r, ratio.evaluate(&draws));
         }
-        .fill(&mut w);
-        assert_eq!(w[..2], [r as u32, (r >> 32) as u32]);
     }
 
     #[test]

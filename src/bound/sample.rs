@@ -327,25 +327,10 @@ impl Statistic {
     pub fn evaluate(&self, draws: &[u32]) -> Option<f64> {
         let n = draws.len() as f64;
         match self {
-            Statistic::Mean(x) => {
-                let mut acc = [0.0f64; 4];
-                let mut chunks = draws.chunks_exact(4);
-                for c in &mut chunks {
-                    for (a, &j) in acc.iter_mut().zip(c) {
-                        *a += x[j as usize];
-                    }
-                }
-                let tail: f64 = chunks.remainder().iter().map(|&j| x[j as usize]).sum();
-                Some((acc[0] + acc[1] + acc[2] + acc[3] + tail) / n)
-            }
-            Statistic::Ratio { w, g } => {
-                let (mut num, mut den) = (0.0, 0.0);
-                for &j in draws {
-                    num += w[j as usize] * g[j as usize];
-                    den += w[j as usize];
-                }
-                (den > 0.0).then(|| num / den)
-            }
+            Statistic::Mean(_) | Statistic::Ratio { .. } => self.sums().and_then(|mut sums| {
+                sums.add(draws);
+                sums.finish()
+            }),
             Statistic::Model(e) => {
                 let mut times = vec![0u64; e.offsets.len() - 1];
                 for &j in draws {
@@ -368,6 +353,22 @@ impl Statistic {
                 Some(acc.finish()? + base)
             }
         }
+    }
+
+    /// The running sums of IS, PDIS, DR (a mean) and WIS (a ratio), which take a resample's
+    /// draws a block at a time as they are drawn; `None` for the other statistics.
+    pub fn sums(&self) -> Option<DrawSums<'_>> {
+        let of = match self {
+            Statistic::Mean(x) => Additive::Mean(x),
+            Statistic::Ratio { w, g } => Additive::Ratio { w, g },
+            _ => return None,
+        };
+        Some(DrawSums {
+            of,
+            acc: [0.0; 4],
+            den: 0.0,
+            drawn: 0,
+        })
     }
 
     /// The jackknife: the estimate without episode i, for every i (`None` where undefined).
@@ -412,6 +413,78 @@ impl Statistic {
         match self {
             Statistic::Mean(x) => Some(x),
             _ => None,
+        }
+    }
+}
+
+/// The statistic a [`DrawSums`] adds up.
+#[derive(Debug, Clone, Copy)]
+enum Additive<'a> {
+    Mean(&'a [f64]),
+    Ratio { w: &'a [f64], g: &'a [f64] },
+}
+
+/// A resample's estimate of a mean or ratio statistic, from its draws in order
+/// ([`Statistic::sums`]): one pass, no list of the draws kept.
+///
+/// # Formula
+/// Mean: (1/n) Σ_k X_{j_k}, summed in four interleaved partial sums (draw k into sum
+/// k mod 4) so that the gathers overlap. Ratio: Σ_k w_{j_k} g_{j_k} / Σ_k w_{j_k}, in draw
+/// order. The order depends only on the draws, so any split into blocks gives the same bits.
+#[derive(Debug, Clone)]
+pub struct DrawSums<'a> {
+    of: Additive<'a>,
+    /// The mean's four partial sums, or the ratio's numerator in `acc[0]`.
+    acc: [f64; 4],
+    den: f64,
+    drawn: usize,
+}
+
+impl DrawSums<'_> {
+    /// Adds the next draws.
+    #[inline]
+    pub fn add(&mut self, draws: &[u32]) {
+        match self.of {
+            Additive::Mean(x) => {
+                // In locals, so that the sums stay in registers.
+                let mut acc = self.acc;
+                // Up to the next multiple of four one by one, then four at a time.
+                let lead = ((4 - self.drawn % 4) % 4).min(draws.len());
+                let (head, body) = draws.split_at(lead);
+                for (i, &j) in head.iter().enumerate() {
+                    acc[(self.drawn + i) % 4] += x[j as usize];
+                }
+                let mut quads = body.chunks_exact(4);
+                for q in &mut quads {
+                    for (a, &j) in acc.iter_mut().zip(q) {
+                        *a += x[j as usize];
+                    }
+                }
+                for (a, &j) in acc.iter_mut().zip(quads.remainder()) {
+                    *a += x[j as usize];
+                }
+                self.acc = acc;
+            }
+            Additive::Ratio { w, g } => {
+                let (mut num, mut den) = (self.acc[0], self.den);
+                for &j in draws {
+                    num += w[j as usize] * g[j as usize];
+                    den += w[j as usize];
+                }
+                (self.acc[0], self.den) = (num, den);
+            }
+        }
+        self.drawn += draws.len();
+    }
+
+    /// The estimate, `None` when undefined (no draws, or every weight zero).
+    pub fn finish(&self) -> Option<f64> {
+        match self.of {
+            Additive::Mean(_) => (self.drawn > 0).then(|| {
+                let [a, b, c, d] = self.acc;
+                (a + b + c + d) / self.drawn as f64
+            }),
+            Additive::Ratio { .. } => (self.den > 0.0).then(|| self.acc[0] / self.den),
         }
     }
 }
@@ -628,5 +701,41 @@ mod tests {
         };
         assert_eq!(s.evaluate(&[0, 0]), None);
         assert_eq!(s.evaluate(&[1, 0]), Some(2.0));
+    }
+
+    #[test]
+    fn sums_by_hand_and_in_any_split() {
+        let mean = Statistic::Mean(vec![3.0, -1.0, 2.0]);
+        // (3 + 3 − 1 + 2 + 2) / 5, and (3·1 + 1·2) / (3 + 1).
+        assert_eq!(mean.evaluate(&[0, 0, 1, 2, 2]), Some(9.0 / 5.0));
+        let ratio = Statistic::Ratio {
+            w: vec![3.0, 1.0, 2.0],
+            g: vec![1.0, 2.0, 3.0],
+        };
+        assert_eq!(ratio.evaluate(&[0, 1]), Some(5.0 / 4.0));
+        // Terms whose sum depends on the order of addition: any split of the draws into
+        // blocks must still give the bits of the whole list.
+        let x: Vec<f64> = (0..50)
+            .map(|i| 10f64.powi(i % 17 - 8) * f64::from(i).sin())
+            .collect();
+        let draws: Vec<u32> = (0..97).map(|i| (i * 31 + 7) % 50).collect();
+        for stat in [
+            Statistic::Mean(x.clone()),
+            Statistic::Ratio {
+                w: x.iter().map(|v| v.abs()).collect(),
+                g: x.clone(),
+            },
+        ] {
+            let whole = stat.evaluate(&draws);
+            for split in [1, 2, 3, 5, 13, 64] {
+                let mut sums = stat.sums().unwrap();
+                for block in draws.chunks(split) {
+                    sums.add(block);
+                }
+                assert_eq!(sums.finish(), whole, "blocks of {split}");
+            }
+        }
+        assert_eq!(mean.sums().unwrap().finish(), None);
+        assert!(per_decision(false).sums().is_none());
     }
 }
