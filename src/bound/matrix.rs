@@ -21,7 +21,8 @@
 //! # Precision
 //! The product runs in single precision where that is safe: when no column's positive
 //! weights span more than 10³⁰ (so the scaled weights stay far above f32's smallest normal,
-//! 1.2·10⁻³⁸) and no entry of P exceeds 10²⁵ in size. C is exact in f32 (small integers).
+//! 1.2·10⁻³⁸) and no term x_t^i or v̂(S_0^i) exceeds 10²⁵ in size (so no entry of P does).
+//! C is exact in f32 (small integers).
 //! Each block of [`CHUNK`] episodes is multiplied in f32 and the blocks' sums are added in
 //! f64, so a sum over k ≤ CHUNK episodes is within (k + 1)·2⁻²⁴·Σ_i c_i |P_it| of its exact
 //! value (P's rounding, then f32 accumulation), and a resample's estimate within
@@ -64,6 +65,24 @@ pub const CHUNK: usize = 4096;
 /// Rows `k` of the row-major matrix `p` of `width` columns.
 fn chunk_rows<'a, T>(p: &'a [T], k: &std::ops::Range<usize>, width: usize) -> MatRef<'a, T> {
     MatRef::from_row_major_slice(&p[k.start * width..k.end * width], k.len(), width)
+}
+
+/// The `episodes` rows of `width` entries that `fill` writes (into zeros, in f64), each
+/// stored by `store`: P is built in the precision its product runs in, without an f64 copy.
+fn rows<T>(
+    episodes: usize,
+    width: usize,
+    fill: impl Fn(&mut [f64], usize),
+    store: impl Fn(f64) -> T,
+) -> Vec<T> {
+    let mut row = vec![0.0; width];
+    let mut p = Vec::with_capacity(episodes * width);
+    for i in 0..episodes {
+        row.fill(0.0);
+        fill(&mut row, i);
+        p.extend(row.iter().map(|&v| store(v)));
+    }
+    p
 }
 
 /// The entries of P, in the precision the product runs in.
@@ -137,30 +156,30 @@ impl StepMatrix {
                 value[j] / max[t]
             }
         };
-        let mut p = vec![0.0; episodes * width];
-        for (i, w) in terms.offsets.windows(2).enumerate() {
+        // |ρ̃/s_t| ≤ 1, so every entry is within max(|x|, |v̂(S_0)|) in size.
+        let largest = terms
+            .x
+            .iter()
+            .chain(terms.base.iter().flatten())
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        let fill = |row: &mut [f64], i: usize| {
+            let w = &terms.offsets[i..i + 2];
             let len = w[1] - w[0];
             if len == 0 {
-                continue;
+                return;
             }
-            let row = &mut p[i * width..(i + 1) * width];
             for t in 0..steps {
                 let j = frozen(w, t);
                 let weight = scaled(j, t);
                 row[t] = weight;
-                if t < len {
-                    row[steps + t] = weight * terms.x[j];
-                }
+                row[steps + t] = if t < len { weight * terms.x[j] } else { 0.0 };
             }
-            if let Some(base) = &terms.base {
-                row[2 * steps] = base[i];
-            }
-        }
-        let single = span <= MAX_LOG_SPAN_SINGLE && p.iter().all(|v| v.abs() <= MAX_SINGLE);
-        let p = if single {
-            Entries::Single(p.into_iter().map(|v| v as f32).collect())
+            row[2 * steps] = terms.base.as_ref().map_or(0.0, |base| base[i]);
+        };
+        let p = if span <= MAX_LOG_SPAN_SINGLE && largest <= MAX_SINGLE {
+            Entries::Single(rows(episodes, width, fill, |v| v as f32))
         } else {
-            Entries::Double(p)
+            Entries::Double(rows(episodes, width, fill, |v| v))
         };
         Some(StepMatrix { episodes, steps, p })
     }
@@ -402,6 +421,24 @@ mod tests {
         // One weight 10⁴⁰ times the others: P is double, and agrees to f64's rounding.
         t.rho[0] *= 1e40;
         let (pairs, tolerance) = both(&t, 6);
+        assert_eq!(tolerance, 0.0);
+        for (fast, direct) in pairs {
+            assert!(close(fast, direct, 0.0), "{fast:?} vs {direct:?}");
+        }
+    }
+
+    #[test]
+    fn terms_or_baselines_beyond_single_range_multiply_in_double() {
+        let small = terms(&[3, 2], &[0.5, 2.0], &[1e24, -2.0], true, false);
+        assert!(StepMatrix::new(&small).unwrap().is_single());
+        // A term of 10²⁶, even under a small weight, and a baseline of 10²⁶.
+        let mut big = small.clone();
+        big.x[4] = -1e26;
+        assert!(!StepMatrix::new(&big).unwrap().is_single());
+        let mut base = small.clone();
+        base.base.as_mut().unwrap()[1] = 1e26;
+        assert!(!StepMatrix::new(&base).unwrap().is_single());
+        let (pairs, tolerance) = both(&big, 4);
         assert_eq!(tolerance, 0.0);
         for (fast, direct) in pairs {
             assert!(close(fast, direct, 0.0), "{fast:?} vs {direct:?}");

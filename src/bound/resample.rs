@@ -142,14 +142,13 @@ pub fn replicates(
 }
 
 /// One thread's work space for [`replicates`]: the drawn indices, and for the matrix form
-/// the multiplicities of a block of resamples with an L2-sized counter for one resample.
+/// the multiplicities of a block of resamples.
 struct Buffers {
     m: u32,
     draws: Vec<u32>,
-    /// c_i of the resample being counted, zero between resamples.
-    tally: Vec<u32>,
-    /// The block's multiplicities as f32, row-major (empty without a matrix form). They are
-    /// exact: a multiplicity of 2²⁴ would take 16 M draws of one episode.
+    /// The block's multiplicities as f32, row-major (empty without a matrix form), counted
+    /// in place: a row (4m bytes) stays in L2 while its resample is drawn. They are exact: a
+    /// multiplicity of 2²⁴ would take 16 M draws of one episode.
     counts: Vec<f32>,
 }
 
@@ -159,11 +158,6 @@ impl Buffers {
         Buffers {
             m,
             draws: Vec::with_capacity(n),
-            tally: if block.is_some() {
-                vec![0; n]
-            } else {
-                Vec::new()
-            },
             counts: block.map_or_else(Vec::new, |rows| vec![0.0; rows * n]),
         }
     }
@@ -192,17 +186,23 @@ impl Buffers {
                 .zip(matrices)
                 .map(|(s, matrix)| matrix.is_none().then(|| s.sums()).flatten())
                 .collect();
-            let (tally, draws) = (&mut self.tally, &mut self.draws);
+            let draws = &mut self.draws;
             draws.clear();
+            let row: &mut [f32] = if counting {
+                let row = &mut self.counts[r * n..(r + 1) * n];
+                row.fill(0.0);
+                row
+            } else {
+                &mut []
+            };
             draw_blocks(
                 &mut ResampleStream::new(seed, k as u64),
                 self.m,
                 n,
                 |block| {
-                    // Count in the small integer tally (it stays in cache).
                     if counting {
                         for &j in block {
-                            tally[j as usize] += 1;
+                            row[j as usize] += 1.0;
                         }
                     }
                     for s in sums.iter_mut().flatten() {
@@ -213,14 +213,6 @@ impl Buffers {
                     }
                 },
             );
-            if counting {
-                // Write the row in order, clearing the tally for the next resample.
-                let row = &mut self.counts[r * n..(r + 1) * n];
-                for (c, t) in row.iter_mut().zip(&mut self.tally) {
-                    *c = *t as f32;
-                    *t = 0;
-                }
-            }
             for (((s, matrix), sum), out) in stats.iter().zip(matrices).zip(&sums).zip(&mut direct)
             {
                 match (matrix, sum) {
