@@ -3,7 +3,11 @@
 //!
 //! Resample k draws its m episode indices from its own random stream ([`ResampleStream`]),
 //! so each resample, and so the sorted distribution, is the same on any number of threads.
+//! Above 4,096 episodes (a leaf) a resample is drawn leaf by leaf ([`draw`]): how many draws fall
+//! in each leaf of episodes first, then where in it, so that the counts and the gathers of
+//! the per-episode statistics stay in L1.
 
+use rand_distr::{Binomial, Distribution};
 use rayon::prelude::*;
 
 use super::matrix::{self, StepMatrix};
@@ -15,28 +19,66 @@ use crate::progress::Progress;
 /// Words drawn from the stream at a time.
 const WORDS: usize = 256;
 
-/// Fills `out` with `m` indices uniform on 0..m.
+/// Episodes in a leaf of [`draw`]'s split: a leaf's multiplicities (f32, 16 KB) or PDIS's
+/// terms (f64, 32 KB) stay in L1 while its draws land on them.
+const LEAF: u32 = 4096;
+
+/// Fills `out` with the indices of a resample of `m` episodes: `m` draws uniform on 0..m
+/// with replacement, grouped by leaf.
 ///
 /// # Formula
-/// Lemire's (2019) multiply-shift with rejection on 32-bit words: for a uniform u, p = u·m,
-/// j = ⌊p / 2³²⌋, redrawing while p mod 2³² < (2³² − m) mod m — exactly uniform, one 32-bit
-/// word per index almost always. The words are taken from the stream a block at a time and
-/// mapped together (a rejected word is skipped, so the next word is its redraw): the same
-/// indices as drawing them one by one.
+/// The episodes are cut into leaves of 4,096 (the last one shorter). The number of draws
+/// that fall in each leaf is multinomial, drawn leaf by leaf from the binomial of the draws
+/// left: n_i ~ Binomial(m − Σ_{h<i} n_h, |leaf i| / (m − start of leaf i)) (Kachitvichyanukul
+/// & Schmeiser's BTPE, `rand_distr`), and the last leaf takes the rest. Leaf i's n_i draws
+/// are then uniform on it: Lemire's (2019) multiply-shift with rejection on 32-bit words,
+/// for a uniform u and a leaf of s episodes p = u·s, j = ⌊p / 2³²⌋, redrawn while
+/// p mod 2³² < (2³² − s) mod s. So the resample is a multiset of m independent uniform
+/// draws, exactly, in the order of the leaves; its draws into one leaf land in L1 rather
+/// than anywhere in m. With m ≤ 4,096 there is one leaf and no binomial draw; after a
+/// binomial draw the rest of its stream step's words are dropped. The words
+/// are taken from the stream a block at a time and mapped together (a rejected word is
+/// skipped, so the next word is its redraw): the same indices as drawing them one by one.
 pub fn draw(rng: &mut ResampleStream, m: u32, out: &mut Vec<u32>) {
-    draw_indices(rng, m, m as usize, out);
-}
-
-/// Fills `out` with `count` indices uniform on 0..m, as [`draw`].
-fn draw_indices(rng: &mut ResampleStream, m: u32, count: usize, out: &mut Vec<u32>) {
     out.clear();
-    draw_blocks(rng, m, count, |block| out.extend_from_slice(block));
+    draw_leaves(rng, m, |block| out.extend_from_slice(block));
 }
 
-/// Draws `count` indices uniform on 0..m, as [`draw`], and hands them to `take` in order,
+/// Draws a resample of `m` episodes, as [`draw`], and hands its indices to `take` in order,
 /// up to [`WORDS`] at a time: a resample's estimate can be summed while its draws are in
 /// L1, without writing them out.
-fn draw_blocks(words: &mut ResampleStream, m: u32, count: usize, mut take: impl FnMut(&[u32])) {
+fn draw_leaves(words: &mut ResampleStream, m: u32, mut take: impl FnMut(&[u32])) {
+    let mut left = u64::from(m);
+    let mut start = 0;
+    while start < m {
+        let rest = m - start;
+        let size = LEAF.min(rest);
+        let n = if size == rest {
+            left
+        } else {
+            let p = f64::from(size) / f64::from(rest);
+            let n = Binomial::new(left, p)
+                .expect("a leaf's share is in (0, 1)")
+                .sample(words);
+            // The indices that follow start on a fresh step.
+            words.skip_to_step();
+            n
+        };
+        draw_blocks(words, start, size, n as usize, &mut take);
+        left -= n;
+        start += size;
+    }
+}
+
+/// Draws `count` indices uniform on `start..start + m` and hands them to `take` in order,
+/// up to [`WORDS`] at a time.
+fn draw_blocks(
+    words: &mut ResampleStream,
+    start: u32,
+    m: u32,
+    count: usize,
+    mut take: impl FnMut(&[u32]),
+) {
     let threshold = m.wrapping_neg() % m.max(1);
     // Each word's index and remainder (`split_product`).
     let mut index = [0u32; WORDS];
@@ -46,14 +88,15 @@ fn draw_blocks(words: &mut ResampleStream, m: u32, count: usize, mut take: impl 
         let want = left.min(WORDS);
         // The smallest remainder: below the threshold, some word is rejected.
         let low = if want == WORDS && words.at_step() {
-            words.products(m, &mut index, &mut rest)
+            words.products(start..start + m, &mut index, &mut rest)
         } else {
             let mut block = [0u32; WORDS];
             words.fill(&mut block[..want]);
             let mut low = u32::MAX;
             for ((j, r), &u) in index.iter_mut().zip(&mut rest).zip(&block[..want]) {
-                (*j, *r) = split_product(u, m);
-                low = low.min(*r);
+                let (q, p) = split_product(u, m);
+                (*j, *r) = (start + q, p);
+                low = low.min(p);
             }
             low
         };
@@ -147,8 +190,9 @@ struct Buffers {
     m: u32,
     draws: Vec<u32>,
     /// The block's multiplicities as f32, row-major (empty without a matrix form), counted
-    /// in place: a row (4m bytes) stays in L2 while its resample is drawn. They are exact: a
-    /// multiplicity of 2²⁴ would take 16 M draws of one episode.
+    /// in place: a resample's draws come leaf by leaf, so its increments land in one 16 KB
+    /// part of the row at a time. They are exact: a multiplicity of 2²⁴ would take 16 M
+    /// draws of one episode.
     counts: Vec<f32>,
 }
 
@@ -195,24 +239,19 @@ impl Buffers {
             } else {
                 &mut []
             };
-            draw_blocks(
-                &mut ResampleStream::new(seed, k as u64),
-                self.m,
-                n,
-                |block| {
-                    if counting {
-                        for &j in block {
-                            row[j as usize] += 1.0;
-                        }
+            draw_leaves(&mut ResampleStream::new(seed, k as u64), self.m, |block| {
+                if counting {
+                    for &j in block {
+                        row[j as usize] += 1.0;
                     }
-                    for s in sums.iter_mut().flatten() {
-                        s.add(block);
-                    }
-                    if keep {
-                        draws.extend_from_slice(block);
-                    }
-                },
-            );
+                }
+                for s in sums.iter_mut().flatten() {
+                    s.add(block);
+                }
+                if keep {
+                    draws.extend_from_slice(block);
+                }
+            });
             for (((s, matrix), sum), out) in stats.iter().zip(matrices).zip(&sums).zip(&mut direct)
             {
                 match (matrix, sum) {
@@ -236,6 +275,7 @@ impl Buffers {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bound::sample::PerDecisionTerms;
 
     #[test]
     fn draws_are_in_range_and_reproducible() {
@@ -280,8 +320,62 @@ mod tests {
         ] {
             let want = draw_one_by_one(&mut ResampleStream::new(9, 2), m, count);
             let mut block = Vec::new();
-            draw_indices(&mut ResampleStream::new(9, 2), m, count, &mut block);
+            draw_blocks(&mut ResampleStream::new(9, 2), 0, m, count, |b| {
+                block.extend_from_slice(b)
+            });
             assert_eq!(block, want, "m = {m}");
+            // Within one leaf a resample is those draws: no binomial split.
+            if m <= LEAF {
+                assert_eq!(resample(9, 2, m), want, "m = {m}");
+            }
+        }
+        let m = LEAF;
+        assert_eq!(
+            resample(9, 2, m),
+            draw_one_by_one(&mut ResampleStream::new(9, 2), m, m as usize)
+        );
+    }
+
+    #[test]
+    fn leaves_hold_multinomial_shares_of_the_draws() {
+        // Three full leaves and one of 100 episodes: over K resamples each leaf's count
+        // should have Binomial(m, size/m)'s mean (to 5 standard errors) and variance (to
+        // 5 standard errors of a variance, √(2/K) relative).
+        let m = 3 * LEAF + 100;
+        let sizes = [LEAF, LEAF, LEAF, 100];
+        let trials = 400;
+        let (mut sum, mut squares) = ([0.0f64; 4], [0.0f64; 4]);
+        for k in 0..trials {
+            let draws = resample(5, k, m);
+            assert_eq!(draws.len(), m as usize);
+            assert!(draws.iter().all(|&j| j < m));
+            assert!(
+                draws.windows(2).all(|w| w[0] / LEAF <= w[1] / LEAF),
+                "by leaf"
+            );
+            let mut count = [0.0f64; 4];
+            for &j in &draws {
+                count[(j / LEAF) as usize] += 1.0;
+            }
+            for i in 0..4 {
+                sum[i] += count[i];
+                squares[i] += count[i] * count[i];
+            }
+        }
+        let k = trials as f64;
+        for (i, &size) in sizes.iter().enumerate() {
+            let p = f64::from(size) / f64::from(m);
+            let (mean, var) = (f64::from(m) * p, f64::from(m) * p * (1.0 - p));
+            let got_mean = sum[i] / k;
+            let got_var = (squares[i] - k * got_mean * got_mean) / (k - 1.0);
+            assert!(
+                (got_mean - mean).abs() < 5.0 * (var / k).sqrt(),
+                "leaf {i}: mean {got_mean} against {mean}"
+            );
+            assert!(
+                (got_var / var - 1.0).abs() < 5.0 * (2.0 / k).sqrt(),
+                "leaf {i}: variance {got_var} against {var}"
+            );
         }
     }
 
@@ -289,18 +383,35 @@ mod tests {
     fn summed_draws_equal_the_estimate_on_the_drawn_list() {
         // Means and ratios are summed block by block in `replicates`; the estimate on the
         // resample's list of indices must be the same bits.
-        let x: Vec<f64> = (0..1001).map(|i| f64::from(i).sin()).collect();
-        let g: Vec<f64> = (0..1001).map(|i| f64::from(i).cos()).collect();
-        let mean = Statistic::Mean(x.clone());
-        let ratio = Statistic::Ratio {
-            w: x.iter().map(|v| v.abs()).collect(),
-            g,
-        };
-        let got = replicates(&[&mean, &ratio], 1001, 4, 6, None).unwrap();
-        for (k, (&m, &r)) in got[0].iter().zip(&got[1]).enumerate() {
-            let draws = resample(4, k as u64, 1001);
-            assert_eq!(m, mean.evaluate(&draws));
-            assert_eq!(r, ratio.evaluate(&draws));
+        // The matrix form's multiplicities, counted as the draws come, must be those of
+        // the list. 1001 episodes are one leaf; 2·LEAF + 77 are three.
+        for m in [1001, 2 * LEAF + 77] {
+            let x: Vec<f64> = (0..m).map(|i| f64::from(i).sin()).collect();
+            let g: Vec<f64> = (0..m).map(|i| f64::from(i).cos()).collect();
+            let mean = Statistic::Mean(x.clone());
+            let ratio = Statistic::Ratio {
+                w: x.iter().map(|v| v.abs()).collect(),
+                g,
+            };
+            let steps = Statistic::PerDecision(PerDecisionTerms {
+                offsets: (0..=m as usize).map(|i| 2 * i).collect(),
+                rho: x.iter().flat_map(|v| [1.0 + v.abs(), 0.5]).collect(),
+                x: x.iter().flat_map(|&v| [v, -v]).collect(),
+                ..PerDecisionTerms::default()
+            });
+            let matrix = steps.step_matrix().unwrap();
+            let got = replicates(&[&mean, &ratio, &steps], m, 4, 6, None).unwrap();
+            let n = m as usize;
+            let mut counts = vec![0.0; 6 * n];
+            for k in 0..6 {
+                let draws = resample(4, k as u64, m);
+                assert_eq!(got[0][k], mean.evaluate(&draws));
+                assert_eq!(got[1][k], ratio.evaluate(&draws));
+                for &j in &draws {
+                    counts[k * n + j as usize] += 1.0;
+                }
+            }
+            assert_eq!(got[2], matrix.evaluate(&counts), "m = {m}");
         }
     }
 

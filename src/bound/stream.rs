@@ -14,7 +14,10 @@
 //! itself. The tests check every lane against `rand_xoshiro`, and the AVX2 path against
 //! the portable one.
 
-use rand::{Rng, SeedableRng};
+use std::convert::Infallible;
+use std::ops::Range;
+
+use rand::{Rng, SeedableRng, TryRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Generators stepped together.
@@ -74,6 +77,14 @@ impl ResampleStream {
         self.used == STEP_WORDS
     }
 
+    /// Drops the words of the last step not yet handed out, so that the stream is
+    /// [at a step](Self::at_step) again: after a few words for something else (a binomial
+    /// draw), the indices that follow can take the [`Self::products`] path.
+    #[inline]
+    pub fn skip_to_step(&mut self) {
+        self.used = STEP_WORDS;
+    }
+
     /// The next `out.len()` words.
     pub fn fill(&mut self, out: &mut [u32]) {
         let lead = (STEP_WORDS - self.used).min(out.len());
@@ -93,35 +104,64 @@ impl ResampleStream {
     }
 
     /// The next `index.len()` words u, each as [`split_product`]`(u, m)` into `index` and
-    /// `rest`: the same as [`Self::fill`] then mapping, without the words in between.
+    /// `rest`, m = `range.len()`, with `range.start` added to every index (so indices on
+    /// `range`): the same as [`Self::fill`] then mapping, without the words in between.
     /// Returns the smallest remainder.
     ///
     /// # Panics
     /// Unless the stream is [at a step](Self::at_step), `index` and `rest` are as long,
     /// and their length is a multiple of [`STEP_WORDS`].
-    pub fn products(&mut self, m: u32, index: &mut [u32], rest: &mut [u32]) -> u32 {
+    pub fn products(&mut self, range: Range<u32>, index: &mut [u32], rest: &mut [u32]) -> u32 {
         assert!(
             self.at_step() && index.len() == rest.len() && index.len().is_multiple_of(STEP_WORDS)
         );
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { avx2::products(&mut self.s, m, index, rest) };
+            return unsafe { avx2::products(&mut self.s, range, [index, rest]) };
         }
-        products_portable(&mut self.s, m, index, rest)
+        products_portable(&mut self.s, range, [index, rest])
+    }
+}
+
+/// The stream as a generator for `rand_distr`'s samplers: 32-bit words in order, a 64-bit
+/// word from two of them (the first the low half).
+impl TryRng for ResampleStream {
+    type Error = Infallible;
+
+    #[inline]
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        let mut w = [0];
+        self.fill(&mut w);
+        Ok(w[0])
+    }
+
+    #[inline]
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        let mut w = [0; 2];
+        self.fill(&mut w);
+        Ok(u64::from(w[0]) | (u64::from(w[1]) << 32))
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        rand::rand_core::utils::fill_bytes_via_next_word(dst, || self.try_next_u32())
     }
 }
 
 /// [`ResampleStream::products`] on any CPU.
-fn products_portable(s: &mut [Lanes; 4], m: u32, index: &mut [u32], rest: &mut [u32]) -> u32 {
+/// `out` is `[index, rest]`.
+fn products_portable(s: &mut [Lanes; 4], range: Range<u32>, out: [&mut [u32]; 2]) -> u32 {
+    let [index, rest] = out;
+    let (start, m) = (range.start, range.end - range.start);
     let mut low = u32::MAX;
     for (index, rest) in index
         .chunks_exact_mut(STEP_WORDS)
         .zip(rest.chunks_exact_mut(STEP_WORDS))
     {
         for ((j, r), u) in index.iter_mut().zip(rest).zip(step(s)) {
-            (*j, *r) = split_product(u, m);
-            low = low.min(*r);
+            let (q, p) = split_product(u, m);
+            (*j, *r) = (start + q, p);
+            low = low.min(p);
         }
     }
     low
@@ -159,13 +199,13 @@ fn step(s: &mut [Lanes; 4]) -> [u32; STEP_WORDS] {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::{
-        __m256i, _mm256_add_epi64, _mm256_blend_epi32, _mm256_loadu_si256, _mm256_min_epu32,
-        _mm256_mul_epu32, _mm256_or_si256, _mm256_permutevar8x32_epi32, _mm256_set1_epi32,
-        _mm256_set1_epi64x, _mm256_setr_epi32, _mm256_slli_epi64, _mm256_srli_epi64,
-        _mm256_storeu_si256, _mm256_xor_si256,
+        __m256i, _mm256_add_epi32, _mm256_add_epi64, _mm256_blend_epi32, _mm256_loadu_si256,
+        _mm256_min_epu32, _mm256_mul_epu32, _mm256_or_si256, _mm256_permutevar8x32_epi32,
+        _mm256_set1_epi32, _mm256_set1_epi64x, _mm256_setr_epi32, _mm256_slli_epi64,
+        _mm256_srli_epi64, _mm256_storeu_si256, _mm256_xor_si256,
     };
 
-    use super::{Lanes, STEP_WORDS};
+    use super::{Lanes, Range, STEP_WORDS};
 
     /// Loads one state word's lanes.
     #[target_feature(enable = "avx2")]
@@ -190,9 +230,13 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn products(s: &mut [Lanes; 4], m: u32, index: &mut [u32], rest: &mut [u32]) -> u32 {
+    /// `out` is `[index, rest]`.
+    pub(super) fn products(s: &mut [Lanes; 4], range: Range<u32>, out: [&mut [u32]; 2]) -> u32 {
+        let [index, rest] = out;
+        let (start, m) = (range.start, range.end - range.start);
         let [mut s0, mut s1, mut s2, mut s3] = [load(&s[0]), load(&s[1]), load(&s[2]), load(&s[3])];
         let mv = _mm256_set1_epi64x(i64::from(m));
+        let offset = _mm256_set1_epi32(start as i32);
         // 32-bit halves [lo₀ hi₀ lo₁ hi₁ …] into [lo₀ lo₁ lo₂ lo₃ hi₀ hi₁ hi₂ hi₃].
         let order = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
         let mut low = _mm256_set1_epi32(-1);
@@ -217,7 +261,10 @@ mod avx2 {
             // Quotients: the high halves of both products; remainders: the low halves.
             let q = _mm256_blend_epi32::<0b1010_1010>(_mm256_srli_epi64::<32>(lo), hi);
             let rem = _mm256_blend_epi32::<0b1010_1010>(lo, _mm256_slli_epi64::<32>(hi));
-            store(index, _mm256_permutevar8x32_epi32(q, order));
+            store(
+                index,
+                _mm256_add_epi32(_mm256_permutevar8x32_epi32(q, order), offset),
+            );
             store(rest, _mm256_permutevar8x32_epi32(rem, order));
             low = _mm256_min_epu32(low, rem);
         }
@@ -259,11 +306,24 @@ mod tests {
 
     #[test]
     fn products_equal_the_words_times_m_on_every_code_path() {
-        for m in [1, 7, 100_000, 3 << 30, u32::MAX] {
+        for (start, m) in [
+            (0, 1),
+            (5, 7),
+            (0, 100_000),
+            (8192, 4096),
+            ((1 << 30) - 1, 3 << 30),
+            (0, u32::MAX),
+        ] {
             let mut words = [0u32; 4 * STEP_WORDS];
             let mut by_words = ResampleStream::new(5, 8);
             by_words.fill(&mut words);
-            let want: Vec<(u32, u32)> = words.iter().map(|&u| split_product(u, m)).collect();
+            let want: Vec<(u32, u32)> = words
+                .iter()
+                .map(|&u| {
+                    let (q, r) = split_product(u, m);
+                    (start + q, r)
+                })
+                .collect();
             // The dispatched path (AVX2 where this CPU has it), then the portable one, each
             // in two calls to check that the state carries over.
             let mut dispatched = ResampleStream::new(5, 8);
@@ -271,12 +331,15 @@ mod tests {
             let (mut index, mut rest) = ([0u32; 4 * STEP_WORDS], [0u32; 4 * STEP_WORDS]);
             let (mut pi, mut pr) = ([0u32; 4 * STEP_WORDS], [0u32; 4 * STEP_WORDS]);
             for half in [0..2 * STEP_WORDS, 2 * STEP_WORDS..4 * STEP_WORDS] {
-                let low = dispatched.products(m, &mut index[half.clone()], &mut rest[half.clone()]);
+                let low = dispatched.products(
+                    start..start + m,
+                    &mut index[half.clone()],
+                    &mut rest[half.clone()],
+                );
                 let low_portable = products_portable(
                     &mut portable.s,
-                    m,
-                    &mut pi[half.clone()],
-                    &mut pr[half.clone()],
+                    start..start + m,
+                    [&mut pi[half.clone()], &mut pr[half.clone()]],
                 );
                 assert_eq!(low, *rest[half.clone()].iter().min().unwrap());
                 assert_eq!(low_portable, low);
