@@ -36,7 +36,9 @@ const LEAF: u32 = 4096;
 /// p mod 2³² < (2³² − s) mod s. So the resample is a multiset of m independent uniform
 /// draws, exactly, in the order of the leaves; its draws into one leaf land in L1 rather
 /// than anywhere in m. With m ≤ 4,096 there is one leaf and no binomial draw; after a
-/// binomial draw the rest of its stream step's words are dropped. The words
+/// binomial draw the rest of its stream step's words are dropped. BTPE's acceptance test
+/// calls the platform's `ln`, so on another platform a leaf's count could differ where a
+/// test falls within rounding of its bound; the thread count never matters. The words
 /// are taken from the stream a block at a time and mapped together (a rejected word is
 /// skipped, so the next word is its redraw): the same indices as drawing them one by one.
 pub fn draw(rng: &mut ResampleStream, m: u32, out: &mut Vec<u32>) {
