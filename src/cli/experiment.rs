@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use ripe::experiments::{self, Experiment};
+use ripe::sim::world::World;
 
 /// Arguments of `ripe experiment`.
 #[derive(Debug, Args)]
@@ -55,6 +56,12 @@ pub struct ExperimentArgs {
     /// rare-event (1e-5).
     #[arg(long, value_name = "ALPHA")]
     pub step_size: Option<f64>,
+
+    /// The world playing the real robot in gat-arm, gat-walk-linear and gat-walk-engine: a
+    /// bundled name (sim, real, real-arm) or a world file (default: real-arm for gat-arm, real
+    /// for the walks). The simulator stays `sim`.
+    #[arg(long, value_name = "WORLD")]
+    pub real: Option<String>,
 }
 
 /// Runs `ripe experiment`.
@@ -72,6 +79,9 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     }
     config.iterations = args.iterations.or(config.iterations);
     config.step_size = args.step_size.or(config.step_size);
+    if let Some(world) = &args.real {
+        config.real = Some(World::named_or_read(world)?);
+    }
     let start = std::time::Instant::now();
     let result = experiments::run(args.name, &config, &mut |line| eprintln!("{line}"))?;
     let written = experiments::write(&result, &args.out)

@@ -155,7 +155,9 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
     };
     options.validate()?;
     if options.method == Method::Gat {
-        options.grounding.check(args.task.info(&sim).action.dim())?;
+        options
+            .grounding
+            .check(args.task.info(&sim, Source::Sim).action.dim())?;
     }
     if args.trials == 0 {
         return Err(ripe::Error::usage("--trials must be at least 1").into());
@@ -174,13 +176,15 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
             ("ripe.gat.method".to_string(), args.method.to_string()),
             ("ripe.gat.trial".to_string(), k.to_string()),
         ];
-        let log = |world: &World, name: &str| {
-            let info = args.task.info(world);
+        let log = |world: &World, name: &str, role: Source| {
+            let info = args.task.info(world, role);
             let path = args.out.join(format!("{name}_trial{k}.parquet"));
             (LogWriter::new(&path, &info, info.horizon, &extra), path)
         };
-        let ((mut real_log, real_path), (mut sim_log, sim_path)) =
-            (log(&real, "real"), log(&sim, "sim"));
+        let ((mut real_log, real_path), (mut sim_log, sim_path)) = (
+            log(&real, "real", Source::Real),
+            log(&sim, "sim", Source::Sim),
+        );
         let mut sim_batches = 0;
         let (result, spec) =
             args.task

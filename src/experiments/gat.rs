@@ -1,8 +1,9 @@
 //! `ripe experiment gat-arm` (Figs. 7.5 and 7.6, Section 7.4.2.1) and `gat-walk-linear`
 //! (Section 7.4.2.2): a NAO task learned in the `sim` world and transferred to `real` (the
 //! arm: to `real-arm`, [`ARM_REAL_WORLD`]), with GAT, No Ground ("No Modification") and
-//! NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]). `gat-arm` also draws Fig. 7.6
-//! and measures each world's best constant target ([`super::constant_commands`]).
+//! NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]). `--real` puts another world,
+//! bundled or a file, in `real`'s place. `gat-arm` also draws Fig. 7.6 and measures each
+//! world's best constant target ([`super::constant_commands`]).
 //!
 //! Per trial and method: the GSL loop at [`GslOptions::default`]'s reduced scale (the
 //! dissertation: 50 CMA-ES generations of 150 candidates, 20 rollouts each, 10 trials), from
@@ -25,12 +26,12 @@ use super::{Experiment, ExperimentResult};
 use crate::domains::truth::monte_carlo_value;
 use crate::error::Result;
 use crate::grounding::family;
-use crate::grounding::gsl::{GslOptions, GslResult, Method};
+use crate::grounding::gsl::{GslOptions, GslResult, Method, Source};
 use crate::grounding::record_log;
-use crate::grounding::task::{Task, generations_csv, real_curve_svg, trial_seed};
+use crate::grounding::task::{self, Task, generations_csv, real_curve_svg, trial_seed};
 use crate::grounding::transform::JointEnvironment;
 use crate::sim::nao_arm::{GOAL, HORIZON, NaoArm};
-use crate::sim::nao_walk_linear::{self, FallPenalty, NaoWalkLinear};
+use crate::sim::nao_walk_linear::{self, NaoWalkLinear};
 use crate::sim::world::World;
 
 /// The world `gat-arm` evaluates in: Section 7.4.1.2's premise is that the simulator's
@@ -97,8 +98,6 @@ pub(crate) fn generation_files(task: Task, rows: &[(usize, &GslResult)]) -> [(St
 struct Study {
     experiment: Experiment,
     task: Task,
-    /// The bundled world playing the real robot.
-    real_world: &'static str,
     /// The return's header and (scale, decimals) in the table.
     return_label: &'static str,
     return_format: (f64, usize),
@@ -110,8 +109,13 @@ struct Study {
     /// Whether to draw Fig. 7.6 ([`super::step_response`]) and measure the constant targets
     /// ([`super::constant_commands`]) with trial 0's first GAT grounding (the arm's).
     arm_grounding: bool,
-    /// The first note.
+    /// The first note: the task and how it is scored.
     setting: &'static str,
+}
+
+/// `real`, or the bundled world `name` where the caller gave none.
+pub(crate) fn real_or_bundled(real: Option<&World>, name: &str) -> Result<World> {
+    real.map_or_else(|| World::bundled(name), |w| Ok(w.clone()))
 }
 
 /// Runs `gat-arm`.
@@ -121,13 +125,14 @@ struct Study {
 pub fn run(
     scale: &Scale,
     iterations: Option<usize>,
+    real: Option<&World>,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let real_arm = NaoArm::new(&World::bundled(ARM_REAL_WORLD)?);
+    let real = real_or_bundled(real, ARM_REAL_WORLD)?;
+    let real_arm = NaoArm::new(&real);
     let study = Study {
         experiment: Experiment::GatArm,
         task: Task::NaoArm,
-        real_world: ARM_REAL_WORLD,
         return_label: "real return (mean ± 95%)",
         return_format: (1.0, 0),
         measure: ("distance to target, rad (mean ± 95%)", "distance", 4),
@@ -138,9 +143,9 @@ pub fn run(
         ),
         figure_of_return: false,
         arm_grounding: true,
-        setting: "task `nao-arm` (Section 7.4.1.2), learned in world `sim`, evaluated in world `real-arm` (`real` with shoulder pitches that fall 10% short of their commands); lower distance is better (Fig. 7.5)",
+        setting: "task `nao-arm` (Section 7.4.1.2); lower distance is better (Fig. 7.5)",
     };
-    compare(&study, scale, iterations, progress, |theta| {
+    compare(&study, &real, scale, iterations, progress, |theta| {
         final_evaluation(&real_arm, theta)
     })
 }
@@ -152,14 +157,14 @@ pub fn run(
 pub fn run_walk(
     scale: &Scale,
     iterations: Option<usize>,
+    real: Option<&World>,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let real = World::bundled("real")?;
-    let real_walk = NaoWalkLinear::new(&real, FallPenalty::for_world(&real));
+    let real = real_or_bundled(real, "real")?;
+    let real_walk = task::walk(&real, Source::Real);
     let study = Study {
         experiment: Experiment::GatWalkLinear,
         task: Task::NaoWalkLinear,
-        real_world: "real",
         return_label: "forward distance in real, cm (mean ± 95%; 0 for a fall)",
         return_format: (100.0, 2),
         measure: ("falls of the final episodes (mean ± 95%)", "falls", 1),
@@ -170,22 +175,24 @@ pub fn run_walk(
         ),
         figure_of_return: true,
         arm_grounding: false,
-        setting: "task `nao-walk-linear` (Section 7.4.1.3), learned in world `sim` (a fall costs 25), evaluated in world `real` (a fall scores 0)",
+        setting: "task `nao-walk-linear` (Section 7.4.1.3): a fall costs 25 in the simulator and scores 0 in the real world",
     };
-    compare(&study, scale, iterations, progress, |theta| {
+    compare(&study, &real, scale, iterations, progress, |theta| {
         walk_evaluation(&real_walk, theta)
     })
 }
 
-/// Runs the GSL loop for every method on K trials and reports the final evaluations.
+/// Runs the GSL loop for every method on K trials from `sim` to `real` and reports the final
+/// evaluations.
 fn compare(
     study: &Study,
+    real: &World,
     scale: &Scale,
     iterations: Option<usize>,
     progress: &mut dyn FnMut(&str),
     evaluate: impl Fn(&[f64]) -> Result<(f64, f64)> + Sync,
 ) -> Result<ExperimentResult> {
-    let (real, sim) = (World::bundled(study.real_world)?, World::bundled("sim")?);
+    let sim = World::bundled("sim")?;
     let n = scale.sizes[0];
     let task = study.task;
     let defaults = task.default_options();
@@ -200,7 +207,7 @@ fn compare(
                 seed: trial_seed(scale.seed, k),
                 ..defaults.clone()
             };
-            let (result, _) = task.run((&real, &sim), &options, &mut |_, _| Ok(()))?;
+            let (result, _) = task.run((real, &sim), &options, &mut |_, _| Ok(()))?;
             let (real_return, measure) = evaluate(&result.best)?;
             Ok(Outcome {
                 result,
@@ -282,10 +289,10 @@ fn compare(
     if let (true, Some(grounding)) = (study.arm_grounding, first_grounding) {
         files.push((
             "fig7_6.svg".to_string(),
-            step_response::figure((&real, &sim), grounding, defaults.alpha, FINAL_SEED)?,
+            step_response::figure((real, &sim), grounding, defaults.alpha, FINAL_SEED)?,
         ));
         let sweep = Sweep::measure(
-            (&real, &sim),
+            (real, &sim),
             (grounding, defaults.alpha),
             (FINAL_EPISODES, FINAL_SEED),
         )?;
@@ -294,6 +301,7 @@ fn compare(
     }
     let notes = vec![
         study.setting.into(),
+        worlds_note(real, &sim),
         format!(
             "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, linear models, f fitted {}; NOISE-ENVELOPE σ = {} rad",
             iterations.unwrap_or(defaults.iterations),
@@ -320,4 +328,18 @@ fn compare(
         tables,
         files,
     ))
+}
+
+/// The note naming the worlds: learned in `sim`, evaluated in `real`, with what each stands for.
+pub(crate) fn worlds_note(real: &World, sim: &World) -> String {
+    let mut note = format!(
+        "learned in world `{}`, evaluated in world `{}`.",
+        sim.name, real.name
+    );
+    for world in [sim, real] {
+        if !world.description.is_empty() {
+            let _ = write!(note, " `{}`: {}", world.name, world.description);
+        }
+    }
+    note
 }

@@ -1,6 +1,7 @@
 //! `ripe experiment gat-walk-engine` (Tables 7.2 and 7.3, Sections 7.4.2.3–7.4.2.4): the walk
 //! engine's 15 parameters learned in the `sim` world and transferred to `real`, with GAT, No
-//! Ground and NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]).
+//! Ground and NOISE-ENVELOPE, K trials each ([`crate::grounding::gsl`]); `--real` puts another
+//! world, bundled or a file, in `real`'s place.
 //!
 //! Per trial and method: the GSL loop at [`Task::default_options`] for `nao-walk-engine` (two
 //! iterations of 10 CMA-ES generations of 150 candidates, each generation's best evaluated on 5
@@ -18,7 +19,7 @@
 
 use std::fmt::Write as _;
 
-use super::gat::{FINAL_SEED, generation_files};
+use super::gat::{FINAL_SEED, generation_files, real_or_bundled, worlds_note};
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
 use super::trials::{Scale, parallel_trials};
@@ -27,8 +28,8 @@ use crate::domains::env::{Environment, Point};
 use crate::domains::sample::episode_rng;
 use crate::error::Result;
 use crate::grounding::family;
-use crate::grounding::gsl::{GslOptions, GslResult, Method};
-use crate::grounding::task::{Task, trial_seed};
+use crate::grounding::gsl::{GslOptions, GslResult, Method, Source};
+use crate::grounding::task::{self, Task, trial_seed};
 use crate::policies::Policy;
 use crate::sim::nao_walk_engine::NaoWalkEngine;
 use crate::sim::world::World;
@@ -99,10 +100,11 @@ fn improves(m: Measured, start: Measured) -> bool {
 pub fn run(
     scale: &Scale,
     iterations: Option<usize>,
+    real: Option<&World>,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let (real, sim) = (World::bundled("real")?, World::bundled("sim")?);
-    let real_task = NaoWalkEngine::new(&real);
+    let (real, sim) = (real_or_bundled(real, "real")?, World::bundled("sim")?);
+    let real_task = task::engine(&real, Source::Real);
     let task = Task::NaoWalkEngine;
     let defaults = task.default_options();
     let iterations = iterations.unwrap_or(defaults.iterations);
@@ -233,7 +235,8 @@ pub fn run(
     ];
     files.extend(generation_files(task, &rows));
     let notes = vec![
-        "task `nao-walk-engine` (Section 7.4.1.4), learned in world `sim` (7.5 s episodes), evaluated in world `real` (4 m, a fall or 30 s); the return is the average forward velocity, 0 for a fall".into(),
+        "task `nao-walk-engine` (Section 7.4.1.4): episodes of 7.5 s in the simulator and of 4 m, a fall or 30 s in the real world; the return is the average forward velocity, 0 for a fall".into(),
+        worlds_note(&real, &sim),
         format!(
             "per trial: {iterations} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models; NOISE-ENVELOPE σ = {} rad; the engine's own σ = {} rad",
             defaults.generations,

@@ -61,6 +61,7 @@ use std::str::FromStr;
 use crate::error::{Error, Result};
 use crate::estimators::EstimatorKind;
 use crate::io::write::write_text_atomic;
+use crate::sim::world::World;
 use table::Row;
 use trials::{Estimates, Scale, Weights};
 
@@ -164,6 +165,15 @@ impl Experiment {
         }
     }
 
+    /// Whether it transfers to a world playing the real robot that `--real` can replace: the
+    /// GAT experiments of Chapter 7.
+    pub fn has_real_world(self) -> bool {
+        matches!(
+            self,
+            Experiment::GatArm | Experiment::GatWalkLinear | Experiment::GatWalkEngine
+        )
+    }
+
     /// The default configuration: the dissertation's trial counts (100 for the grid world,
     /// 200 otherwise) over log-spaced dataset sizes; `ris-nn` one batch size, m = 100, over
     /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
@@ -230,6 +240,7 @@ impl Experiment {
             truth_episodes: 1_000_000,
             iterations: None,
             step_size: None,
+            real: None,
         }
     }
 }
@@ -273,6 +284,9 @@ pub struct ExperimentConfig {
     /// BPG's step size α in `bpg-gridworld`, `bpg-continuous`, `dr-bpg` and `rare-event`
     /// (`None`: each one's default).
     pub step_size: Option<f64>,
+    /// The world playing the real robot in the GAT experiments
+    /// ([`Experiment::has_real_world`]; `None`: `real-arm` for `gat-arm`, else `real`).
+    pub real: Option<World>,
 }
 
 impl ExperimentConfig {
@@ -397,6 +411,12 @@ pub fn run(
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
     let scale = config.validate()?;
+    let real = config.real.as_ref();
+    if real.is_some() && !experiment.has_real_world() {
+        return Err(Error::usage(format!(
+            "--real applies to gat-arm, gat-walk-linear and gat-walk-engine, not {experiment}"
+        )));
+    }
     match experiment {
         Experiment::RisGridworld => gridworld::run(&scale, progress),
         Experiment::RisSinglepath => singlepath::run(&scale, progress),
@@ -427,9 +447,9 @@ pub fn run(
         Experiment::BpgContinuous => bpg_control::continuous(config, &scale, progress),
         Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
         Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
-        Experiment::GatArm => gat::run(&scale, config.iterations, progress),
-        Experiment::GatWalkLinear => gat::run_walk(&scale, config.iterations, progress),
-        Experiment::GatWalkEngine => gat_engine::run(&scale, config.iterations, progress),
+        Experiment::GatArm => gat::run(&scale, config.iterations, real, progress),
+        Experiment::GatWalkLinear => gat::run_walk(&scale, config.iterations, real, progress),
+        Experiment::GatWalkEngine => gat_engine::run(&scale, config.iterations, real, progress),
         Experiment::DiagnoseArm => diagnose::run(&scale, config.iterations, progress),
     }
 }

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::str::FromStr;
 
 use super::family::{self, PolicyFamily};
-use super::gsl::{self, BatchSink, GslOptions, GslResult, SimData};
+use super::gsl::{self, BatchSink, GslOptions, GslResult, SimData, Source};
 use super::open_loop::ForwardFit;
 use super::transform::{GroundingOptions, JointEnvironment};
 use crate::domains::env::EnvInfo;
@@ -15,7 +15,7 @@ use crate::experiments::svg::{Series, time_series};
 use crate::policies::Policy;
 use crate::policy::PolicySpec;
 use crate::sim::nao_arm::NaoArm;
-use crate::sim::nao_walk_engine::NaoWalkEngine;
+use crate::sim::nao_walk_engine::{NaoWalkEngine, REAL_TIME_LIMIT, SIM_TIME_LIMIT};
 use crate::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
 use crate::sim::world::World;
 
@@ -141,13 +141,13 @@ impl Task {
         }
     }
 
-    /// The task's spaces, horizon and constants in `world`.
-    pub fn info(self, world: &World) -> EnvInfo {
+    /// The task's spaces, horizon and constants in `world` playing `role`.
+    pub fn info(self, world: &World, role: Source) -> EnvInfo {
         use crate::domains::env::Environment;
         match self {
             Task::NaoArm => NaoArm::new(world).info(),
-            Task::NaoWalkLinear => walk(world).info(),
-            Task::NaoWalkEngine => NaoWalkEngine::new(world).info(),
+            Task::NaoWalkLinear => walk(world, role).info(),
+            Task::NaoWalkEngine => engine(world, role).info(),
         }
     }
 
@@ -170,13 +170,13 @@ impl Task {
                 on_batch,
             ),
             Task::NaoWalkLinear => search(
-                (&walk(real), &walk(sim)),
+                (&walk(real, Source::Real), &walk(sim, Source::Sim)),
                 &family::nao_walk_linear(),
                 options,
                 on_batch,
             ),
             Task::NaoWalkEngine => search(
-                (&NaoWalkEngine::new(real), &NaoWalkEngine::new(sim)),
+                (&engine(real, Source::Real), &engine(sim, Source::Sim)),
                 &family::nao_walk_engine(),
                 options,
                 on_batch,
@@ -209,9 +209,25 @@ pub fn trial_seed(seed: u64, k: u64) -> u64 {
 /// The salt of [`trial_seed`].
 const TRIAL_SALT: u64 = 0x6A7_7000;
 
-/// The walk task in `world`, its falls charged as the dissertation does there.
-fn walk(world: &World) -> NaoWalkLinear {
-    NaoWalkLinear::new(world, FallPenalty::for_world(world))
+/// The walk task in `world` playing `role`, its falls charged as Section 7.4.1.3 does there:
+/// −25 in the simulator, the distance walked on the robot. The role decides, not the world's
+/// name, so that a world file of one's own robot scores as the robot.
+pub fn walk(world: &World, role: Source) -> NaoWalkLinear {
+    let penalty = match role {
+        Source::Real => FallPenalty::ZeroDistance,
+        Source::Sim => FallPenalty::Minus25,
+    };
+    NaoWalkLinear::new(world, penalty)
+}
+
+/// The walk-engine task in `world` playing `role`: SimSpark's time limit in the simulator,
+/// the robot's in the real world (Section 7.4.1.4), whatever the worlds are named.
+pub fn engine(world: &World, role: Source) -> NaoWalkEngine {
+    let limit = match role {
+        Source::Real => REAL_TIME_LIMIT,
+        Source::Sim => SIM_TIME_LIMIT,
+    };
+    NaoWalkEngine::new(world).with_time_limit(limit)
 }
 
 impl FromStr for Task {
@@ -290,4 +306,38 @@ pub fn real_curve_svg(title: &str, results: &[(usize, &GslResult)]) -> String {
         "real return of the generation's best",
         &series,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The role a world plays, not its name, sets the walk's charge for a fall and the walk
+    /// engine's time limit: a copy of `real` under another name plays the robot as `real` does,
+    /// and `real` itself plays a simulator as `sim` does.
+    #[test]
+    fn a_world_plays_the_role_it_is_given_whatever_its_name() {
+        let real = World::bundled("real").unwrap();
+        let mut robot = real.clone();
+        robot.name = "my-robot".into();
+        let charge = |world: &World, role| {
+            let info = Task::NaoWalkLinear.info(world, role);
+            let ret = info.constants.iter().find(|(k, _)| k == "return").unwrap();
+            ret.1.clone()
+        };
+        let cycles = |world: &World, role| Task::NaoWalkEngine.info(world, role).horizon;
+        assert_eq!(charge(&robot, Source::Real), "forward travel * (1 - fell)");
+        assert_eq!(charge(&real, Source::Sim), "forward travel - 25 * fell");
+        let dt = real.control_dt;
+        for (role, limit) in [
+            (Source::Real, REAL_TIME_LIMIT),
+            (Source::Sim, SIM_TIME_LIMIT),
+        ] {
+            assert_eq!(cycles(&robot, role), cycles(&real, role));
+            assert!(
+                (cycles(&robot, role) as f64 * dt - limit).abs() <= dt,
+                "{role:?}"
+            );
+        }
+    }
 }

@@ -45,18 +45,6 @@ pub enum FallPenalty {
     ZeroDistance,
 }
 
-impl FallPenalty {
-    /// The dissertation's choice for a world: [`FallPenalty::ZeroDistance`] for `real`,
-    /// [`FallPenalty::Minus25`] otherwise.
-    pub fn for_world(world: &World) -> FallPenalty {
-        if world.name == "real" {
-            FallPenalty::ZeroDistance
-        } else {
-            FallPenalty::Minus25
-        }
-    }
-}
-
 /// The Linear Walk task in one world.
 #[derive(Debug, Clone)]
 pub struct NaoWalkLinear {
@@ -237,7 +225,6 @@ mod tests {
             ("real", FallPenalty::ZeroDistance),
         ] {
             let w = World::bundled(world).unwrap();
-            assert_eq!(FallPenalty::for_world(&w), penalty);
             let env = NaoWalkLinear::new(&w, penalty);
             let mut rng = EnvRng::seed_from_u64(2);
             let mut s = env.reset(&mut rng);

@@ -157,12 +157,19 @@ impl World {
     /// A bundled world by name, or else a world file at that path.
     ///
     /// # Errors
-    /// As [`World::read`].
+    /// A usage error naming the bundled worlds when there is no such file; otherwise as
+    /// [`World::read`].
     pub fn named_or_read(name_or_path: &str) -> Result<World> {
+        let path = Path::new(name_or_path);
         if BUNDLED.contains(&name_or_path) {
             World::bundled(name_or_path)
+        } else if !path.exists() {
+            Err(Error::usage(format!(
+                "{name_or_path}: neither a bundled world ({}) nor a world file",
+                BUNDLED.join(", ")
+            )))
         } else {
-            World::read(Path::new(name_or_path))
+            World::read(path)
         }
     }
 

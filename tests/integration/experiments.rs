@@ -5,6 +5,7 @@ use crate::common;
 
 use common::ripe;
 use ripe::experiments::{self, Experiment, ExperimentConfig, ExperimentResult};
+use ripe::sim::world::World;
 
 fn run(
     experiment: Experiment,
@@ -19,6 +20,7 @@ fn run(
         truth_episodes,
         iterations: None,
         step_size: None,
+        real: None,
     };
     experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
 }
@@ -257,15 +259,53 @@ fn named_file(result: &experiments::ExperimentResult, name: &str) -> String {
 /// `experiment` at a small scale: 2 trials of one GSL iteration, `size` real trajectories per
 /// grounding.
 fn one_gsl_iteration(experiment: Experiment, size: u64) -> ExperimentResult {
-    let config = ExperimentConfig {
+    let config = small_gsl_config(size, None);
+    experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
+}
+
+/// 2 trials of one GSL iteration, `size` real trajectories per grounding, in `real`.
+fn small_gsl_config(size: u64, real: Option<World>) -> ExperimentConfig {
+    ExperimentConfig {
         sizes: vec![size],
         trials: 2,
         seed: 0,
         truth_episodes: 0,
         iterations: Some(1),
         step_size: None,
-    };
-    experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
+        real,
+    }
+}
+
+/// `--real`: a copy of `real` under another name plays the robot exactly as `real` does (its
+/// falls score 0 because it is the real world, not because of its name), and the summary names
+/// it; an experiment without a real world refuses the option.
+#[test]
+fn gat_experiments_take_the_real_world_they_are_given() {
+    let mut robot = World::bundled("real").unwrap();
+    robot.name = "my-robot".into();
+    let config = small_gsl_config(10, Some(robot));
+    let renamed = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {}).unwrap();
+    let bundled = one_gsl_iteration(Experiment::GatWalkLinear, 10);
+    for name in ["gat_walk_linear.csv", "generations.csv"] {
+        assert_eq!(
+            named_file(&renamed, name),
+            named_file(&bundled, name),
+            "{name}"
+        );
+    }
+    assert!(
+        renamed
+            .notes
+            .iter()
+            .any(|n| n.contains("evaluated in world `my-robot`")),
+        "{:?}",
+        renamed.notes
+    );
+    let err = experiments::run(Experiment::RisGridworld, &config, &mut |_| {}).unwrap_err();
+    assert!(
+        err.to_string().contains("--real applies to gat-arm"),
+        "{err}"
+    );
 }
 
 /// `gat-arm` at a small scale (2 trials of one GSL iteration): one row per trial and method,
@@ -372,6 +412,7 @@ fn chapter_3_experiments_write_their_figures_and_take_the_step_size() {
         truth_episodes: 200,
         iterations: Some(iterations),
         step_size,
+        real: None,
     };
     let cases = [
         (

@@ -561,8 +561,11 @@ fn ripe_gat_rejects_unknown_names_and_a_missing_world() {
         "--sim",
         "sim",
     ]);
-    assert_ne!(code, Some(0), "{err}");
-    assert!(err.contains("no/such/world.json"), "{err}");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("no/such/world.json") && err.contains("bundled world (sim, real, real-arm)"),
+        "{err}"
+    );
 }
 
 fn spec_theta(spec: &PolicySpec) -> Vec<f64> {
