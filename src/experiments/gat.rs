@@ -22,6 +22,7 @@ use super::step_response;
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
 use super::trials::{Scale, parallel_trials};
+use super::versus::{self, Better, Quantity};
 use super::{Experiment, ExperimentResult};
 use crate::domains::truth::monte_carlo_value;
 use crate::error::Result;
@@ -106,6 +107,8 @@ struct Study {
     /// The figure's file, title and y label; its bars show the measure, or the return.
     figure: (&'static str, &'static str, &'static str),
     figure_of_return: bool,
+    /// The figure's value as GAT is compared with each baseline ([`versus::table`]).
+    compared: Quantity<'static>,
     /// Whether to draw Fig. 7.6 ([`super::step_response`]) and measure the constant targets
     /// ([`super::constant_commands`]) with trial 0's first GAT grounding (the arm's).
     arm_grounding: bool,
@@ -142,6 +145,12 @@ pub fn run(
             "mean distance to target (rad)",
         ),
         figure_of_return: false,
+        compared: Quantity {
+            label: "distance to target, rad",
+            scale: 1.0,
+            digits: 4,
+            better: Better::Lower,
+        },
         arm_grounding: true,
         setting: "task `nao-arm` (Section 7.4.1.2); lower distance is better (Fig. 7.5)",
     };
@@ -174,6 +183,12 @@ pub fn run_walk(
             "forward distance in real (m; 0 for a fall)",
         ),
         figure_of_return: true,
+        compared: Quantity {
+            label: "forward distance in real, cm",
+            scale: 100.0,
+            digits: 1,
+            better: Better::Higher,
+        },
         arm_grounding: false,
         setting: "task `nao-walk-linear` (Section 7.4.1.3): a fall costs 25 in the simulator and scores 0 in the real world",
     };
@@ -232,6 +247,7 @@ fn compare(
     let mut csv =
         format!("method,trial,real_return,{measure_column},real_trajectories,iterations\n");
     let mut figure = Vec::new();
+    let mut compared = Vec::new();
     let mut rows = Vec::new();
     for (method, runs) in &outcomes {
         let returns: Vec<f64> = runs.iter().map(|o| o.real_return).collect();
@@ -258,8 +274,10 @@ fn compare(
             rows.push((k, &o.result));
         }
         let (value, ci95) = if study.figure_of_return {
+            compared.push((*method, returns));
             (r, r_ci)
         } else {
+            compared.push((*method, measures));
             (m, m_ci)
         };
         figure.push(Bar {
@@ -299,6 +317,7 @@ fn compare(
         files.push(("constant_commands.csv".to_string(), sweep.csv()));
         tables.push(sweep.summary());
     }
+    tables.extend(versus::table(&study.compared, &compared));
     let notes = vec![
         study.setting.into(),
         worlds_note(real, &sim),

@@ -23,6 +23,7 @@ use super::gat::{FINAL_SEED, generation_files, real_or_bundled, worlds_note};
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
 use super::trials::{Scale, parallel_trials};
+use super::versus::{self, Better, Quantity};
 use super::{Experiment, ExperimentResult};
 use crate::domains::env::{Environment, Point};
 use crate::domains::sample::episode_rng;
@@ -156,6 +157,7 @@ pub fn run(
     }];
     let mut rows = Vec::new();
     let mut table_7_2 = String::new();
+    let mut compared = Vec::new();
     for (method, runs) in &outcomes {
         let v1: Vec<f64> = runs.iter().map(|o| o.pi1.velocity).collect();
         let v2: Vec<f64> = runs.iter().map(|o| o.pi2.velocity).collect();
@@ -220,6 +222,7 @@ pub fn run(
             ci95: 100.0 * ci1,
             highlight: *method == Method::Gat,
         });
+        compared.push((*method, v1));
     }
     let name = Experiment::GatWalkEngine.name();
     let mut files = vec![
@@ -252,11 +255,21 @@ pub fn run(
             "π₁, π₂: measured on {FINAL_EPISODES} real trajectories on streams no run uses; a failure is a π₁ that is not faster than π₀ there or falls in any of them"
         ),
     ];
+    let mut tables = vec![table_7_3, table_7_2];
+    tables.extend(versus::table(
+        &Quantity {
+            label: "π₁ velocity in real, cm/s",
+            scale: 100.0,
+            digits: 2,
+            better: Better::Higher,
+        },
+        &compared,
+    ));
     Ok(ExperimentResult::of_files(
         Experiment::GatWalkEngine,
         scale,
         notes,
-        vec![table_7_3, table_7_2],
+        tables,
         files,
     ))
 }

@@ -52,6 +52,7 @@ pub mod summary;
 pub mod svg;
 pub mod table;
 pub mod trials;
+pub mod versus;
 
 use std::collections::BTreeMap;
 use std::fmt;

@@ -3,6 +3,8 @@
 
 use std::fmt::Write as _;
 
+use crate::bound::dist::{student_t_cdf, student_t_quantile};
+
 /// The error of one estimator (one series) at one dataset size m, over K trials.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ErrorStats {
@@ -49,6 +51,71 @@ pub fn error_stats(estimates: &[f64], truth: f64) -> Option<ErrorStats> {
         ci95,
         mean: finite.iter().sum::<f64>() / k,
         trials: finite.len(),
+    })
+}
+
+/// The difference of two groups' means over independent trials, with Welch's t interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Difference {
+    /// ā − b̄.
+    pub mean: f64,
+    /// The 95% half-width t_{0.975, ν} · se (0 when both groups are constant).
+    pub half_width: f64,
+    /// ν, the Welch–Satterthwaite degrees of freedom (∞ when both groups are constant).
+    pub df: f64,
+    /// The two-sided p-value of ā = b̄: 2 · P(T_ν ≥ |ā − b̄| / se).
+    pub p_value: f64,
+}
+
+/// Welch's comparison of `a` against `b`; `None` when either has fewer than two values.
+///
+/// # Formula
+/// With sample variances s² (n − 1 in the denominator), v_a = s_a²/n_a and v_b = s_b²/n_b:
+/// se = √(v_a + v_b), ν = (v_a + v_b)² / (v_a²/(n_a − 1) + v_b²/(n_b − 1)), the interval
+/// ā − b̄ ± t_{0.975, ν} · se and p = 2 · (1 − F_ν(|ā − b̄| / se)). Unlike [`mean_and_ci`]'s
+/// normal 1.96, the t quantile keeps the interval honest for the 5 or 10 trials of an
+/// experiment (t_{0.975, 4} = 2.776). Two constant groups give se = 0: half-width 0 and
+/// p = 1 if their means agree, 0 if not.
+///
+/// # Example
+/// ```
+/// use ripe::experiments::table::welch;
+/// // a = 1, 2, 3 and b = 2, 4, 6: means 2 and 4, v_a = 1/3, v_b = 4/3, se² = 5/3,
+/// // ν = (5/3)² / ((1/3)²/2 + (4/3)²/2) = 50/17.
+/// let d = welch(&[1.0, 2.0, 3.0], &[2.0, 4.0, 6.0]).unwrap();
+/// assert_eq!(d.mean, -2.0);
+/// assert!((d.df - 50.0 / 17.0).abs() < 1e-12);
+/// assert!(d.half_width > 2.0 && d.p_value > 0.05);
+/// ```
+pub fn welch(a: &[f64], b: &[f64]) -> Option<Difference> {
+    if a.len() < 2 || b.len() < 2 {
+        return None;
+    }
+    let moments = |x: &[f64]| {
+        let n = x.len() as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        (mean, var / n, n)
+    };
+    let ((ma, va, na), (mb, vb, nb)) = (moments(a), moments(b));
+    let mean = ma - mb;
+    let se2 = va + vb;
+    if se2 == 0.0 {
+        let p_value = if mean == 0.0 { 1.0 } else { 0.0 };
+        return Some(Difference {
+            mean,
+            half_width: 0.0,
+            df: f64::INFINITY,
+            p_value,
+        });
+    }
+    let df = se2 * se2 / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
+    let se = se2.sqrt();
+    Some(Difference {
+        mean,
+        half_width: student_t_quantile(0.975, df) * se,
+        df,
+        p_value: 2.0 * (1.0 - student_t_cdf((mean / se).abs(), df)),
     })
 }
 
@@ -121,6 +188,60 @@ mod tests {
         let one = error_stats(&[5.0], 2.0).unwrap();
         assert_eq!((one.mse, one.ci95), (9.0, 0.0));
         assert!(error_stats(&[f64::NAN], 0.0).is_none());
+    }
+
+    #[test]
+    fn welch_by_hand() {
+        // a = 1..5, b = 3..7: means 3 and 5, s² = 2.5 each, v = 0.5 each, se = 1,
+        // ν = 1 / (0.25/4 + 0.25/4) = 8, t = −2. Tables: t_{0.975, 8} = 2.306004,
+        // two-sided p(|T_8| ≥ 2) = 0.080516.
+        let d = welch(&[1.0, 2.0, 3.0, 4.0, 5.0], &[3.0, 4.0, 5.0, 6.0, 7.0]).unwrap();
+        assert_eq!(d.mean, -2.0);
+        assert!((d.df - 8.0).abs() < 1e-12, "{}", d.df);
+        assert!((d.half_width - 2.306_004).abs() < 1e-5, "{}", d.half_width);
+        assert!((d.p_value - 0.080_516).abs() < 1e-5, "{}", d.p_value);
+        // Symmetric in the sign of the difference.
+        let r = welch(&[3.0, 4.0, 5.0, 6.0, 7.0], &[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+        assert_eq!(
+            (r.mean, r.half_width, r.p_value),
+            (2.0, d.half_width, d.p_value)
+        );
+        // Unequal spreads: ν falls toward the noisier group's n − 1.
+        let u = welch(&[0.0, 10.0, 20.0, 30.0], &[1.0, 1.1, 0.9, 1.0, 1.05]).unwrap();
+        assert!(u.df > 3.0 && u.df < 3.01, "{}", u.df);
+        // Constant groups, too few values.
+        let c = welch(&[1.0, 1.0], &[1.0, 1.0, 1.0]).unwrap();
+        assert_eq!((c.half_width, c.p_value), (0.0, 1.0));
+        assert_eq!(welch(&[1.0, 1.0], &[2.0, 2.0]).unwrap().p_value, 0.0);
+        assert!(welch(&[1.0], &[1.0, 2.0]).is_none());
+    }
+
+    #[test]
+    fn welchs_interval_covers_the_true_difference_95_percent_of_the_time_with_5_trials() {
+        // 4000 experiments of 5 trials per method, N(0, 1) against N(0.5, 3²): the interval
+        // covers −0.5 at 95% (binomial sd 0.34%), and rejects at 5% when the means agree.
+        // The normal 1.96 half-width of `mean_and_ci` undercovers at 5 trials.
+        use crate::domains::noise::standard_normal;
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut covered, mut rejected, mut normal_covered) = (0, 0, 0);
+        let runs = 4000;
+        for _ in 0..runs {
+            let a: Vec<f64> = (0..5).map(|_| standard_normal(&mut rng)).collect();
+            let b: Vec<f64> = (0..5)
+                .map(|_| 0.5 + 3.0 * standard_normal(&mut rng))
+                .collect();
+            let d = welch(&a, &b).unwrap();
+            covered += usize::from((d.mean + 0.5).abs() <= d.half_width);
+            let se = (d.half_width / student_t_quantile(0.975, d.df)).abs();
+            normal_covered += usize::from((d.mean + 0.5).abs() <= 1.96 * se);
+            let shifted: Vec<f64> = b.iter().map(|v| v - 0.5).collect();
+            rejected += usize::from(welch(&a, &shifted).unwrap().p_value < 0.05);
+        }
+        let rate = |k: usize| k as f64 / runs as f64;
+        assert!((rate(covered) - 0.95).abs() < 0.015, "{}", rate(covered));
+        assert!((rate(rejected) - 0.05).abs() < 0.015, "{}", rate(rejected));
+        assert!(rate(normal_covered) < 0.92, "{}", rate(normal_covered));
     }
 
     #[test]
