@@ -158,6 +158,7 @@ pub fn run(
     let mut rows = Vec::new();
     let mut table_7_2 = String::new();
     let mut compared = Vec::new();
+    let mut failed = Vec::new();
     for (method, runs) in &outcomes {
         let v1: Vec<f64> = runs.iter().map(|o| o.pi1.velocity).collect();
         let v2: Vec<f64> = runs.iter().map(|o| o.pi2.velocity).collect();
@@ -223,6 +224,7 @@ pub fn run(
             highlight: *method == Method::Gat,
         });
         compared.push((*method, v1));
+        failed.push((*method, failures, runs.len()));
     }
     let name = Experiment::GatWalkEngine.name();
     let mut files = vec![
@@ -264,6 +266,10 @@ pub fn run(
             better: Better::Higher,
         },
         &compared,
+    ));
+    tables.extend(versus::failures_table(
+        "a π₁ no faster than π₀ in real, or falling",
+        &failed,
     ));
     Ok(ExperimentResult::of_files(
         Experiment::GatWalkEngine,

@@ -119,6 +119,38 @@ pub fn welch(a: &[f64], b: &[f64]) -> Option<Difference> {
     })
 }
 
+/// The two-sided p-value of Fisher's exact test that `a` events of `n_a` trials and `b` of
+/// `n_b` come from the same rate.
+///
+/// # Formula
+/// Given the margins (K = a + b events in N = n_a + n_b trials), the count of the first group
+/// is hypergeometric: P(x) = C(n_a, x)·C(n_b, K − x) / C(N, K). The p-value sums P(x) over
+/// every x no more likely than the observed a (with a relative tolerance of 10⁻⁷ for ties,
+/// as R's `fisher.test` does).
+///
+/// # Example
+/// ```
+/// use ripe::experiments::table::fisher_exact;
+/// // 0 of 5 against 5 of 5: only the two extreme tables are as unlikely, 2 / C(10, 5).
+/// assert!((fisher_exact(0, 5, 5, 5) - 2.0 / 252.0).abs() < 1e-12);
+/// // The same rate: every table is at most as likely as the most likely one, p = 1.
+/// assert!((fisher_exact(3, 10, 3, 10) - 1.0).abs() < 1e-12);
+/// ```
+pub fn fisher_exact(a: usize, n_a: usize, b: usize, n_b: usize) -> f64 {
+    assert!(a <= n_a && b <= n_b, "events cannot exceed trials");
+    let ln_choose =
+        |n: usize, k: usize| -> f64 { (1..=k).map(|i| ((n - k + i) as f64 / i as f64).ln()).sum() };
+    let k = a + b;
+    let ln_total = ln_choose(n_a + n_b, k);
+    let p = |x: usize| (ln_choose(n_a, x) + ln_choose(n_b, k - x) - ln_total).exp();
+    let observed = p(a);
+    let sum: f64 = (k.saturating_sub(n_b)..=k.min(n_a))
+        .map(p)
+        .filter(|&q| q <= observed * (1.0 + 1e-7))
+        .sum();
+    sum.min(1.0)
+}
+
 /// The mean of `x` and its 95% half-width 1.96 · s / √n (0 for n = 1).
 pub fn mean_and_ci(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
@@ -214,6 +246,23 @@ mod tests {
         assert_eq!((c.half_width, c.p_value), (0.0, 1.0));
         assert_eq!(welch(&[1.0, 1.0], &[2.0, 2.0]).unwrap().p_value, 0.0);
         assert!(welch(&[1.0], &[1.0, 2.0]).is_none());
+    }
+
+    #[test]
+    fn fisher_exact_by_hand() {
+        // 4 of 10 against 6 of 10: K = 10 of N = 20, P(x) = C(10, x)·C(10, 10 − x) / C(20, 10)
+        // with C(20, 10) = 184756; P(4) = P(6) = 210² / 184756 = 0.238693, and every x but 5
+        // (P(5) = 252² / 184756 = 0.343718) is no more likely: p = 1 − 0.343718.
+        let p = fisher_exact(4, 10, 6, 10);
+        assert!((p - (1.0 - 252.0 * 252.0 / 184_756.0)).abs() < 1e-12, "{p}");
+        assert_eq!(p, fisher_exact(6, 10, 4, 10));
+        // Unequal groups: 1 of 8 against 4 of 5. K = 5, C(13, 5) = 1287, and the tables
+        // x = 0..5 weigh C(8, x)·C(5, 5 − x) = 1, 40, 280, 560, 350, 56: p = (1 + 40) / 1287.
+        let q = fisher_exact(1, 8, 4, 5);
+        assert!((q - 41.0 / 1287.0).abs() < 1e-12, "{q}");
+        // No events at all, or all events: nothing to tell apart.
+        assert_eq!(fisher_exact(0, 7, 0, 3), 1.0);
+        assert_eq!(fisher_exact(7, 7, 3, 3), 1.0);
     }
 
     #[test]

@@ -1,12 +1,13 @@
 //! GAT against each baseline: the difference of the methods' mean final values over the
-//! trials, with Welch's 95% interval and p-value ([`welch`]), and a verdict that says whether
-//! the trials can tell the methods apart. Chapter 7's claims are orderings (GAT ahead of No
+//! trials, with Welch's 95% interval and p-value ([`welch`]), or their counts of failed
+//! trials by Fisher's exact test ([`fisher_exact`]), and a verdict that says whether the
+//! trials can tell the methods apart. Chapter 7's claims are orderings (GAT ahead of No
 //! Ground and NOISE-ENVELOPE, Fig. 7.5, Section 7.4.2.2, Table 7.3); with 5 or 10 trials an
 //! ordering of means can be noise, and this table says which.
 
 use std::fmt::Write as _;
 
-use super::table::welch;
+use super::table::{fisher_exact, welch};
 use crate::grounding::gsl::Method;
 
 /// Which way the compared value is better.
@@ -80,6 +81,34 @@ pub fn table(quantity: &Quantity, trials: &[(Method, Vec<f64>)]) -> Option<Strin
     ))
 }
 
+/// The markdown table of GAT's failed trials against each other method's in `failures`
+/// ((method, failed trials, trials)): both counts, Fisher's exact two-sided p, and the
+/// verdict "GAT fails less" or "GAT fails more" at p < 0.05, "within noise" otherwise.
+/// `None` without GAT or a baseline. `what` says what a failure is.
+pub fn failures_table(what: &str, failures: &[(Method, usize, usize)]) -> Option<String> {
+    let &(_, gat, gat_trials) = failures.iter().find(|(m, ..)| *m == Method::Gat)?;
+    let mut rows = String::new();
+    for &(method, failed, trials) in failures.iter().filter(|(m, ..)| *m != Method::Gat) {
+        let p = fisher_exact(gat, gat_trials, failed, trials);
+        let verdict = if p >= 0.05 {
+            "within noise"
+        } else if gat * trials < failed * gat_trials {
+            "GAT fails less"
+        } else {
+            "GAT fails more"
+        };
+        let _ = writeln!(
+            rows,
+            "| GAT vs {method} | {gat} of {gat_trials} | {failed} of {trials} | {p:.3} | {verdict} |"
+        );
+    }
+    (!rows.is_empty()).then(|| {
+        format!(
+            "| failures ({what}) | GAT | baseline | p (Fisher's exact, two-sided) | verdict |\n|---|---|---|---|---|\n{rows}"
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,6 +151,40 @@ mod tests {
             t.lines().nth(3).unwrap().ends_with("| within noise |"),
             "{t}"
         );
+    }
+
+    #[test]
+    fn failures_are_compared_by_fishers_exact_test() {
+        // 4 of 10 against 6 of 10: p = 0.656 (`fisher_exact`'s test); 0 of 10 against 6 of 10:
+        // p = 2·C(10, 6) / C(20, 6) = 420 / 38760 = 0.0108.
+        let failures = [
+            (Method::Gat, 0, 10),
+            (Method::NoGround, 6, 10),
+            (Method::NoiseEnvelope, 0, 10),
+        ];
+        let t = failures_table("π₁ no faster", &failures).unwrap();
+        assert!(t.starts_with("| failures (π₁ no faster) |"), "{t}");
+        assert!(
+            t.contains("| GAT vs no-ground | 0 of 10 | 6 of 10 | 0.011 | GAT fails less |"),
+            "{t}"
+        );
+        assert!(
+            t.contains("| GAT vs noise-envelope | 0 of 10 | 0 of 10 | 1.000 | within noise |"),
+            "{t}"
+        );
+        let more = [(Method::Gat, 6, 10), (Method::NoGround, 0, 10)];
+        assert!(
+            failures_table("x", &more)
+                .unwrap()
+                .contains("| GAT fails more |")
+        );
+        let near = [(Method::Gat, 4, 10), (Method::NoGround, 6, 10)];
+        assert!(
+            failures_table("x", &near)
+                .unwrap()
+                .contains("| 0.656 | within noise |")
+        );
+        assert_eq!(failures_table("x", &near[..1]), None);
     }
 
     #[test]

@@ -344,13 +344,15 @@ fn gat_arm_reports_fig_7_5_and_each_worlds_best_constant_target() {
         "{table}"
     );
     assert!(table.contains("| grounded sim |"), "{table}");
-    assert_compares_gat_with_each_baseline(&result, "distance to target, rad; lower is better");
+    assert_compares_gat_with_each_baseline(
+        result.sections.last().unwrap(),
+        "distance to target, rad; lower is better",
+    );
 }
 
-/// The summary's last table sets GAT against No Ground and NOISE-ENVELOPE by Welch's test on
-/// `quantity`.
-fn assert_compares_gat_with_each_baseline(result: &ExperimentResult, quantity: &str) {
-    let versus = result.sections.last().unwrap();
+/// The summary's table `versus` sets GAT against No Ground and NOISE-ENVELOPE by Welch's test
+/// on `quantity`.
+fn assert_compares_gat_with_each_baseline(versus: &str, quantity: &str) {
     assert!(versus.contains(quantity), "{versus}");
     for baseline in ["no-ground", "noise-envelope"] {
         let row = versus
@@ -390,7 +392,10 @@ fn gat_walk_linear_reports_each_method_against_pi0() {
     let table = &result.sections[0];
     assert!(table.contains("| π₀ | -0.59 | 0.0 |"), "{table}");
     assert!(file("walk_linear.svg").starts_with("<svg"));
-    assert_compares_gat_with_each_baseline(&result, "forward distance in real, cm");
+    assert_compares_gat_with_each_baseline(
+        result.sections.last().unwrap(),
+        "forward distance in real, cm",
+    );
 }
 
 /// `gat-walk-engine` at a small scale (2 trials of one GSL iteration at the task's CMA-ES
@@ -420,7 +425,17 @@ fn gat_walk_engine_reports_tables_7_2_and_7_3() {
     assert!(table_7_3.contains("22.48, 1 of 10, 2.67"), "{table_7_3}");
     assert!(table_7_2.contains("| GAT π₂ |"), "{table_7_2}");
     assert!(file("walk_engine.svg").starts_with("<svg"));
-    assert_compares_gat_with_each_baseline(&result, "π₁ velocity in real, cm/s");
+    assert_compares_gat_with_each_baseline(
+        &result.sections[result.sections.len() - 2],
+        "π₁ velocity in real, cm/s",
+    );
+    let failures = result.sections.last().unwrap();
+    for baseline in ["no-ground", "noise-envelope"] {
+        assert!(
+            failures.contains(&format!("| GAT vs {baseline} | ")),
+            "{failures}"
+        );
+    }
 }
 
 /// Chapter 3's experiments at a tiny scale: each writes its figures and lists them in the
