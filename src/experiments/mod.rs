@@ -31,7 +31,8 @@
 //!
 //! The shared pieces: [`plan`] (an experiment run inside its domain), [`trials`] (the trial loop),
 //! [`crate::progress`] (the progress bar), [`table`] (MSE, its 95% half-width,
-//! `results.csv`), [`svg`] (log–log figures), [`summary`] (`summary.md`).
+//! `results.csv`, Welch's and Fisher's tests), [`versus`] (GAT against each baseline, the
+//! verdict of those tests), [`svg`] (log–log figures), [`summary`] (`summary.md`).
 
 pub mod bounds;
 pub mod bpg;

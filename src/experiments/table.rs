@@ -1,5 +1,6 @@
 //! The numbers behind Chapter 5's figures: the MSE of an estimator over K trials with its
-//! 95% confidence half-width, and `results.csv`.
+//! 95% confidence half-width, and `results.csv`; and the two tests that compare methods over
+//! few trials (Chapter 7's): Welch's t on means, Fisher's exact on counts.
 
 use std::fmt::Write as _;
 
