@@ -267,6 +267,26 @@ mod tests {
     }
 
     #[test]
+    fn fishers_test_never_rejects_more_often_than_its_level() {
+        // Its size, computed exactly: with both groups' 10 trials failing at the same rate r,
+        // P(p < 0.05) = Σ_{a, b} Bin(a; 10, r)·Bin(b; 10, r)·[fisher_exact(a, 10, b, 10) < 0.05],
+        // at most 0.05 for every r (the test is exact, so conservative), and above 0 for
+        // rates that give both groups room to differ.
+        let binomial = |k: usize, r: f64| {
+            let choose: f64 = (1..=k).map(|i| (10 - k + i) as f64 / i as f64).product();
+            choose * r.powi(k as i32) * (1.0 - r).powi(10 - k as i32)
+        };
+        for r in [0.1, 0.3, 0.5, 0.7, 0.9] {
+            let size: f64 = (0..=10)
+                .flat_map(|a| (0..=10).map(move |b| (a, b)))
+                .filter(|&(a, b)| fisher_exact(a, 10, b, 10) < 0.05)
+                .map(|(a, b)| binomial(a, r) * binomial(b, r))
+                .sum();
+            assert!(size <= 0.05 && size > 0.0, "r = {r}: size {size}");
+        }
+    }
+
+    #[test]
     fn welchs_interval_covers_the_true_difference_95_percent_of_the_time_with_5_trials() {
         // 4000 experiments of 5 trials per method, N(0, 1) against N(0.5, 3²): the interval
         // covers −0.5 at 95% (binomial sd 0.34%), and rejects at 5% when the means agree.
