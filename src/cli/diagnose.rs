@@ -29,7 +29,7 @@ pub struct DiagnoseArgs {
     #[arg(long, required = true, num_args = 1.., value_name = "LOG")]
     pub real: Vec<PathBuf>,
 
-    /// The simulator: a NAO world (a bundled name, sim, real or real-arm, or a world file), or for
+    /// The simulator: a NAO world (a bundled name, sim, real, real-arm or real-loaded, or a world file), or for
     /// cart-pole logs gym or a cart-pole model file.
     #[arg(long, value_name = "WORLD")]
     pub sim: String,

@@ -58,7 +58,7 @@ pub struct ExperimentArgs {
     pub step_size: Option<f64>,
 
     /// The world playing the real robot in gat-arm, gat-walk-linear and gat-walk-engine: a
-    /// bundled name (sim, real, real-arm) or a world file (default: real-arm for gat-arm, real
+    /// bundled name (sim, real, real-arm, real-loaded) or a world file (default: real-arm for gat-arm, real
     /// for the walks). The simulator stays `sim`.
     #[arg(long, value_name = "WORLD")]
     pub real: Option<String>,

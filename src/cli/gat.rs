@@ -23,11 +23,11 @@ pub struct GatArgs {
     #[arg(long, value_name = "TASK")]
     pub task: Task,
 
-    /// The world playing the real robot: a bundled name (sim, real, real-arm) or a world file.
+    /// The world playing the real robot: a bundled name (sim, real, real-arm, real-loaded) or a world file.
     #[arg(long, value_name = "WORLD")]
     pub real: String,
 
-    /// The simulator's world: a bundled name (sim, real, real-arm) or a world file.
+    /// The simulator's world: a bundled name (sim, real, real-arm, real-loaded) or a world file.
     #[arg(long, value_name = "WORLD")]
     pub sim: String,
 

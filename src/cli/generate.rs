@@ -151,7 +151,7 @@ pub struct GenerateArgs {
     #[arg(long, default_value = "all", value_name = "LIST")]
     pub joints: String,
 
-    /// nao-walk, nao-arm-steps, nao-joint-steps: the world, `sim`, `real`, `real-arm` or a world file.
+    /// nao-walk, nao-arm-steps, nao-joint-steps: the world, `sim`, `real`, `real-arm`, `real-loaded` or a world file.
     #[arg(long, default_value = "sim", value_name = "WORLD")]
     pub world: String,
 

@@ -16,7 +16,7 @@ pub struct PlotRolloutArgs {
     #[arg(long, default_value = "LShoulderPitch", value_name = "JOINT")]
     pub joint: String,
 
-    /// Worlds: bundled names (sim, real, real-arm) or world files (repeatable).
+    /// Worlds: bundled names (sim, real, real-arm, real-loaded) or world files (repeatable).
     #[arg(long = "world", default_values_t = ["sim".to_string(), "real".to_string()], value_name = "WORLD")]
     pub worlds: Vec<String>,
 

@@ -394,7 +394,9 @@ impl Replay for NaoJoints {
                     s.link += shift;
                     s.motor += shift;
                 }
-                actuator.step(&mut s, episode.commands.at(t, j));
+                // Replayed alone, the joint carries no body: a world's gravity load, which
+                // needs the whole pose, is left out (in the harness the legs bear no weight).
+                actuator.step(&mut s, episode.commands.at(t, j), 0.0);
                 out.values[t * width + j] = s.link;
             }
         }

@@ -124,7 +124,7 @@ pub struct BodyState {
 }
 
 /// `v` rotated by the torso's world orientation: R = R_y(pitch)·R_x(roll).
-fn rotate(v: [f64; 3], (sp, cp): (f64, f64), (sr, cr): (f64, f64)) -> [f64; 3] {
+pub(crate) fn rotate(v: [f64; 3], (sp, cp): (f64, f64), (sr, cr): (f64, f64)) -> [f64; 3] {
     let y = v[1] * cr - v[2] * sr;
     let z = v[1] * sr + v[2] * cr;
     [v[0] * cp + z * sp, y, -v[0] * sp + z * cp]

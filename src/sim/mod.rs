@@ -8,7 +8,10 @@
 //! - [`body`]: the LIPM/ZMP body over the stance foot, support switching, slip and falls.
 //! - [`compliance`]: the centre of mass the ground feels, following the joints through their
 //!   give.
-//! - [`world`]: world files and the bundled `sim` and `real` worlds.
+//! - [`gravity_load`]: the torque the body's weight puts on every joint, in a world whose
+//!   joints feel it (`real-loaded`).
+//! - [`world`]: world files and the bundled `sim`, `real`, `real-arm` and `real-loaded`
+//!   worlds.
 //! - [`robot`]: the robot: step it with joint targets, read its sensors.
 //! - [`nao_arm`], [`nao_walk_linear`]: the tasks of Sections 7.4.1.2 and 7.4.1.3.
 //! - [`plot_rollout`]: a joint's command and position over time in several worlds, as SVG.
@@ -22,6 +25,7 @@ pub mod actuator;
 pub mod body;
 pub mod compliance;
 pub mod dimensions;
+pub mod gravity_load;
 pub mod joints;
 pub mod kinematics;
 pub mod nao_arm;

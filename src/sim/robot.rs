@@ -22,6 +22,7 @@
 
 use super::actuator::{Actuator, ActuatorState};
 use super::body::{BodyParams, BodyState, Support};
+use super::gravity_load::torques;
 use super::joints::{Joint, NUM_JOINTS};
 use super::kinematics::{TorsoMass, pose};
 use super::world::{GyroParams, World};
@@ -90,6 +91,7 @@ pub struct RobotState {
 pub struct Robot {
     actuators: [Actuator; NUM_JOINTS],
     torso: TorsoMass,
+    gravity: f64,
     body: BodyParams,
     gyro: GyroParams,
     dt: f64,
@@ -112,6 +114,7 @@ impl Robot {
         Robot {
             actuators,
             torso,
+            gravity: world.load.gravity,
             body: body_params(world),
             gyro: world.gyro,
             dt: world.control_dt,
@@ -132,10 +135,18 @@ impl Robot {
         self.state = standing_state(&q, &self.torso);
     }
 
-    /// One control cycle with joint targets `command` (rad, [`Joint::ALL`] order).
+    /// One control cycle with joint targets `command` (rad, [`Joint::ALL`] order). In a world
+    /// with `load.gravity`, each joint carries gravity's torque for the cycle's starting pose
+    /// tilt and support ([`super::gravity_load`]).
     pub fn step(&mut self, command: &[f64; NUM_JOINTS], rng: &mut EnvRng) {
         let s = &mut self.state;
-        Actuator::step_all(&self.actuators, &mut s.joints, command);
+        let loads = if self.gravity > 0.0 {
+            let q = std::array::from_fn(|i| s.joints[i].link);
+            torques(&q, &self.torso, s.body.tilt, s.body.load_left, self.gravity)
+        } else {
+            [0.0; NUM_JOINTS]
+        };
+        Actuator::step_all(&self.actuators, &mut s.joints, command, &loads);
         let q: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.joints[i].link);
         s.body.update(&pose(&q, &self.torso), &self.body, self.dt);
         let mut gyro = self.gyro.mean_reading(s.body.tilt_rate);
@@ -258,6 +269,57 @@ mod tests {
         lean[Joint::RHipPitch.index()] = -1.2;
         let out = run("sim", 300, |_| lean);
         assert!(out.last().unwrap().fell);
+    }
+
+    /// Stands `world` still for `cycles` cycles from an exact (noise-free) start.
+    fn stand(world: &World, cycles: usize) -> Robot {
+        let mut robot = Robot::new(&World {
+            reset_noise: 0.0,
+            ..world.clone()
+        });
+        let mut rng = EnvRng::seed_from_u64(7);
+        robot.reset(&mut rng);
+        for _ in 0..cycles {
+            robot.step(&STAND, &mut rng);
+        }
+        robot
+    }
+
+    #[test]
+    fn reals_servos_cannot_hold_the_bodys_weight_and_real_loadeds_can() {
+        // The body over a stance ankle is an inverted pendulum of about M·g·L ≈ 15 N·m/rad
+        // (gravity_load's tests), more than `real`'s k_p of 12: under its weight `real` sinks
+        // and falls; `real-loaded`'s k_p of 40 stands.
+        let mut heavy = World::bundled("real").unwrap();
+        heavy.load.gravity = 1.0;
+        assert!(stand(&heavy, 300).sensors().fell);
+        let loaded = stand(&World::bundled("real-loaded").unwrap(), 300).sensors();
+        assert!(!loaded.fell && loaded.support == Support::Double);
+    }
+
+    #[test]
+    fn the_weight_bends_the_standing_knees_by_their_load_over_kp() {
+        // The same world with and without the load: at rest, each knee settles past where the
+        // unloaded one does by about τ/k_p, τ gravity's torque on it in that pose (positive:
+        // the body above pushes a bent knee to bend further). Heating lowers k_p by a few
+        // percent over the 2 s, and the pose the torque is taken in moves with the sag, so
+        // the agreement is to 20%.
+        let loaded = World::bundled("real-loaded").unwrap();
+        let free = World {
+            load: Default::default(),
+            ..loaded.clone()
+        };
+        let (with, without) = (stand(&loaded, 200), stand(&free, 200));
+        let q = with.sensors().joint_positions;
+        let body = &with.state().body;
+        let tau = torques(&q, &torso_mass(&loaded), body.tilt, body.load_left, 1.0);
+        for knee in [Joint::LKneePitch, Joint::RKneePitch] {
+            let i = knee.index();
+            let sag = q[i] - without.sensors().joint_positions[i];
+            let want = tau[i] / loaded.joint(knee).servo.kp;
+            assert!(want > 0.005, "{knee:?}: {want}");
+            assert!((sag - want).abs() < 0.2 * want, "{knee:?}: {sag} vs {want}");
+        }
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! World files (`schemas/world.schema.json`): every constant of the simulator and every
-//! actuator effect per joint, and the bundled worlds `sim`, `real` and `real-arm` (`real`
-//! with shoulder pitches that fall 10% short of their commands, the Arm Control task's M).
+//! actuator effect per joint, and the bundled worlds `sim`, `real`, `real-arm` (`real`
+//! with shoulder pitches that fall 10% short of their commands, the Arm Control task's M) and
+//! `real-loaded` (`real` whose joints carry the body's weight, [`super::gravity_load`], on
+//! leg servos stiff enough to hold it).
 //!
 //! A world file gives one `actuator` for every joint and, under `joints`, per-joint overrides
 //! of any of its fields (by Aldebaran's joint name); the loaded [`World`] holds the resolved
@@ -76,6 +78,21 @@ pub struct ComplianceParams {
     pub natural_frequency: f64,
 }
 
+/// What the joints carry besides their own motion ([`super::gravity_load`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadParams {
+    /// The share of gravity's static torque every joint feels: 1 the body's weight, 0 (off,
+    /// the default) joints that do not feel it.
+    pub gravity: f64,
+}
+
+impl LoadParams {
+    fn is_off(&self) -> bool {
+        *self == LoadParams::default()
+    }
+}
+
 /// A world: the simulator's constants and every joint's actuator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "WorldFile", into = "WorldFile")]
@@ -100,6 +117,8 @@ pub struct World {
     pub fall: FallParams,
     /// The body's compliance.
     pub compliance: ComplianceParams,
+    /// The joints' load.
+    pub load: LoadParams,
     /// The actuator every joint has unless overridden.
     pub actuator: ActuatorParams,
     /// Every joint's actuator, in [`Joint::ALL`] order.
@@ -122,17 +141,20 @@ struct WorldFile {
     fall: FallParams,
     #[serde(default)]
     compliance: ComplianceParams,
+    #[serde(default, skip_serializing_if = "LoadParams::is_off")]
+    load: LoadParams,
     actuator: ActuatorParams,
     #[serde(default)]
     joints: BTreeMap<String, serde_json::Map<String, serde_json::Value>>,
 }
 
 /// The bundled worlds' names.
-pub const BUNDLED: [&str; 3] = ["sim", "real", "real-arm"];
+pub const BUNDLED: [&str; 4] = ["sim", "real", "real-arm", "real-loaded"];
 
 const SIM_JSON: &str = include_str!("../../sample_data/worlds/sim.json");
 const REAL_JSON: &str = include_str!("../../sample_data/worlds/real.json");
 const REAL_ARM_JSON: &str = include_str!("../../sample_data/worlds/real-arm.json");
+const REAL_LOADED_JSON: &str = include_str!("../../sample_data/worlds/real-loaded.json");
 
 impl World {
     /// The bundled world `name` (one of [`BUNDLED`]).
@@ -144,6 +166,7 @@ impl World {
             "sim" => SIM_JSON,
             "real" => REAL_JSON,
             "real-arm" => REAL_ARM_JSON,
+            "real-loaded" => REAL_LOADED_JSON,
             other => {
                 return Err(Error::usage(format!(
                     "unknown world {other:?}: the bundled worlds are {BUNDLED:?}, or give a \
@@ -339,6 +362,12 @@ impl TryFrom<WorldFile> for World {
             nf >= 0.0,
             ">= 0 (0: off, a rigid body)",
         )?;
+        check(
+            "load.gravity",
+            f.load.gravity,
+            (0.0..=1.0).contains(&f.load.gravity),
+            "in [0, 1] (0: off)",
+        )?;
         check_actuator("actuator", &f.actuator)?;
         let base = serde_json::to_value(f.actuator).map_err(|e| e.to_string())?;
         let mut joints = [f.actuator; NUM_JOINTS];
@@ -365,6 +394,7 @@ impl TryFrom<WorldFile> for World {
             gyro: f.gyro,
             fall: f.fall,
             compliance: f.compliance,
+            load: f.load,
             actuator: f.actuator,
             joints,
         })
@@ -410,6 +440,7 @@ impl From<World> for WorldFile {
             gyro: w.gyro,
             fall: w.fall,
             compliance: w.compliance,
+            load: w.load,
             actuator: w.actuator,
             joints,
         }
@@ -419,6 +450,8 @@ impl From<World> for WorldFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::actuator::Servo;
+    use crate::sim::kinematics::LEGS;
 
     #[test]
     fn bundled_worlds_load_and_round_trip() {
@@ -453,6 +486,58 @@ mod tests {
             ..w.clone()
         };
         assert_eq!(without_joints(&arm), without_joints(&real));
+    }
+
+    #[test]
+    fn real_loaded_is_real_with_the_load_on_and_stiffer_stronger_legs() {
+        let (real, loaded) = (
+            World::bundled("real").unwrap(),
+            World::bundled("real-loaded").unwrap(),
+        );
+        assert_eq!((real.load.gravity, loaded.load.gravity), (0.0, 1.0));
+        for joint in Joint::ALL {
+            let (r, l) = (real.joint(joint), loaded.joint(joint));
+            let leg = LEGS.iter().flatten().any(|&j| j == joint);
+            if leg {
+                assert_eq!((l.servo.kp, l.servo.max_torque), (40.0, 5.0), "{joint:?}");
+                // k_d scaled with k_p: the same time constant k_d/k_p as `real`'s, to 1%.
+                let ratio = l.servo.time_constant() / r.servo.time_constant();
+                assert!((ratio - 1.0).abs() < 0.01, "{joint:?}: {ratio}");
+                let servo = Servo {
+                    kp: r.servo.kp,
+                    kd: r.servo.kd,
+                    max_torque: r.servo.max_torque,
+                    ..l.servo
+                };
+                assert_eq!(&ActuatorParams { servo, ..*l }, r, "{joint:?}");
+            } else {
+                assert_eq!(l, r, "{joint:?}");
+            }
+        }
+        let unloaded = World {
+            name: real.name.clone(),
+            description: real.description.clone(),
+            load: LoadParams::default(),
+            joints: real.joints,
+            ..loaded.clone()
+        };
+        assert_eq!(unloaded, real);
+    }
+
+    #[test]
+    fn a_world_without_a_load_writes_none_and_a_bad_load_is_refused() {
+        let real = World::bundled("real").unwrap();
+        assert!(!real.to_json().unwrap().contains("\"load\""));
+        let loaded = World::bundled("real-loaded").unwrap();
+        assert!(loaded.to_json().unwrap().contains("\"load\""));
+        let mut v: serde_json::Value = serde_json::from_str(REAL_JSON).unwrap();
+        v["load"] = serde_json::json!({"gravity": 1.5});
+        let err = World::from_json(&v.to_string(), Path::new("w.json")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("w.json") && msg.contains("load.gravity"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -563,7 +563,8 @@ fn ripe_gat_rejects_unknown_names_and_a_missing_world() {
     ]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
-        err.contains("no/such/world.json") && err.contains("bundled world (sim, real, real-arm)"),
+        err.contains("no/such/world.json")
+            && err.contains("bundled world (sim, real, real-arm, real-loaded)"),
         "{err}"
     );
 }

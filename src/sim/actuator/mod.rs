@@ -116,9 +116,10 @@ impl Actuator {
         }
     }
 
-    /// One control cycle with `command` (rad): every stage in order.
-    pub fn step(&self, s: &mut ActuatorState, command: f64) {
-        let mut cycle = self.begin(s, command);
+    /// One control cycle with `command` (rad), the link carrying `load` (N·m; gravity's,
+    /// [`crate::sim::gravity_load`], or 0): every stage in order.
+    pub fn step(&self, s: &mut ActuatorState, command: f64, load: f64) {
+        let mut cycle = self.begin(s, command, load);
         for _ in 0..self.substeps {
             self.substep(s, &mut cycle);
         }
@@ -126,25 +127,32 @@ impl Actuator {
     }
 
     /// One control cycle of several joints at once, `commands[i]` to `actuators[i]` and
-    /// `states[i]`: what [`Actuator::step`] does to each, the same bits, with the joints'
+    /// `states[i]` carrying `loads[i]`: what [`Actuator::step`] does to each, the same bits,
+    /// with the joints'
     /// servo sub-steps interleaved so that their chains of dependent divisions overlap. Every
     /// actuator must run the same number of sub-steps (one world's).
-    pub fn step_all(actuators: &[Actuator], states: &mut [ActuatorState], commands: &[f64]) {
+    pub fn step_all(
+        actuators: &[Actuator],
+        states: &mut [ActuatorState],
+        commands: &[f64],
+        loads: &[f64],
+    ) {
         const MAX: usize = 32;
         assert!(
             actuators.len() <= MAX
                 && states.len() == actuators.len()
                 && commands.len() == actuators.len()
+                && loads.len() == actuators.len()
         );
         let substeps = actuators.first().map_or(0, |a| a.substeps);
         assert!(actuators.iter().all(|a| a.substeps == substeps));
         let mut cycles = [Cycle::default(); MAX];
-        for ((a, s), (c, &command)) in actuators
+        for ((a, s), (c, (&command, &load))) in actuators
             .iter()
             .zip(&mut *states)
-            .zip(cycles.iter_mut().zip(commands))
+            .zip(cycles.iter_mut().zip(commands.iter().zip(loads)))
         {
-            *c = a.begin(s, command);
+            *c = a.begin(s, command, load);
         }
         for _ in 0..substeps {
             for ((a, s), c) in actuators.iter().zip(&mut *states).zip(&mut cycles) {
@@ -157,9 +165,9 @@ impl Actuator {
     }
 
     /// The stages before the servo: calibration, delay, lag, rate limit; the cycle's servo
-    /// constants.
+    /// constants under the load `load` (N·m).
     #[inline(always)]
-    fn begin(&self, s: &mut ActuatorState, command: f64) -> Cycle {
+    fn begin(&self, s: &mut ActuatorState, command: f64, load: f64) -> Cycle {
         let p = &self.params;
         let (lo, hi) = self.limits;
         let calibrated = calibration::apply(command, p.gain, p.offset);
@@ -169,7 +177,7 @@ impl Actuator {
         let h = self.dt / self.substeps as f64;
         let k = heating::gain_factor(s.heat, p.heat_drift);
         Cycle {
-            servo: p.servo.cycle(k, h),
+            servo: p.servo.cycle(k, load, h),
             start: s.link,
             tau: 0.0,
         }
@@ -240,7 +248,7 @@ mod tests {
         let mut s = ActuatorState::at_rest(0.0);
         (0..steps)
             .map(|_| {
-                a.step(&mut s, 1.0);
+                a.step(&mut s, 1.0, 0.0);
                 s.link
             })
             .collect()
@@ -285,7 +293,7 @@ mod tests {
         let a = Actuator::new(ideal(), (-0.5, 0.5), 0.01, 10);
         let mut s = ActuatorState::at_rest(0.0);
         for _ in 0..50 {
-            a.step(&mut s, 1.0);
+            a.step(&mut s, 1.0, 0.0);
         }
         assert!((s.link - 0.5).abs() < 1e-9);
     }
@@ -300,7 +308,7 @@ mod tests {
         let a = Actuator::new(lagged, (-2.0, 2.0), 0.01, 10);
         let mut s = ActuatorState::at_rest(0.0);
         for t in 1..=10 {
-            a.step(&mut s, 1.0);
+            a.step(&mut s, 1.0, 0.0);
             let expect = 1.0 - (-(t as f64) / 3.0).exp();
             assert!((s.target - expect).abs() < 1e-12, "t = {t}");
         }
@@ -339,9 +347,14 @@ mod tests {
         let mut alone = together;
         for t in 0..80 {
             let commands = [0.9, -1.5, 0.4].map(|c| c * (t as f64 * 0.2).sin());
-            Actuator::step_all(&actuators, &mut together, &commands);
-            for ((a, s), &c) in actuators.iter().zip(&mut alone).zip(&commands) {
-                a.step(s, c);
+            let loads = [0.0, 0.2, -0.1].map(|l| l * (t as f64 * 0.1).cos());
+            Actuator::step_all(&actuators, &mut together, &commands, &loads);
+            for ((a, s), (&c, &l)) in actuators
+                .iter()
+                .zip(&mut alone)
+                .zip(commands.iter().zip(&loads))
+            {
+                a.step(s, c, l);
             }
             assert_eq!(together, alone, "cycle {t}");
         }
@@ -368,13 +381,13 @@ mod tests {
         let a = Actuator::new(params, (-2.0, 2.0), 0.01, 4);
         let mut s = ActuatorState::at_rest(0.1);
         for t in 0..20 {
-            a.step(&mut s, (t as f64 * 0.3).sin());
+            a.step(&mut s, (t as f64 * 0.3).sin(), 0.0);
         }
         let mut copy = s;
         for t in 20..60 {
             let c = (t as f64 * 0.3).sin();
-            a.step(&mut s, c);
-            a.step(&mut copy, c);
+            a.step(&mut s, c, 0.1);
+            a.step(&mut copy, c, 0.1);
         }
         assert_eq!(s, copy);
     }
