@@ -78,13 +78,8 @@ mod tests {
     use super::*;
     use crate::sim::dimensions::{FOOT_MASS, TIBIA_LENGTH, TIBIA_MASS};
     use crate::sim::joints::Joint;
+    use crate::sim::kinematics::UPRIGHT;
     use crate::sim::robot::STAND;
-
-    const UPRIGHT: TorsoMass = TorsoMass {
-        com_x: 0.0,
-        com_z: 0.0,
-        payload: 0.0,
-    };
 
     /// The torso's tilt that puts the sole of foot `side` flat on the ground.
     fn flat_on(q: &[f64; NUM_JOINTS], side: usize) -> [f64; 2] {

@@ -125,15 +125,17 @@ pub fn pose(q: &[f64; NUM_JOINTS], torso: &TorsoMass) -> Pose {
     }
 }
 
+/// The torso's own mass at the torso origin and no payload: the tests' reference body.
+#[cfg(test)]
+pub(crate) const UPRIGHT: TorsoMass = TorsoMass {
+    com_x: 0.0,
+    com_z: 0.0,
+    payload: 0.0,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    const UPRIGHT: TorsoMass = TorsoMass {
-        com_x: 0.0,
-        com_z: 0.0,
-        payload: 0.0,
-    };
 
     fn arms_down() -> [f64; NUM_JOINTS] {
         let mut q = [0.0; NUM_JOINTS];
