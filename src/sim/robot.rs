@@ -136,7 +136,7 @@ impl Robot {
     }
 
     /// One control cycle with joint targets `command` (rad, [`Joint::ALL`] order). In a world
-    /// with `load.gravity`, each joint carries gravity's torque for the cycle's starting pose
+    /// with `load.gravity`, each joint carries gravity's torque for the cycle's starting pose,
     /// tilt and support ([`super::gravity_load`]).
     pub fn step(&mut self, command: &[f64; NUM_JOINTS], rng: &mut EnvRng) {
         let s = &mut self.state;

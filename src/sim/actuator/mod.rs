@@ -128,9 +128,8 @@ impl Actuator {
 
     /// One control cycle of several joints at once, `commands[i]` to `actuators[i]` and
     /// `states[i]` carrying `loads[i]`: what [`Actuator::step`] does to each, the same bits,
-    /// with the joints'
-    /// servo sub-steps interleaved so that their chains of dependent divisions overlap. Every
-    /// actuator must run the same number of sub-steps (one world's).
+    /// with the joints' servo sub-steps interleaved so that their chains of dependent
+    /// divisions overlap. Every actuator must run the same number of sub-steps (one world's).
     pub fn step_all(
         actuators: &[Actuator],
         states: &mut [ActuatorState],
