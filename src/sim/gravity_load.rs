@@ -163,7 +163,10 @@ mod tests {
         let p = pose(&STAND, &UPRIGHT);
         let want = TOTAL_MASS * GRAVITY * (p.com[2] - p.sole[0][2]);
         assert!((per_rad - want).abs() < 0.02 * want, "{per_rad} vs {want}");
-        assert!(want > 10.0 && want < 18.0, "{want}");
+        // By hand: the sole 0.085 + 0.2029·cos 0.4 + 0.04519 = 0.31707 m below the torso
+        // origin, the centre of mass 0.05075 m below it (head, arms and legs' moments over
+        // 5.24843 kg), L = 0.26632 m and M·g·L = 13.71 N·m/rad.
+        assert!((want - 13.71).abs() < 0.01, "{want}");
     }
 
     #[test]

@@ -287,7 +287,7 @@ mod tests {
 
     #[test]
     fn reals_servos_cannot_hold_the_bodys_weight_and_real_loadeds_can() {
-        // The body over a stance ankle is an inverted pendulum of about M·g·L ≈ 15 N·m/rad
+        // The body over a stance ankle is an inverted pendulum of about M·g·L ≈ 14 N·m/rad
         // (gravity_load's tests), more than `real`'s k_p of 12: under its weight `real` sinks
         // and falls; `real-loaded`'s k_p of 40 stands.
         let mut heavy = World::bundled("real").unwrap();
