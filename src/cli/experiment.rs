@@ -62,6 +62,12 @@ pub struct ExperimentArgs {
     /// for the walks). The simulator stays `sim`.
     #[arg(long, value_name = "WORLD")]
     pub real: Option<String>,
+
+    /// α, the smoothing of GAT's action transformation g in gat-arm, gat-walk-linear and
+    /// gat-walk-engine, in [0, 1] (default: 1 on gat-arm, 0.5 on the walks). The baselines do
+    /// not use it.
+    #[arg(long, value_name = "ALPHA")]
+    pub alpha: Option<f64>,
 }
 
 /// Runs `ripe experiment`.
@@ -79,6 +85,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     }
     config.iterations = args.iterations.or(config.iterations);
     config.step_size = args.step_size.or(config.step_size);
+    config.alpha = args.alpha;
     if let Some(world) = &args.real {
         config.real = Some(World::named_or_read(world)?);
     }

@@ -10,10 +10,10 @@
 //! the trial's seed, the same for every method; then the best policy's real return and one
 //! more measure on [`FINAL_EPISODES`] real trajectories of streams no run uses: on the arm the
 //! mean distance to the target ‖x_t − p*‖ (Fig. 7.5's y axis), on the walk the falls (its
-//! return is the forward distance, 0 for a fall). `--iterations` sets the GSL iterations, the
-//! dataset size m the real trajectories per grounding; the other settings are
-//! [`Task::default_options`] (on the walk: 50 simulator trajectories for f_sim⁻¹, α = 0.5,
-//! NOISE-ENVELOPE's σ = 0.005 rad).
+//! return is the forward distance, 0 for a fall). `--iterations` sets the GSL iterations,
+//! `--alpha` g's smoothing α ([`GatSettings`]), the dataset size m the real trajectories per
+//! grounding; the other settings are [`Task::default_options`] (on the walk: 50 simulator
+//! trajectories for f_sim⁻¹, α = 0.5, NOISE-ENVELOPE's σ = 0.005 rad).
 
 use std::fmt::Write as _;
 
@@ -45,6 +45,29 @@ pub const ARM_REAL_WORLD: &str = "real-arm";
 pub const FINAL_EPISODES: u64 = 20;
 /// The seed of the final evaluations' streams.
 pub(crate) const FINAL_SEED: u64 = 0x6A7_F1AA;
+
+/// What the command line may change in a GAT experiment (`None`: the experiment's default).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GatSettings<'a> {
+    /// The world playing the real robot (`--real`).
+    pub real: Option<&'a World>,
+    /// The most GSL iterations (`--iterations`).
+    pub iterations: Option<usize>,
+    /// α, the smoothing of g (`--alpha`; Algorithm 5, line 7).
+    pub alpha: Option<f64>,
+}
+
+impl GatSettings<'_> {
+    /// `task`'s default GSL options with these iterations and α.
+    pub(crate) fn options(&self, task: Task) -> GslOptions {
+        let defaults = task.default_options();
+        GslOptions {
+            iterations: self.iterations.unwrap_or(defaults.iterations),
+            alpha: self.alpha.unwrap_or(defaults.alpha),
+            ..defaults
+        }
+    }
+}
 
 /// One trial's outcome for one method.
 struct Outcome {
@@ -127,11 +150,10 @@ pub(crate) fn real_or_bundled(real: Option<&World>, name: &str) -> Result<World>
 /// Any error of the GSL loop.
 pub fn run(
     scale: &Scale,
-    iterations: Option<usize>,
-    real: Option<&World>,
+    settings: &GatSettings,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let real = real_or_bundled(real, ARM_REAL_WORLD)?;
+    let real = real_or_bundled(settings.real, ARM_REAL_WORLD)?;
     let real_arm = NaoArm::new(&real);
     let study = Study {
         experiment: Experiment::GatArm,
@@ -154,7 +176,7 @@ pub fn run(
         arm_grounding: true,
         setting: "task `nao-arm` (Section 7.4.1.2); lower distance is better (Fig. 7.5)",
     };
-    compare(&study, &real, scale, iterations, progress, |theta| {
+    compare(&study, &real, scale, settings, progress, |theta| {
         final_evaluation(&real_arm, theta)
     })
 }
@@ -165,11 +187,10 @@ pub fn run(
 /// Any error of the GSL loop.
 pub fn run_walk(
     scale: &Scale,
-    iterations: Option<usize>,
-    real: Option<&World>,
+    settings: &GatSettings,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let real = real_or_bundled(real, "real")?;
+    let real = real_or_bundled(settings.real, "real")?;
     let real_walk = task::walk(&real, Source::Real);
     let study = Study {
         experiment: Experiment::GatWalkLinear,
@@ -192,7 +213,7 @@ pub fn run_walk(
         arm_grounding: false,
         setting: "task `nao-walk-linear` (Section 7.4.1.3): a fall costs 25 in the simulator and scores 0 in the real world",
     };
-    compare(&study, &real, scale, iterations, progress, |theta| {
+    compare(&study, &real, scale, settings, progress, |theta| {
         walk_evaluation(&real_walk, theta)
     })
 }
@@ -203,14 +224,14 @@ fn compare(
     study: &Study,
     real: &World,
     scale: &Scale,
-    iterations: Option<usize>,
+    settings: &GatSettings,
     progress: &mut dyn FnMut(&str),
     evaluate: impl Fn(&[f64]) -> Result<(f64, f64)> + Sync,
 ) -> Result<ExperimentResult> {
     let sim = World::bundled("sim")?;
     let n = scale.sizes[0];
     let task = study.task;
-    let defaults = task.default_options();
+    let defaults = settings.options(task);
     let mut outcomes = Vec::new();
     for method in Method::ALL {
         let label = format!("{} {method}", study.experiment);
@@ -218,7 +239,6 @@ fn compare(
             let options = GslOptions {
                 method,
                 real_episodes: n,
-                iterations: iterations.unwrap_or(defaults.iterations),
                 seed: trial_seed(scale.seed, k),
                 ..defaults.clone()
             };
@@ -323,7 +343,7 @@ fn compare(
         worlds_note(real, &sim),
         format!(
             "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, linear models, f fitted {}; NOISE-ENVELOPE σ = {} rad",
-            iterations.unwrap_or(defaults.iterations),
+            defaults.iterations,
             defaults.generations,
             defaults.population.unwrap_or(0),
             defaults.rollouts,

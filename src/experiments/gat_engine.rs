@@ -19,7 +19,7 @@
 
 use std::fmt::Write as _;
 
-use super::gat::{FINAL_SEED, generation_files, real_or_bundled, worlds_note};
+use super::gat::{FINAL_SEED, GatSettings, generation_files, real_or_bundled, worlds_note};
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
 use super::trials::{Scale, parallel_trials};
@@ -100,15 +100,17 @@ fn improves(m: Measured, start: Measured) -> bool {
 /// Any error of the GSL loop.
 pub fn run(
     scale: &Scale,
-    iterations: Option<usize>,
-    real: Option<&World>,
+    settings: &GatSettings,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
-    let (real, sim) = (real_or_bundled(real, "real")?, World::bundled("sim")?);
+    let (real, sim) = (
+        real_or_bundled(settings.real, "real")?,
+        World::bundled("sim")?,
+    );
     let real_task = task::engine(&real, Source::Real);
     let task = Task::NaoWalkEngine;
-    let defaults = task.default_options();
-    let iterations = iterations.unwrap_or(defaults.iterations);
+    let defaults = settings.options(task);
+    let iterations = defaults.iterations;
     let n = scale.sizes[0];
     let theta0 = task.initial();
     let start = measure(&real_task, &theta0);
@@ -119,7 +121,6 @@ pub fn run(
             let options = GslOptions {
                 method,
                 real_episodes: n,
-                iterations,
                 seed: trial_seed(scale.seed, k),
                 ..defaults.clone()
             };

@@ -243,6 +243,7 @@ impl Experiment {
             iterations: None,
             step_size: None,
             real: None,
+            alpha: None,
         }
     }
 }
@@ -289,6 +290,9 @@ pub struct ExperimentConfig {
     /// The world playing the real robot in the GAT experiments
     /// ([`Experiment::has_real_world`]; `None`: `real-arm` for `gat-arm`, else `real`).
     pub real: Option<World>,
+    /// α, the smoothing of GAT's g in the GAT experiments (`None`: each task's default, 1 on
+    /// the arm and 0.5 on the walks).
+    pub alpha: Option<f64>,
 }
 
 impl ExperimentConfig {
@@ -413,10 +417,24 @@ pub fn run(
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExperimentResult> {
     let scale = config.validate()?;
-    let real = config.real.as_ref();
-    if real.is_some() && !experiment.has_real_world() {
+    let settings = gat::GatSettings {
+        real: config.real.as_ref(),
+        iterations: config.iterations,
+        alpha: config.alpha,
+    };
+    for (option, given) in [
+        ("--real", settings.real.is_some()),
+        ("--alpha", settings.alpha.is_some()),
+    ] {
+        if given && !experiment.has_real_world() {
+            return Err(Error::usage(format!(
+                "{option} applies to gat-arm, gat-walk-linear and gat-walk-engine, not {experiment}"
+            )));
+        }
+    }
+    if let Some(alpha) = settings.alpha.filter(|a| !(0.0..=1.0).contains(a)) {
         return Err(Error::usage(format!(
-            "--real applies to gat-arm, gat-walk-linear and gat-walk-engine, not {experiment}"
+            "--alpha must be in [0, 1], got {alpha}"
         )));
     }
     match experiment {
@@ -449,9 +467,9 @@ pub fn run(
         Experiment::BpgContinuous => bpg_control::continuous(config, &scale, progress),
         Experiment::DrBpg => bpg_control::dr_bpg(config, &scale, progress),
         Experiment::RareEvent => bpg::rare_event(config, &scale, progress),
-        Experiment::GatArm => gat::run(&scale, config.iterations, real, progress),
-        Experiment::GatWalkLinear => gat::run_walk(&scale, config.iterations, real, progress),
-        Experiment::GatWalkEngine => gat_engine::run(&scale, config.iterations, real, progress),
+        Experiment::GatArm => gat::run(&scale, &settings, progress),
+        Experiment::GatWalkLinear => gat::run_walk(&scale, &settings, progress),
+        Experiment::GatWalkEngine => gat_engine::run(&scale, &settings, progress),
         Experiment::DiagnoseArm => diagnose::run(&scale, config.iterations, progress),
     }
 }

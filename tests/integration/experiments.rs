@@ -21,6 +21,7 @@ fn run(
         iterations: None,
         step_size: None,
         real: None,
+        alpha: None,
     };
     experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
 }
@@ -273,6 +274,7 @@ fn small_gsl_config(size: u64, real: Option<World>) -> ExperimentConfig {
         iterations: Some(1),
         step_size: None,
         real,
+        alpha: None,
     }
 }
 
@@ -304,6 +306,52 @@ fn gat_experiments_take_the_real_world_they_are_given() {
     let err = experiments::run(Experiment::RisGridworld, &config, &mut |_| {}).unwrap_err();
     assert!(
         err.to_string().contains("--real applies to gat-arm"),
+        "{err}"
+    );
+}
+
+/// `--alpha`: α reaches GAT's g and the summary's note, and only GAT's rows change (the
+/// baselines do not use g); an experiment without GAT, or an α outside [0, 1], is refused.
+#[test]
+fn gat_experiments_take_alpha_and_only_gat_uses_it() {
+    let default = one_gsl_iteration(Experiment::GatWalkLinear, 10);
+    let config = ExperimentConfig {
+        alpha: Some(1.0),
+        ..small_gsl_config(10, None)
+    };
+    let full = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {}).unwrap();
+    let rows = |result: &ExperimentResult, method: &str| -> Vec<String> {
+        named_file(result, "gat_walk_linear.csv")
+            .lines()
+            .filter(|l| l.starts_with(&format!("{method},")))
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(rows(&full, "gat").len(), 2);
+    assert_ne!(rows(&full, "gat"), rows(&default, "gat"));
+    for baseline in ["no-ground", "noise-envelope"] {
+        assert_eq!(rows(&full, baseline).len(), 2);
+        assert_eq!(
+            rows(&full, baseline),
+            rows(&default, baseline),
+            "{baseline}"
+        );
+    }
+    let note = |result: &ExperimentResult| result.notes.iter().any(|n| n.contains("α = 1,"));
+    assert!(note(&full), "{:?}", full.notes);
+    assert!(!note(&default), "{:?}", default.notes);
+    let err = experiments::run(Experiment::RisGridworld, &config, &mut |_| {}).unwrap_err();
+    assert!(
+        err.to_string().contains("--alpha applies to gat-arm"),
+        "{err}"
+    );
+    let config = ExperimentConfig {
+        alpha: Some(1.5),
+        ..config
+    };
+    let err = experiments::run(Experiment::GatArm, &config, &mut |_| {}).unwrap_err();
+    assert!(
+        err.to_string().contains("--alpha must be in [0, 1]"),
         "{err}"
     );
 }
@@ -450,6 +498,7 @@ fn chapter_3_experiments_write_their_figures_and_take_the_step_size() {
         iterations: Some(iterations),
         step_size,
         real: None,
+        alpha: None,
     };
     let cases = [
         (
