@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use ripe::experiments::{self, Experiment};
+use ripe::grounding::gsl::RealData;
 use ripe::sim::world::World;
 
 /// Arguments of `ripe experiment`.
@@ -36,7 +37,8 @@ pub struct ExperimentArgs {
     pub seed: u64,
 
     /// Dataset sizes m, comma-separated (default: 10,20,50,100,200,500,1000,2000; ris-singlepath
-    /// adds 5000,10000,20000).
+    /// adds 5000,10000,20000). In gat-arm, gat-walk-linear and gat-walk-engine one m: the real
+    /// trajectories per grounding (default 50, 10 and 15).
     #[arg(long, value_delimiter = ',', value_name = "M,...", hide = true)]
     pub sizes: Option<Vec<u64>>,
 
@@ -68,6 +70,12 @@ pub struct ExperimentArgs {
     /// not use it.
     #[arg(long, value_name = "ALPHA")]
     pub alpha: Option<f64>,
+
+    /// Which real trajectories GAT's forward model f is fitted on in gat-arm, gat-walk-linear
+    /// and gat-walk-engine: current (the current policy's, Algorithm 5; the default) or all
+    /// (every real trajectory the run has used so far).
+    #[arg(long, value_name = "DATA")]
+    pub real_data: Option<RealData>,
 }
 
 /// Runs `ripe experiment`.
@@ -86,6 +94,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     config.iterations = args.iterations.or(config.iterations);
     config.step_size = args.step_size.or(config.step_size);
     config.alpha = args.alpha;
+    config.real_data = args.real_data;
     if let Some(world) = &args.real {
         config.real = Some(World::named_or_read(world)?);
     }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use ripe::grounding::gsl::{GslOptions, Method, SimData, Source};
+use ripe::grounding::gsl::{GslOptions, Method, RealData, SimData, Source};
 use ripe::grounding::regressor::ModelSpec;
 use ripe::grounding::task::{self, Task};
 use ripe::grounding::{ForwardFit, GroundingOptions};
@@ -96,6 +96,13 @@ pub struct GatArgs {
     #[arg(long, value_name = "DATA")]
     pub sim_data: Option<SimData>,
 
+    /// Which real trajectories f is fitted on: current (the current policy's n of this
+    /// grounding, Algorithm 5) or all (every real trajectory the run has used so far, the
+    /// evaluations of π₀ and of every generation's best included; no further real
+    /// trajectory) (GAT) [default: current].
+    #[arg(long, value_name = "DATA")]
+    pub real_data: Option<RealData>,
+
     /// Real trajectories per evaluation of a generation's best policy.
     #[arg(long, default_value_t = GslOptions::default().eval_episodes, value_name = "N")]
     pub eval_episodes: u64,
@@ -147,6 +154,7 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         sim_episodes: args.sim_episodes.unwrap_or(defaults.sim_episodes),
         grounding_std: args.grounding_std.or(defaults.grounding_std),
         sim_data: args.sim_data.unwrap_or(defaults.sim_data),
+        real_data: args.real_data.unwrap_or(defaults.real_data),
         eval_episodes: args.eval_episodes,
         rollouts: args.rollouts,
         generations: args.generations,

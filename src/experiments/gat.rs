@@ -27,7 +27,7 @@ use super::{Experiment, ExperimentResult};
 use crate::domains::truth::monte_carlo_value;
 use crate::error::Result;
 use crate::grounding::family;
-use crate::grounding::gsl::{GslOptions, GslResult, Method, Source};
+use crate::grounding::gsl::{GslOptions, GslResult, Method, RealData, Source};
 use crate::grounding::record_log;
 use crate::grounding::task::{self, Task, generations_csv, real_curve_svg, trial_seed};
 use crate::grounding::transform::JointEnvironment;
@@ -55,15 +55,18 @@ pub struct GatSettings<'a> {
     pub iterations: Option<usize>,
     /// α, the smoothing of g (`--alpha`; Algorithm 5, line 7).
     pub alpha: Option<f64>,
+    /// Which real trajectories f is fitted on (`--real-data`).
+    pub real_data: Option<RealData>,
 }
 
 impl GatSettings<'_> {
-    /// `task`'s default GSL options with these iterations and α.
+    /// `task`'s default GSL options with these iterations, α and real data.
     pub(crate) fn options(&self, task: Task) -> GslOptions {
         let defaults = task.default_options();
         GslOptions {
             iterations: self.iterations.unwrap_or(defaults.iterations),
             alpha: self.alpha.unwrap_or(defaults.alpha),
+            real_data: self.real_data.unwrap_or(defaults.real_data),
             ..defaults
         }
     }
@@ -342,7 +345,7 @@ fn compare(
         study.setting.into(),
         worlds_note(real, &sim),
         format!(
-            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, linear models, f fitted {}; NOISE-ENVELOPE σ = {} rad",
+            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, linear models, f fitted {} on {}; NOISE-ENVELOPE σ = {} rad",
             defaults.iterations,
             defaults.generations,
             defaults.population.unwrap_or(0),
@@ -356,6 +359,7 @@ fn compare(
             defaults.alpha,
             defaults.grounding.history,
             defaults.grounding.forward_fit,
+            defaults.real_data.description(),
             defaults.noise_std
         ),
         format!("final values: {FINAL_EPISODES} real trajectories on streams no run uses"),

@@ -89,6 +89,16 @@ fn measure(real: &NaoWalkEngine, theta: &[f64]) -> Measured {
     }
 }
 
+/// 100 · (v − v₀) / v₀ to two decimals, or "–" where v₀ is not positive (a π₀ that falls in
+/// every real trajectory), which no improvement is relative to.
+fn percent_improvement(v: f64, v0: f64) -> String {
+    if v0 > 0.0 {
+        format!("{:.2}", 100.0 * (v - v0) / v0)
+    } else {
+        "–".to_string()
+    }
+}
+
 /// Whether `m` is a stable improvement over π₀'s `start`.
 fn improves(m: Measured, start: Measured) -> bool {
     m.falls == 0 && m.velocity > start.velocity
@@ -137,7 +147,8 @@ pub fn run(
         })?;
         outcomes.push((method, runs));
     }
-    let pct = |v: f64| 100.0 * (v - start.velocity) / start.velocity;
+    // A π₀ that falls in every real trajectory has velocity 0: no improvement is relative to it.
+    let pct = |v: f64| percent_improvement(v, start.velocity);
     let mut table_7_3 = String::from(
         "| method | π₁ velocity, cm/s (mean ± 95%) | % improve (mean) | failures | best CMA-ES generation | π₂ velocity, cm/s | dissertation: % improve, failures, best iteration |\n|---|---|---|---|---|---|---|\n",
     );
@@ -185,7 +196,7 @@ pub fn run(
             .expect("every method is in Table 7.3");
         let _ = writeln!(
             table_7_3,
-            "| {method} | {:.2} ± {:.2} | {:.2} | {failures} of {} | {best_generation} | {:.2} | {paper_pct}, {paper_failures} of 10, {paper_iteration} |",
+            "| {method} | {:.2} ± {:.2} | {} | {failures} of {} | {best_generation} | {:.2} | {paper_pct}, {paper_failures} of 10, {paper_iteration} |",
             100.0 * m1,
             100.0 * ci1,
             pct(m1),
@@ -194,7 +205,7 @@ pub fn run(
         );
         if *method == Method::Gat {
             table_7_2 = format!(
-                "| policy | velocity in real, cm/s (mean of {} trials) | % improve | dissertation (physical NAO, SimSpark) |\n|---|---|---|---|\n| π₀ | {:.2} | 0.0 | 19.52, 0.0 |\n| GAT π₁ | {:.2} | {:.2} | 26.27, 34.58 |\n| GAT π₂ | {:.2} | {:.2} | 27.97, 43.27 |\n",
+                "| policy | velocity in real, cm/s (mean of {} trials) | % improve | dissertation (physical NAO, SimSpark) |\n|---|---|---|---|\n| π₀ | {:.2} | 0.0 | 19.52, 0.0 |\n| GAT π₁ | {:.2} | {} | 26.27, 34.58 |\n| GAT π₂ | {:.2} | {} | 27.97, 43.27 |\n",
                 runs.len(),
                 100.0 * start.velocity,
                 100.0 * m1,
@@ -244,13 +255,14 @@ pub fn run(
         "task `nao-walk-engine` (Section 7.4.1.4): episodes of 7.5 s in the simulator and of 4 m, a fall or 30 s in the real world; the return is the average forward velocity, 0 for a fall".into(),
         worlds_note(&real, &sim),
         format!(
-            "per trial: {iterations} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models; NOISE-ENVELOPE σ = {} rad; the engine's own σ = {} rad",
+            "per trial: {iterations} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models, f fitted on {}; NOISE-ENVELOPE σ = {} rad; the engine's own σ = {} rad",
             defaults.generations,
             defaults.population.unwrap_or(0),
             defaults.rollouts,
             defaults.sim_episodes,
             defaults.alpha,
             defaults.grounding.history,
+            defaults.real_data.description(),
             defaults.noise_std,
             family::ENGINE_EXPLORATION_STD,
         ),
@@ -279,4 +291,18 @@ pub fn run(
         tables,
         files,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percent_improvement;
+
+    #[test]
+    fn improvement_is_relative_to_a_moving_pi0_only() {
+        assert_eq!(percent_improvement(0.2385, 0.2195), "8.66");
+        assert_eq!(percent_improvement(0.2, 0.25), "-20.00");
+        // π₀ fell in every real trajectory: there is nothing to be relative to.
+        assert_eq!(percent_improvement(0.1, 0.0), "–");
+        assert_eq!(percent_improvement(0.0, 0.0), "–");
+    }
 }

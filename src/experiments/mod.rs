@@ -62,6 +62,7 @@ use std::str::FromStr;
 
 use crate::error::{Error, Result};
 use crate::estimators::EstimatorKind;
+use crate::grounding::gsl::RealData;
 use crate::io::write::write_text_atomic;
 use crate::sim::world::World;
 use table::Row;
@@ -244,6 +245,7 @@ impl Experiment {
             step_size: None,
             real: None,
             alpha: None,
+            real_data: None,
         }
     }
 }
@@ -293,6 +295,9 @@ pub struct ExperimentConfig {
     /// α, the smoothing of GAT's g in the GAT experiments (`None`: each task's default, 1 on
     /// the arm and 0.5 on the walks).
     pub alpha: Option<f64>,
+    /// Which real trajectories GAT's f is fitted on in the GAT experiments (`None`: the
+    /// current policy's, Algorithm 5).
+    pub real_data: Option<RealData>,
 }
 
 impl ExperimentConfig {
@@ -421,16 +426,25 @@ pub fn run(
         real: config.real.as_ref(),
         iterations: config.iterations,
         alpha: config.alpha,
+        real_data: config.real_data,
     };
     for (option, given) in [
         ("--real", settings.real.is_some()),
         ("--alpha", settings.alpha.is_some()),
+        ("--real-data", settings.real_data.is_some()),
     ] {
         if given && !experiment.has_real_world() {
             return Err(Error::usage(format!(
                 "{option} applies to gat-arm, gat-walk-linear and gat-walk-engine, not {experiment}"
             )));
         }
+    }
+    if experiment.has_real_world() && scale.sizes.len() > 1 {
+        return Err(Error::usage(format!(
+            "--sizes gives {experiment} one m, the real trajectories of the current policy per \
+             grounding; got {}",
+            scale.sizes.len()
+        )));
     }
     if let Some(alpha) = settings.alpha.filter(|a| !(0.0..=1.0).contains(a)) {
         return Err(Error::usage(format!(

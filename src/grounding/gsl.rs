@@ -8,7 +8,8 @@
 //! 1. (GAT only) roll out π_i for `real_episodes` trajectories in real and `sim_episodes` in
 //!    the simulator (lines 3–4; with [`SimData::Grounded`], from the second iteration on, in
 //!    the simulator grounded by the previous g), fit f and f_sim⁻¹ ([`Grounding::fit`],
-//!    lines 5–6) and wrap the simulator in g with smoothing α ([`Grounded`], line 7). No Ground trains in the plain
+//!    lines 5–6; with [`RealData::All`], f on every real trajectory so far) and wrap the
+//!    simulator in g with smoothing α ([`Grounded`], line 7). No Ground trains in the plain
 //!    simulator, NOISE-ENVELOPE in [`NoiseEnvelope`] (σ = `noise_std`); neither collects data.
 //! 2. optimise (line 8): CMA-ES from θ_i for `generations` generations (within the family's
 //!    bounds, if it has them), each candidate's
@@ -141,6 +142,54 @@ impl FromStr for SimData {
     }
 }
 
+/// Which real trajectories f is fitted on (GAT).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RealData {
+    /// π_i's n trajectories of this grounding (Algorithm 5, lines 3 and 5).
+    #[default]
+    Current,
+    /// Every real trajectory the run has used so far, in the order it used them: π₀'s first
+    /// evaluation, each grounding's n, and every generation's best's evaluations, each with
+    /// the commands its policy sent. It costs no further real trajectory, and from the second
+    /// grounding on f has seen the gaits CMA-ES proposed as well as π_i's, where a policy that
+    /// barely moves shows f little of what the candidates then do.
+    All,
+}
+
+impl RealData {
+    /// What f is fitted on, in words.
+    pub fn description(self) -> &'static str {
+        match self {
+            RealData::Current => "the current policy's real trajectories",
+            RealData::All => "every real trajectory so far",
+        }
+    }
+}
+
+impl std::fmt::Display for RealData {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RealData::Current => "current",
+            RealData::All => "all",
+        })
+    }
+}
+
+impl FromStr for RealData {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "current" => Ok(RealData::Current),
+            "all" => Ok(RealData::All),
+            _ => Err(Error::usage(format!(
+                "unknown real data {s:?}: expected current or all"
+            ))),
+        }
+    }
+}
+
 /// Settings of a GSL run (module docs).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GslOptions {
@@ -164,6 +213,8 @@ pub struct GslOptions {
     pub grounding_std: Option<f64>,
     /// Where the simulator's grounding data comes from after the first grounding (GAT).
     pub sim_data: SimData,
+    /// Which real trajectories f is fitted on (GAT).
+    pub real_data: RealData,
     /// Real trajectories per evaluated policy.
     pub eval_episodes: u64,
     /// m: simulator episodes per CMA-ES candidate.
@@ -197,6 +248,7 @@ impl Default for GslOptions {
             sim_episodes: 50,
             grounding_std: None,
             sim_data: SimData::Plain,
+            real_data: RealData::Current,
             eval_episodes: 5,
             rollouts: 1,
             generations: 10,
@@ -287,6 +339,9 @@ pub struct IterationRecord {
     pub forward_scores: Vec<CandidateScore>,
     /// The inverse models' scores (GAT).
     pub inverse_scores: Vec<CandidateScore>,
+    /// Real trajectories f was fitted on (GAT; 0 for the baselines): n, or with
+    /// [`RealData::All`] every real trajectory so far.
+    pub forward_data_episodes: u64,
     /// f and f_sim⁻¹ of this iteration (GAT; not in the JSON of the result, `ripe gat`
     /// writes them to files of their own).
     #[serde(skip)]
@@ -322,11 +377,13 @@ pub struct GslResult {
     pub sim_trajectories: u64,
 }
 
-/// The count of trajectories and the caller's sink.
+/// The count of trajectories, the caller's sink, and (for [`RealData::All`]) every real
+/// trajectory so far as a joint log.
 struct Ledger<'a, 'b> {
     real: u64,
     sim: u64,
     sink: &'a mut BatchSink<'b>,
+    real_log: Option<JointLog>,
 }
 
 impl Ledger<'_, '_> {
@@ -356,8 +413,8 @@ impl Ledger<'_, '_> {
         Ok(batch)
     }
 
-    /// v̂(π) in real over `count` fresh trajectories.
-    fn evaluate<E: Environment>(
+    /// v̂(π) in real over `count` fresh trajectories, kept in the real log where there is one.
+    fn evaluate<E: JointEnvironment>(
         &mut self,
         real: &E,
         policy: &dyn Policy,
@@ -367,6 +424,15 @@ impl Ledger<'_, '_> {
         let returns = self
             .sample((real, Source::Real), policy, seed, count)?
             .returns();
+        if let Some(log) = &mut self.real_log {
+            log.extend(&record_log(
+                real,
+                policy,
+                real.info().horizon,
+                seed,
+                (0, count),
+            )?)?;
+        }
         Ok(returns.iter().sum::<f64>() / returns.len().max(1) as f64)
     }
 }
@@ -408,6 +474,8 @@ where
         real: 0,
         sim: 0,
         sink: on_batch,
+        real_log: (options.method == Method::Gat && options.real_data == RealData::All)
+            .then(|| JointLog::new(real.joints())),
     };
     let mut theta = family.initial().to_vec();
     let initial_real = ledger.evaluate(
@@ -427,7 +495,7 @@ where
             iteration: i,
             start: &theta,
         };
-        let (grounding, found) = match options.method {
+        let (grounding, forward_data_episodes, found) = match options.method {
             Method::Gat => {
                 let previous = iterations
                     .last()
@@ -439,13 +507,21 @@ where
                     options,
                     &mut ledger,
                 )?;
+                let fitted_on = ledger
+                    .real_log
+                    .as_ref()
+                    .map_or(options.real_episodes, |log| log.episodes() as u64);
                 let env = Grounded::new(sim.clone(), grounding.clone(), options.alpha)?;
-                (Some(grounding), search.optimise(&env, &mut ledger)?)
+                (
+                    Some(grounding),
+                    fitted_on,
+                    search.optimise(&env, &mut ledger)?,
+                )
             }
-            Method::NoGround => (None, search.optimise(sim, &mut ledger)?),
+            Method::NoGround => (None, 0, search.optimise(sim, &mut ledger)?),
             Method::NoiseEnvelope => {
                 let env = NoiseEnvelope::new(sim.clone(), options.noise_std)?;
-                (None, search.optimise(&env, &mut ledger)?)
+                (None, 0, search.optimise(&env, &mut ledger)?)
             }
         };
         let top = found.top;
@@ -463,6 +539,7 @@ where
             inverse_scores: grounding
                 .as_ref()
                 .map_or_else(Vec::new, |g| g.inverse_scores.clone()),
+            forward_data_episodes,
             grounding,
             best_generation: found.records[top].generation,
             best_theta: found.thetas[top].clone(),
@@ -508,7 +585,7 @@ struct Search<'a, R, S, P> {
 
 impl<R, S, P> Search<'_, R, S, P>
 where
-    R: Environment,
+    R: JointEnvironment,
     S: Environment,
     P: Policy + Clone,
 {
@@ -592,7 +669,7 @@ where
 }
 
 /// Algorithm 5, lines 3–6: π_i's trajectories in real and in the simulator, and f and
-/// f_sim⁻¹ fitted on them.
+/// f_sim⁻¹ fitted on them (f on every real trajectory so far, for [`RealData::All`]).
 fn ground<R: JointEnvironment, S: JointEnvironment + Clone>(
     (real, sim): (&R, &S),
     policy: &dyn Policy,
@@ -630,7 +707,14 @@ fn ground<R: JointEnvironment, S: JointEnvironment + Clone>(
     };
     let mut grounding = options.grounding.clone();
     grounding.training.seed = stream(options, FIT, i, 0);
-    Grounding::fit(&real_log, &sim_log, &grounding)
+    let real_log = match &mut ledger.real_log {
+        Some(all) => {
+            all.extend(&real_log)?;
+            &*all
+        }
+        None => &real_log,
+    };
+    Grounding::fit(real_log, &sim_log, &grounding)
 }
 
 /// `count` trajectories of `policy` in `env` from `seed`, handed to the ledger as a batch and

@@ -77,6 +77,23 @@ impl JointLog {
         Ok(())
     }
 
+    /// Appends every episode of `other`.
+    ///
+    /// # Errors
+    /// A usage error when `other` has a different number of joints.
+    pub fn extend(&mut self, other: &JointLog) -> Result<()> {
+        if other.joints != self.joints {
+            return Err(Error::usage(format!(
+                "a log of {} joints cannot join one of {}",
+                other.joints, self.joints
+            )));
+        }
+        self.positions.extend_from_slice(&other.positions);
+        self.commands.extend_from_slice(&other.commands);
+        self.lengths.extend_from_slice(&other.lengths);
+        Ok(())
+    }
+
     /// Episode `e`: its positions and commands.
     pub fn episode(&self, e: usize) -> (&[f64], &[f64]) {
         let j = self.joints;
@@ -264,6 +281,20 @@ mod tests {
         h.advance(&[9.0, 9.0], &[3.0, 4.0]);
         assert_eq!(h.window(), &[3.0, 4.0]);
         assert!(History::new(&[1.0], 0).is_err());
+    }
+
+    #[test]
+    fn extending_a_log_appends_its_episodes_whole() {
+        let mut log = JointLog::new(1);
+        log.push(&[0.0, 1.0], &[2.0]).unwrap();
+        let mut other = JointLog::new(1);
+        other.push(&[5.0, 6.0, 7.0], &[8.0, 9.0]).unwrap();
+        log.extend(&other).unwrap();
+        assert_eq!((log.episodes(), log.transitions()), (2, 3));
+        assert_eq!(log.episode(0), (&[0.0, 1.0][..], &[2.0][..]));
+        assert_eq!(log.episode(1), (&[5.0, 6.0, 7.0][..], &[8.0, 9.0][..]));
+        assert!(log.extend(&JointLog::new(2)).is_err());
+        assert_eq!(log.episodes(), 2);
     }
 
     #[test]

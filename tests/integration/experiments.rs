@@ -5,6 +5,7 @@ use crate::common;
 
 use common::ripe;
 use ripe::experiments::{self, Experiment, ExperimentConfig, ExperimentResult};
+use ripe::grounding::gsl::RealData;
 use ripe::sim::world::World;
 
 fn run(
@@ -22,6 +23,7 @@ fn run(
         step_size: None,
         real: None,
         alpha: None,
+        real_data: None,
     };
     experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
 }
@@ -275,6 +277,7 @@ fn small_gsl_config(size: u64, real: Option<World>) -> ExperimentConfig {
         step_size: None,
         real,
         alpha: None,
+        real_data: None,
     }
 }
 
@@ -345,6 +348,22 @@ fn gat_experiments_take_alpha_and_only_gat_uses_it() {
         err.to_string().contains("--alpha applies to gat-arm"),
         "{err}"
     );
+    let pooled = ExperimentConfig {
+        real_data: Some(RealData::All),
+        ..small_gsl_config(10, None)
+    };
+    let err = experiments::run(Experiment::BpgGridworld, &pooled, &mut |_| {}).unwrap_err();
+    assert!(
+        err.is_usage() && err.to_string().contains("--real-data applies to gat-arm"),
+        "{err}"
+    );
+    // A GAT experiment's m is n, the real trajectories per grounding: one of them.
+    let two = ExperimentConfig {
+        sizes: vec![10, 50],
+        ..small_gsl_config(10, None)
+    };
+    let err = experiments::run(Experiment::GatWalkEngine, &two, &mut |_| {}).unwrap_err();
+    assert!(err.is_usage() && err.to_string().contains("one m"), "{err}");
     let config = ExperimentConfig {
         alpha: Some(1.5),
         ..config
@@ -499,6 +518,7 @@ fn chapter_3_experiments_write_their_figures_and_take_the_step_size() {
         step_size,
         real: None,
         alpha: None,
+        real_data: None,
     };
     let cases = [
         (

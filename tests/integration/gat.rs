@@ -5,7 +5,7 @@ use crate::common;
 
 use ripe::domains::truth::monte_carlo_value;
 use ripe::grounding::family;
-use ripe::grounding::gsl::{GslOptions, GslResult, Method, SimData, Source};
+use ripe::grounding::gsl::{GslOptions, GslResult, Method, RealData, SimData, Source};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
 use ripe::grounding::{ForwardFit, Grounded, Grounding, GroundingOptions, record_log};
@@ -452,6 +452,59 @@ fn same_seed_same_bytes_on_one_and_two_threads() {
     assert_ne!(a, b);
 }
 
+/// RealData::All: f is fitted on every real trajectory the run has used so far, π₀'s and the
+/// generations' evaluations included, and no further real trajectory is used for it.
+#[test]
+fn with_all_real_data_f_sees_every_real_trajectory_so_far_and_costs_none_more() {
+    let options = |real_data| GslOptions {
+        generations: 3,
+        real_data,
+        ..small(Method::Gat, 5)
+    };
+    let current = run("real-arm", "sim", &options(RealData::Current));
+    assert!(
+        current
+            .iterations
+            .iter()
+            .all(|it| it.forward_data_episodes == 20)
+    );
+    let on = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run("real-arm", "sim", &options(RealData::All)))
+    };
+    let all = on(1);
+    let it = &all.iterations;
+    assert_eq!(it.len(), 2, "the run stopped before re-grounding");
+    // The first grounding: π₀'s 3 evaluations and its 20 data trajectories.
+    assert_eq!(it[0].forward_data_episodes, 3 + 20);
+    // The second: all of the first iteration's (its 3 generations' evaluations included)
+    // and π₁'s 20.
+    assert_eq!(it[0].real_trajectories, 3 + 20 + 3 * 3);
+    assert_eq!(it[1].forward_data_episodes, it[0].real_trajectories + 20);
+    // The count of real trajectories is that of Algorithm 5: n per grounding, 3 per evaluation.
+    let used: u64 = 3 + it
+        .iter()
+        .map(|i| 20 + 3 * i.generations.len() as u64)
+        .sum::<u64>();
+    assert_eq!(all.real_trajectories, used);
+    // The larger dataset fits another f, and the same seed gives the same run on two threads.
+    assert_ne!(it[0].forward_scores, current.iterations[0].forward_scores);
+    assert_eq!(
+        serde_json::to_string(&all).unwrap(),
+        serde_json::to_string(&on(2)).unwrap()
+    );
+    // The baselines fit nothing.
+    let none = run("real-arm", "sim", &small(Method::NoGround, 5));
+    assert!(
+        none.iterations
+            .iter()
+            .all(|it| it.forward_data_episodes == 0)
+    );
+}
+
 #[test]
 fn bad_options_are_usage_errors() {
     for options in [
@@ -508,6 +561,10 @@ fn bad_options_are_usage_errors() {
         assert_eq!(data.to_string().parse::<SimData>().unwrap(), data);
     }
     assert!("real".parse::<SimData>().unwrap_err().is_usage());
+    for data in [RealData::Current, RealData::All] {
+        assert_eq!(data.to_string().parse::<RealData>().unwrap(), data);
+    }
+    assert!("every".parse::<RealData>().unwrap_err().is_usage());
 }
 
 #[test]
