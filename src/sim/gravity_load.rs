@@ -14,7 +14,9 @@
 //! relative to the torso; [`super::kinematics::pose`]), and the torque on joint j is
 //! τ_j = −∂U/∂q_j: it turns the stance leg's joints the way that lowers the body over the
 //! foot, and a swing leg's or an arm's the way that lowers that limb. The dynamic loads (the
-//! body's acceleration) are left out. ∂U/∂q_j is taken by central differences of [`STEP`] rad.
+//! body's acceleration) are left out. ∂U/∂q_j is taken by central differences of [`STEP`] rad;
+//! the 30 poses reuse q's sines and cosines where their angles are q's to the bit
+//! ([`PoseTrig::reuse`]), which gives the same torques as computing every one anew.
 //!
 //! A world's `load.gravity` scales the torques: 1 is the body's weight, 0 (the default, and
 //! every bundled world's but `real-loaded`) a simulator whose joints do not feel it.
@@ -22,7 +24,7 @@
 use super::body::{GRAVITY, rotate};
 use super::dimensions::TOTAL_MASS;
 use super::joints::NUM_JOINTS;
-use super::kinematics::{TorsoMass, pose};
+use super::kinematics::{PoseTrig, TorsoMass, pose_with};
 
 /// The central difference's step (rad): small against the angles, large against rounding
 /// (U's rounding error over 2·STEP is about 10⁻¹⁶·M·g·0.3 m / 2·10⁻⁶ ≈ 10⁻⁹ N·m).
@@ -42,7 +44,8 @@ pub fn torques(
     let (pitch, roll) = (tilt[0].sin_cos(), tilt[1].sin_cos());
     let world = |v: [f64; 3]| rotate(v, pitch, roll);
     let shares = [load_left, 1.0 - load_left];
-    let here = pose(q, torso);
+    let trig = PoseTrig::new(q);
+    let here = pose_with(q, &trig, torso);
     let c = world(here.com);
     let s = here.sole.map(world);
     let d = [
@@ -50,14 +53,26 @@ pub fn torques(
         c[1] - (shares[0] * s[0][1] + shares[1] * s[1][1]),
         0.0,
     ];
+    // Each foot's world pitch and roll, with their sines and cosines, at q.
+    let feet: [[(f64, (f64, f64)); 2]; 2] = std::array::from_fn(|i| {
+        [tilt[0] + here.sole_pitch[i], tilt[1] + here.sole_roll[i]].map(|a| (a, a.sin_cos()))
+    });
+    let sin_cos = |i: usize, k: usize, a: f64| {
+        let (at, value) = feet[i][k];
+        if a.to_bits() == at.to_bits() {
+            value
+        } else {
+            a.sin_cos()
+        }
+    };
     let potential = |q: &[f64; NUM_JOINTS]| {
-        let p = pose(q, torso);
+        let p = pose_with(q, &trig.reuse(q), torso);
         let mut u = weight * world(p.com)[2];
         for (i, &share) in shares.iter().enumerate() {
             if share > 0.0 {
                 let foot = (
-                    (tilt[0] + p.sole_pitch[i]).sin_cos(),
-                    (tilt[1] + p.sole_roll[i]).sin_cos(),
+                    sin_cos(i, 0, tilt[0] + p.sole_pitch[i]),
+                    sin_cos(i, 1, tilt[1] + p.sole_roll[i]),
                 );
                 let z = world(p.sole[i])[2] + rotate(d, foot.0, foot.1)[2];
                 u -= share * weight * z;
@@ -78,7 +93,7 @@ mod tests {
     use super::*;
     use crate::sim::dimensions::{FOOT_MASS, TIBIA_LENGTH, TIBIA_MASS};
     use crate::sim::joints::Joint;
-    use crate::sim::kinematics::UPRIGHT;
+    use crate::sim::kinematics::{UPRIGHT, pose};
     use crate::sim::robot::STAND;
 
     /// The torso's tilt that puts the sole of foot `side` flat on the ground.

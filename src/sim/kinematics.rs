@@ -68,9 +68,73 @@ const ARMS: [[Joint; 2]; 2] = [
 /// Where an arm's centre of mass sits along it, as a fraction of shoulder-to-wrist length.
 const ARM_COM_FRACTION: f64 = 0.4;
 
+/// The angles whose sines and cosines a pose takes: per side, the hip pitch θ_h, θ_h + θ_k,
+/// the hip roll φ_h, the shoulder pitch ψ and roll ρ.
+fn trig_angles(q: &[f64; NUM_JOINTS]) -> [f64; 10] {
+    let yaw_pitch = q[Joint::LHipYawPitch.index()] * std::f64::consts::FRAC_1_SQRT_2;
+    let mut angles = [0.0; 10];
+    for side in 0..2 {
+        let [roll, pitch, knee, ..] = LEGS[side].map(|j| q[j.index()]);
+        let [psi, rho] = ARMS[side].map(|j| q[j.index()]);
+        let hip_pitch = pitch + yaw_pitch;
+        angles[5 * side..5 * side + 5].copy_from_slice(&[
+            hip_pitch,
+            hip_pitch + knee,
+            roll,
+            psi,
+            rho,
+        ]);
+    }
+    angles
+}
+
+/// The sines and cosines of a pose's angles (`trig_angles`), so that poses a few joints
+/// apart (the central differences of [`super::gravity_load`]) compute only the ones that
+/// differ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseTrig {
+    angles: [f64; 10],
+    sin_cos: [(f64, f64); 10],
+}
+
+impl PoseTrig {
+    /// For joint angles `q`.
+    pub fn new(q: &[f64; NUM_JOINTS]) -> PoseTrig {
+        let angles = trig_angles(q);
+        PoseTrig {
+            angles,
+            sin_cos: angles.map(f64::sin_cos),
+        }
+    }
+
+    /// For joint angles `q`, taking from `self` every sine and cosine of an angle that is
+    /// the same to the bit: the same values as [`PoseTrig::new`], computed once.
+    pub fn reuse(&self, q: &[f64; NUM_JOINTS]) -> PoseTrig {
+        let angles = trig_angles(q);
+        PoseTrig {
+            angles,
+            sin_cos: std::array::from_fn(|i| {
+                if angles[i].to_bits() == self.angles[i].to_bits() {
+                    self.sin_cos[i]
+                } else {
+                    angles[i].sin_cos()
+                }
+            }),
+        }
+    }
+}
+
 /// The pose for joint angles `q`.
 pub fn pose(q: &[f64; NUM_JOINTS], torso: &TorsoMass) -> Pose {
-    let yaw_pitch = q[Joint::LHipYawPitch.index()] * std::f64::consts::FRAC_1_SQRT_2;
+    pose_with(q, &PoseTrig::new(q), torso)
+}
+
+/// The pose for joint angles `q` with their sines and cosines `trig` (of the same `q`).
+pub fn pose_with(q: &[f64; NUM_JOINTS], trig: &PoseTrig, torso: &TorsoMass) -> Pose {
+    debug_assert!(
+        trig.angles.map(f64::to_bits) == trig_angles(q).map(f64::to_bits),
+        "trig is of another pose"
+    );
     let mut sole = [[0.0; 3]; 2];
     let mut sole_pitch = [0.0; 2];
     let mut sole_roll = [0.0; 2];
@@ -82,11 +146,11 @@ pub fn pose(q: &[f64; NUM_JOINTS], torso: &TorsoMass) -> Pose {
     ];
     for side in 0..2 {
         let sign = if side == 0 { 1.0 } else { -1.0 };
-        let [roll, pitch, knee, ankle, ankle_roll] = LEGS[side].map(|j| q[j.index()]);
-        let hip_pitch = pitch + yaw_pitch;
-        let (s1, c1) = hip_pitch.sin_cos();
-        let (s2, c2) = (hip_pitch + knee).sin_cos();
-        let (sr, cr) = roll.sin_cos();
+        let [roll, _, knee, ankle, ankle_roll] = LEGS[side].map(|j| q[j.index()]);
+        let hip_pitch = trig.angles[5 * side];
+        let [(s1, c1), (s2, c2), (sr, cr), (sp, cp), (sa, ca)] =
+            <[(f64, f64); 5]>::try_from(&trig.sin_cos[5 * side..5 * side + 5])
+                .expect("five angles a side");
         let hip = [0.0, sign * HIP_OFFSET_Y, -HIP_OFFSET_Z];
         // Sagittal points (x, z) below the hip, then rolled about x.
         let place = |x: f64, z: f64| [hip[0] + x, hip[1] - z * sr, hip[2] + z * cr];
@@ -108,13 +172,10 @@ pub fn pose(q: &[f64; NUM_JOINTS], torso: &TorsoMass) -> Pose {
             moment[1] += m * p[1];
             moment[2] += m * p[2];
         }
-        let [psi, rho] = ARMS[side].map(|j| q[j.index()]);
-        let (sp, cp) = psi.sin_cos();
-        let (sr, cr) = rho.sin_cos();
         let reach = ARM_COM_FRACTION * (UPPER_ARM_LENGTH + LOWER_ARM_LENGTH);
-        moment[0] += ARM_MASS * reach * cp * cr;
-        moment[1] += ARM_MASS * (sign * SHOULDER_OFFSET_Y + reach * sr);
-        moment[2] += ARM_MASS * (SHOULDER_OFFSET_Z - reach * sp * cr);
+        moment[0] += ARM_MASS * reach * cp * ca;
+        moment[1] += ARM_MASS * (sign * SHOULDER_OFFSET_Y + reach * sa);
+        moment[2] += ARM_MASS * (SHOULDER_OFFSET_Z - reach * sp * ca);
     }
     let total = TOTAL_MASS + torso.payload;
     Pose {
@@ -142,6 +203,37 @@ mod tests {
         q[Joint::LShoulderPitch.index()] = std::f64::consts::FRAC_PI_2;
         q[Joint::RShoulderPitch.index()] = std::f64::consts::FRAC_PI_2;
         q
+    }
+
+    #[test]
+    fn reused_sines_and_cosines_give_the_same_pose_to_the_bit() {
+        let mut q = arms_down();
+        for (j, x) in q.iter_mut().enumerate() {
+            *x += 0.05 * (j as f64 * 0.9).cos();
+        }
+        let base = PoseTrig::new(&q);
+        for j in 0..NUM_JOINTS {
+            for step in [1e-6, -1e-6, 0.3] {
+                let mut moved = q;
+                moved[j] += step;
+                let reused = base.reuse(&moved);
+                let fresh = PoseTrig::new(&moved);
+                assert_eq!(
+                    reused.sin_cos.map(|(s, c)| (s.to_bits(), c.to_bits())),
+                    fresh.sin_cos.map(|(s, c)| (s.to_bits(), c.to_bits())),
+                    "joint {j}"
+                );
+                assert_eq!(pose_with(&moved, &reused, &UPRIGHT), pose(&moved, &UPRIGHT));
+            }
+        }
+        // Only the moved joint's angles are computed anew: the knee moves one of the ten.
+        let mut knee = q;
+        knee[Joint::LKneePitch.index()] += 0.1;
+        let reused = base.reuse(&knee);
+        let same = (0..10)
+            .filter(|&i| reused.sin_cos[i] == base.sin_cos[i])
+            .count();
+        assert_eq!(same, 9);
     }
 
     #[test]
