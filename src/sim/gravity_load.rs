@@ -24,7 +24,7 @@
 use super::body::{GRAVITY, rotate};
 use super::dimensions::TOTAL_MASS;
 use super::joints::NUM_JOINTS;
-use super::kinematics::{PoseTrig, TorsoMass, pose_with};
+use super::kinematics::{PoseTrig, TorsoMass, pose_with, sin_cos_reusing};
 
 /// The central difference's step (rad): small against the angles, large against rounding
 /// (U's rounding error over 2·STEP is about 10⁻¹⁶·M·g·0.3 m / 2·10⁻⁶ ≈ 10⁻⁹ N·m).
@@ -57,22 +57,14 @@ pub fn torques(
     let feet: [[(f64, (f64, f64)); 2]; 2] = std::array::from_fn(|i| {
         [tilt[0] + here.sole_pitch[i], tilt[1] + here.sole_roll[i]].map(|a| (a, a.sin_cos()))
     });
-    let sin_cos = |i: usize, k: usize, a: f64| {
-        let (at, value) = feet[i][k];
-        if a.to_bits() == at.to_bits() {
-            value
-        } else {
-            a.sin_cos()
-        }
-    };
     let potential = |q: &[f64; NUM_JOINTS]| {
         let p = pose_with(q, &trig.reuse(q), torso);
         let mut u = weight * world(p.com)[2];
         for (i, &share) in shares.iter().enumerate() {
             if share > 0.0 {
                 let foot = (
-                    sin_cos(i, 0, tilt[0] + p.sole_pitch[i]),
-                    sin_cos(i, 1, tilt[1] + p.sole_roll[i]),
+                    sin_cos_reusing(tilt[0] + p.sole_pitch[i], feet[i][0]),
+                    sin_cos_reusing(tilt[1] + p.sole_roll[i], feet[i][1]),
                 );
                 let z = world(p.sole[i])[2] + rotate(d, foot.0, foot.1)[2];
                 u -= share * weight * z;

@@ -88,6 +88,16 @@ fn trig_angles(q: &[f64; NUM_JOINTS]) -> [f64; 10] {
     angles
 }
 
+/// sin and cos of `angle`: `known`'s where `known` is of the same angle to the bit (the same
+/// values, computed once), else computed.
+pub(crate) fn sin_cos_reusing(angle: f64, (known_angle, known): (f64, (f64, f64))) -> (f64, f64) {
+    if angle.to_bits() == known_angle.to_bits() {
+        known
+    } else {
+        angle.sin_cos()
+    }
+}
+
 /// The sines and cosines of a pose's angles (`trig_angles`), so that poses a few joints
 /// apart (the central differences of [`super::gravity_load`]) compute only the ones that
 /// differ.
@@ -114,11 +124,7 @@ impl PoseTrig {
         PoseTrig {
             angles,
             sin_cos: std::array::from_fn(|i| {
-                if angles[i].to_bits() == self.angles[i].to_bits() {
-                    self.sin_cos[i]
-                } else {
-                    angles[i].sin_cos()
-                }
+                sin_cos_reusing(angles[i], (self.angles[i], self.sin_cos[i]))
             }),
         }
     }
