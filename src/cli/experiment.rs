@@ -37,9 +37,11 @@ pub struct ExperimentArgs {
     pub seed: u64,
 
     /// Dataset sizes m, comma-separated (default: 10,20,50,100,200,500,1000,2000; ris-singlepath
-    /// adds 5000,10000,20000). In gat-arm, gat-walk-linear and gat-walk-engine one m: the real
-    /// trajectories per grounding (default 50, 10 and 15).
-    #[arg(long, value_delimiter = ',', value_name = "M,...", hide = true)]
+    /// adds 5000,10000,20000); in sec-*, the batch sizes. Some take one m: the trajectories per
+    /// iteration in bpg-*, dr-bpg, rare-event, off-policy-pg and pps; in gat-arm,
+    /// gat-walk-linear and gat-walk-engine n, the real trajectories of the current policy per
+    /// grounding (default 50, 10 and 15); in diagnose-arm the measured episodes (16).
+    #[arg(long, value_delimiter = ',', value_name = "M,...")]
     pub sizes: Option<Vec<u64>>,
 
     /// Monte Carlo rollouts for a truth that is not exact (ris-lds, ris-nn, bpg-continuous).

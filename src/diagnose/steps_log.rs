@@ -215,13 +215,8 @@ mod tests {
             noise: 1e-4,
             ..Excitation::default()
         };
-        let dir = std::env::temp_dir().join(format!(
-            "ripe_steps_log_{}_{}",
-            joints.len(),
-            std::process::id()
-        ));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("steps.parquet");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("steps.parquet");
         assert_eq!(write(&world, &plan, &path).unwrap(), 120);
         let needs = Needs {
             state: true,
@@ -241,7 +236,6 @@ mod tests {
             assert_eq!(r.commands.values, m.commands.values[..n * 39]);
             assert_eq!(r.angles.values, m.angles.values[..n * 39]);
         }
-        std::fs::remove_dir_all(&dir).unwrap();
         let bad = Excitation { steps: 1, ..plan };
         assert!(
             write(&world, &bad, Path::new("x.parquet"))

@@ -135,6 +135,9 @@ struct Study {
     figure_of_return: bool,
     /// The figure's value as GAT is compared with each baseline ([`versus::table`]).
     compared: Quantity<'static>,
+    /// The other column, compared the same way after it: the arm's return, the walk's falls
+    /// (the policies that exploit the simulator fall in real).
+    also_compared: Quantity<'static>,
     /// Whether to draw Fig. 7.6 ([`super::step_response`]) and measure the constant targets
     /// ([`super::constant_commands`]) with trial 0's first GAT grounding (the arm's).
     arm_grounding: bool,
@@ -176,6 +179,12 @@ pub fn run(
             digits: 4,
             better: Better::Lower,
         },
+        also_compared: Quantity {
+            label: "real return",
+            scale: 1.0,
+            digits: 0,
+            better: Better::Higher,
+        },
         arm_grounding: true,
         setting: "task `nao-arm` (Section 7.4.1.2); lower distance is better (Fig. 7.5)",
     };
@@ -212,6 +221,12 @@ pub fn run_walk(
             scale: 100.0,
             digits: 1,
             better: Better::Higher,
+        },
+        also_compared: Quantity {
+            label: "falls of the final episodes",
+            scale: 1.0,
+            digits: 1,
+            better: Better::Lower,
         },
         arm_grounding: false,
         setting: "task `nao-walk-linear` (Section 7.4.1.3): a fall costs 25 in the simulator and scores 0 in the real world",
@@ -270,7 +285,7 @@ fn compare(
     let mut csv =
         format!("method,trial,real_return,{measure_column},real_trajectories,iterations\n");
     let mut figure = Vec::new();
-    let mut compared = Vec::new();
+    let (mut compared, mut also_compared) = (Vec::new(), Vec::new());
     let mut rows = Vec::new();
     for (method, runs) in &outcomes {
         let returns: Vec<f64> = runs.iter().map(|o| o.real_return).collect();
@@ -298,9 +313,11 @@ fn compare(
         }
         let (value, ci95) = if study.figure_of_return {
             compared.push((*method, returns));
+            also_compared.push((*method, measures));
             (r, r_ci)
         } else {
             compared.push((*method, measures));
+            also_compared.push((*method, returns));
             (m, m_ci)
         };
         figure.push(Bar {
@@ -341,6 +358,7 @@ fn compare(
         tables.push(sweep.summary());
     }
     tables.extend(versus::table(&study.compared, &compared));
+    tables.extend(versus::table(&study.also_compared, &also_compared));
     let notes = vec![
         study.setting.into(),
         worlds_note(real, &sim),

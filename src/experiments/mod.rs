@@ -177,6 +177,27 @@ impl Experiment {
         )
     }
 
+    /// What the one dataset size m of an experiment that takes one is: the trajectories per
+    /// iteration of Chapters 3 and 4's learners, GAT's n (real trajectories of the current
+    /// policy per grounding) or `diagnose-arm`'s measured episodes; `None` for an experiment
+    /// that runs at every size it is given.
+    pub fn single_size(self) -> Option<&'static str> {
+        match self {
+            Experiment::OffPolicyPg
+            | Experiment::Pps
+            | Experiment::BpgGridworld
+            | Experiment::BpgStepSize
+            | Experiment::BpgContinuous
+            | Experiment::DrBpg
+            | Experiment::RareEvent => Some("the trajectories per iteration"),
+            Experiment::GatArm | Experiment::GatWalkLinear | Experiment::GatWalkEngine => {
+                Some("the real trajectories of the current policy per grounding")
+            }
+            Experiment::DiagnoseArm => Some("the measured episodes"),
+            _ => None,
+        }
+    }
+
     /// The default configuration: the dissertation's trial counts (100 for the grid world,
     /// 200 otherwise) over log-spaced dataset sizes; `ris-nn` one batch size, m = 100, over
     /// 20 trials (the dissertation: 400 trajectories; each trial here fits 12 networks);
@@ -439,10 +460,9 @@ pub fn run(
             )));
         }
     }
-    if experiment.has_real_world() && scale.sizes.len() > 1 {
+    if let Some(meaning) = experiment.single_size().filter(|_| scale.sizes.len() > 1) {
         return Err(Error::usage(format!(
-            "--sizes gives {experiment} one m, the real trajectories of the current policy per \
-             grounding; got {}",
+            "--sizes gives {experiment} one m, {meaning}; got {}",
             scale.sizes.len()
         )));
     }

@@ -462,9 +462,9 @@ fn generate_and_diagnose(
     target: &str,
     seed: &str,
     extra: &[&str],
-) -> (std::path::PathBuf, std::process::Output) {
+) -> (tempfile::TempDir, std::path::PathBuf, std::process::Output) {
     let dir = common::temp_dir(name);
-    let log = dir.join("real.parquet");
+    let log = dir.path().join("real.parquet");
     let out = common::ripe()
         .args(["generate", target, "--world", "real", "--episodes", "8"])
         .args(["--seed", seed])
@@ -474,7 +474,7 @@ fn generate_and_diagnose(
         .output()
         .unwrap();
     common::assert_success(&out);
-    let report = dir.join("report");
+    let report = dir.path().join("report");
     let out = common::ripe()
         .args(["diagnose", "--sim", "sim", "--real"])
         .arg(&log)
@@ -483,13 +483,13 @@ fn generate_and_diagnose(
         .output()
         .unwrap();
     common::assert_success(&out);
-    (report, out)
+    (dir, report, out)
 }
 
 #[test]
 fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
     // π_0 walks the whole 30 s in `real`: 3 s of each episode keep the test short.
-    let (report, out) =
+    let (_dir, report, out) =
         generate_and_diagnose("diagnose_walk", "nao-walk", "2", &["--time-limit", "3"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -525,7 +525,7 @@ fn ripe_diagnose_reads_walk_logs_and_writes_the_report_and_corrected_world() {
 
 #[test]
 fn ripe_diagnose_finds_the_real_arms_delay_in_a_generated_step_log() {
-    let (report, _) = generate_and_diagnose("diagnose_arm_steps", "nao-arm-steps", "3", &[]);
+    let (_dir, report, _) = generate_and_diagnose("diagnose_arm_steps", "nao-arm-steps", "3", &[]);
     let dir = report.parent().unwrap().to_path_buf();
     let findings: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(report.join("findings.json")).unwrap())
@@ -562,7 +562,7 @@ fn ripe_diagnose_finds_the_real_arms_delay_in_a_generated_step_log() {
 
 #[test]
 fn ripe_diagnose_reads_a_harness_log_of_the_joints_generate_stepped() {
-    let (report, out) = generate_and_diagnose(
+    let (_dir, report, out) = generate_and_diagnose(
         "diagnose_joint_steps",
         "nao-joint-steps",
         "4",
@@ -596,7 +596,8 @@ fn ripe_diagnose_reads_a_harness_log_of_the_joints_generate_stepped() {
 
 #[test]
 fn ripe_diagnose_rejects_a_log_it_cannot_replay() {
-    let dir = common::temp_dir("diagnose_bad");
+    let tmp = common::temp_dir("diagnose_bad");
+    let dir = tmp.path();
     let out = common::ripe()
         .args([
             "diagnose",
@@ -623,7 +624,8 @@ fn ripe_diagnose_rejects_a_log_it_cannot_replay() {
 
 #[test]
 fn the_diagnose_arm_experiment_compares_transfer_from_both_simulators() {
-    let dir = common::temp_dir("diagnose_arm");
+    let tmp = common::temp_dir("diagnose_arm");
+    let dir = tmp.path();
     let out = common::ripe()
         .args([
             "experiment",
@@ -634,7 +636,7 @@ fn the_diagnose_arm_experiment_compares_transfer_from_both_simulators() {
             "60",
         ])
         .args(["--sizes", "8", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     common::assert_success(&out);

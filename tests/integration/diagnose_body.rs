@@ -24,7 +24,8 @@ fn walk_log(
     time_limit: Option<f64>,
     name: &str,
 ) -> (Diagnosis<World>, LoggedWalk) {
-    let dir = common::temp_dir(name);
+    let tmp = common::temp_dir(name);
+    let dir = tmp.path();
     let path = dir.join("walk.parquet");
     generate_walk_log(
         real,
@@ -51,7 +52,6 @@ fn walk_log(
         &DiagnoseOptions::default(),
     )
     .unwrap();
-    std::fs::remove_dir_all(&dir).unwrap();
     (d, LoggedWalk::from_metadata(&log.metadata.all).unwrap())
 }
 

@@ -364,6 +364,18 @@ fn gat_experiments_take_alpha_and_only_gat_uses_it() {
     };
     let err = experiments::run(Experiment::GatWalkEngine, &two, &mut |_| {}).unwrap_err();
     assert!(err.is_usage() && err.to_string().contains("one m"), "{err}");
+    // So do the learners' experiments and diagnose-arm, which would use only the first.
+    for (experiment, meaning) in [
+        (Experiment::Pps, "one m, the trajectories per iteration"),
+        (
+            Experiment::BpgGridworld,
+            "one m, the trajectories per iteration",
+        ),
+        (Experiment::DiagnoseArm, "one m, the measured episodes"),
+    ] {
+        let err = experiments::run(experiment, &two, &mut |_| {}).unwrap_err();
+        assert!(err.is_usage() && err.to_string().contains(meaning), "{err}");
+    }
     let config = ExperimentConfig {
         alpha: Some(1.5),
         ..config
@@ -411,16 +423,18 @@ fn gat_arm_reports_fig_7_5_and_each_worlds_best_constant_target() {
         "{table}"
     );
     assert!(table.contains("| grounded sim |"), "{table}");
-    assert_compares_gat_with_each_baseline(
-        result.sections.last().unwrap(),
-        "distance to target, rad; lower is better",
-    );
+    assert_compares_gat_with_each_baseline(&result, "distance to target, rad; lower is better");
+    assert_compares_gat_with_each_baseline(&result, "real return; higher is better");
 }
 
-/// The summary's table `versus` sets GAT against No Ground and NOISE-ENVELOPE by Welch's test
+/// One of the summary's tables sets GAT against No Ground and NOISE-ENVELOPE by Welch's test
 /// on `quantity`.
-fn assert_compares_gat_with_each_baseline(versus: &str, quantity: &str) {
-    assert!(versus.contains(quantity), "{versus}");
+fn assert_compares_gat_with_each_baseline(result: &ExperimentResult, quantity: &str) {
+    let versus = result
+        .sections
+        .iter()
+        .find(|s| s.contains(&format!("| comparison ({quantity}")))
+        .unwrap_or_else(|| panic!("no comparison of {quantity}: {:?}", result.sections));
     for baseline in ["no-ground", "noise-envelope"] {
         let row = versus
             .lines()
@@ -459,10 +473,8 @@ fn gat_walk_linear_reports_each_method_against_pi0() {
     let table = &result.sections[0];
     assert!(table.contains("| π₀ | -0.59 | 0.0 |"), "{table}");
     assert!(file("walk_linear.svg").starts_with("<svg"));
-    assert_compares_gat_with_each_baseline(
-        result.sections.last().unwrap(),
-        "forward distance in real, cm",
-    );
+    assert_compares_gat_with_each_baseline(&result, "forward distance in real, cm; higher");
+    assert_compares_gat_with_each_baseline(&result, "falls of the final episodes; lower");
 }
 
 /// `gat-walk-engine` at a small scale (2 trials of one GSL iteration at the task's CMA-ES
@@ -492,10 +504,7 @@ fn gat_walk_engine_reports_tables_7_2_and_7_3() {
     assert!(table_7_3.contains("22.48, 1 of 10, 2.67"), "{table_7_3}");
     assert!(table_7_2.contains("| GAT π₂ |"), "{table_7_2}");
     assert!(file("walk_engine.svg").starts_with("<svg"));
-    assert_compares_gat_with_each_baseline(
-        &result.sections[result.sections.len() - 2],
-        "π₁ velocity in real, cm/s",
-    );
+    assert_compares_gat_with_each_baseline(&result, "π₁ velocity in real, cm/s");
     let failures = result.sections.last().unwrap();
     for baseline in ["no-ground", "noise-envelope"] {
         assert!(

@@ -272,7 +272,8 @@ fn one_gsl_iteration_on_the_linear_walk_moves_the_robot_forward_in_real() {
 
 #[test]
 fn ripe_gat_on_the_linear_walk_writes_a_walk_policy_file_and_the_logs() {
-    let out = common::temp_dir("gat_walk_cli");
+    let tmp = common::temp_dir("gat_walk_cli");
+    let out = tmp.path();
     let o = common::ripe()
         .args([
             "gat",
@@ -300,7 +301,7 @@ fn ripe_gat_on_the_linear_walk_writes_a_walk_policy_file_and_the_logs() {
             "2",
         ])
         .arg("--out")
-        .arg(&out)
+        .arg(out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
@@ -569,13 +570,14 @@ fn bad_options_are_usage_errors() {
 
 #[test]
 fn ripe_gat_rejects_unknown_names_and_a_missing_world() {
-    let out = common::temp_dir("gat_bad_input");
+    let tmp = common::temp_dir("gat_bad_input");
+    let out = tmp.path();
     let run = |args: &[&str]| {
         let o = common::ripe()
             .arg("gat")
             .args(args)
             .arg("--out")
-            .arg(&out)
+            .arg(out)
             .output()
             .unwrap();
         (
@@ -665,7 +667,8 @@ fn grounding_the_walk_engine_moves_the_simulated_velocity_toward_real() {
 /// nao-walk` runs.
 #[test]
 fn ripe_gat_on_the_walk_engine_writes_a_policy_that_ripe_generate_walks() {
-    let out = common::temp_dir("gat_engine_cli");
+    let tmp = common::temp_dir("gat_engine_cli");
+    let out = tmp.path();
     let o = common::ripe()
         .args(["gat", "--task", "nao-walk-engine", "--real", "real"])
         .args(["--sim", "sim", "--method", "no-ground", "--iterations", "1"])
@@ -678,7 +681,7 @@ fn ripe_gat_on_the_walk_engine_writes_a_policy_that_ripe_generate_walks() {
             "2",
         ])
         .arg("--out")
-        .arg(&out)
+        .arg(out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

@@ -17,11 +17,12 @@ pub fn ripe() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("ripe").expect("the ripe binary is built")
 }
 
-/// A fresh folder `ripe_NAME_PID` under the system's temporary folder.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ripe_{name}_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh folder `ripe_NAME_…` under the system's temporary folder, removed with the guard.
+pub fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("ripe_{name}_"))
+        .tempdir()
+        .expect("a temporary folder")
 }
 
 /// Panics, with the command's stderr, unless it exited 0.
