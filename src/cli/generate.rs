@@ -13,6 +13,7 @@ use ripe::domains::generate::GenerateOptions;
 use ripe::io::write::{Codec, WriteOptions};
 use ripe::policy::load_policy;
 use ripe::sim::joints::Joint;
+use ripe::sim::nao_walk_engine::{REAL_TIME_LIMIT, SIM_TIME_LIMIT};
 use ripe::sim::walk_params::WalkParams;
 use ripe::sim::walk_rollouts::generate_walk_log;
 use ripe::sim::world::World;
@@ -160,8 +161,9 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "FILE")]
     pub policy: Option<PathBuf>,
 
-    /// nao-walk: end every episode at this many seconds (default: 7.5 in `sim`, 30 in other
-    /// worlds; an episode also ends at 4 m or a fall). nao-arm-steps, nao-joint-steps: every
+    /// nao-walk: end every episode at this many seconds (default: 7.5 in the bundled `sim`,
+    /// SimSpark's, and 30 in any other world, the robot's; an episode also ends at 4 m or a
+    /// fall). nao-arm-steps, nao-joint-steps: every
     /// episode's length (default 2 s; heating shows over tens of seconds).
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
@@ -264,7 +266,11 @@ fn nao_walk(
         &params,
         args.episodes,
         args.seed,
-        args.time_limit,
+        args.time_limit.unwrap_or(if args.world == "sim" {
+            SIM_TIME_LIMIT
+        } else {
+            REAL_TIME_LIMIT
+        }),
         write,
         output,
     )?;

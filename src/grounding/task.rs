@@ -227,7 +227,7 @@ pub fn engine(world: &World, role: Source) -> NaoWalkEngine {
         Source::Real => REAL_TIME_LIMIT,
         Source::Sim => SIM_TIME_LIMIT,
     };
-    NaoWalkEngine::new(world).with_time_limit(limit)
+    NaoWalkEngine::new(world, limit)
 }
 
 impl FromStr for Task {

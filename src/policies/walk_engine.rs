@@ -160,7 +160,7 @@ mod tests {
             ("real", WalkParams::default(), 1),
             ("real", fast, 0),
         ] {
-            let task = NaoWalkEngine::new(&World::bundled(world).unwrap()).with_time_limit(4.0);
+            let task = NaoWalkEngine::new(&World::bundled(world).unwrap(), 4.0);
             let mut sent = Vec::new();
             let o = task.run(&params, &mut episode_rng(seed, 0), |_, q| sent.push(*q));
             let pi = policy(params);

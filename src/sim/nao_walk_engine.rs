@@ -73,30 +73,22 @@ pub struct NaoWalkEngine {
 }
 
 impl NaoWalkEngine {
-    /// The task in `world`, with its time limit ([`SIM_TIME_LIMIT`] for `sim`, else
-    /// [`REAL_TIME_LIMIT`]) and the [`FULL_SPEED`] command.
-    pub fn new(world: &World) -> NaoWalkEngine {
+    /// The task in `world` with the [`FULL_SPEED`] command, each episode ending at
+    /// `time_limit` seconds at most. Section 7.4.1.4's are [`SIM_TIME_LIMIT`] in the
+    /// simulator and [`REAL_TIME_LIMIT`] on the robot: which a world gets is the part it
+    /// plays, not its name ([`crate::grounding::task::engine`] picks by role).
+    pub fn new(world: &World, time_limit: f64) -> NaoWalkEngine {
         NaoWalkEngine {
             robot: Robot::new(world),
             world: world.name.clone(),
             command: FULL_SPEED,
-            time_limit: if world.name == "sim" {
-                SIM_TIME_LIMIT
-            } else {
-                REAL_TIME_LIMIT
-            },
+            time_limit,
         }
     }
 
     /// The same task walking with `command` instead (a zero command stands still).
     pub fn with_command(mut self, command: WalkCommand) -> NaoWalkEngine {
         self.command = command;
-        self
-    }
-
-    /// The same task with time limit `seconds`.
-    pub fn with_time_limit(mut self, seconds: f64) -> NaoWalkEngine {
-        self.time_limit = seconds;
         self
     }
 
@@ -367,7 +359,12 @@ mod tests {
     use crate::domains::sample::episode_rng;
 
     fn outcome(world: &str, params: &WalkParams, command: WalkCommand, seed: u64) -> Outcome {
-        let task = NaoWalkEngine::new(&World::bundled(world).unwrap()).with_command(command);
+        let limit = if world == "sim" {
+            SIM_TIME_LIMIT
+        } else {
+            REAL_TIME_LIMIT
+        };
+        let task = NaoWalkEngine::new(&World::bundled(world).unwrap(), limit).with_command(command);
         task.run(params, &mut episode_rng(seed, 0), |_, _| {})
     }
 
@@ -396,7 +393,7 @@ mod tests {
         // accelerations of tens of m/s² and π_0 tips over within 2 s (README, walk engine).
         let mut rigid = World::bundled("real").unwrap();
         rigid.compliance.natural_frequency = 0.0;
-        let task = NaoWalkEngine::new(&rigid);
+        let task = NaoWalkEngine::new(&rigid, REAL_TIME_LIMIT);
         for seed in 0..3 {
             let o = task.run(&WalkParams::default(), &mut episode_rng(seed, 0), |_, _| {});
             assert!(o.fell && o.time < 2.0, "seed {seed}: {o:?}");

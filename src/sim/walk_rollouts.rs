@@ -98,8 +98,8 @@ pub struct WalkLogSummary {
 
 /// Runs `episodes` episodes of the walk engine with `params` in `world` from `seed` (one RNG
 /// stream per episode) and writes them to `out` as a ripe log. Each episode ends at
-/// `time_limit` seconds, or the task's default for the world
-/// ([`NaoWalkEngine::time_limit`]) when `None`.
+/// `time_limit` seconds at most ([`super::nao_walk_engine::SIM_TIME_LIMIT`] in the
+/// simulator, [`super::nao_walk_engine::REAL_TIME_LIMIT`] on the robot).
 ///
 /// The episodes run twice: once for their outcomes, which go into the metadata the file opens
 /// with, then again, chunk by chunk, for their rows. Each episode's stream makes both runs the
@@ -113,22 +113,19 @@ pub fn generate_walk_log(
     params: &WalkParams,
     episodes: u64,
     seed: u64,
-    time_limit: Option<f64>,
+    time_limit: f64,
     write: &WriteOptions,
     out: &Path,
 ) -> Result<WalkLogSummary> {
     if episodes == 0 {
         return Err(Error::usage("--episodes must be at least 1"));
     }
-    let mut task = NaoWalkEngine::new(world);
-    if let Some(t) = time_limit {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(Error::usage(format!(
-                "--time-limit must be a positive number of seconds, got {t}"
-            )));
-        }
-        task = task.with_time_limit(t);
+    if !(time_limit.is_finite() && time_limit > 0.0) {
+        return Err(Error::usage(format!(
+            "--time-limit must be a positive number of seconds, got {time_limit}"
+        )));
     }
+    let task = NaoWalkEngine::new(world, time_limit);
     let records: Vec<EpisodeRecord> = (0..episodes)
         .into_par_iter()
         .map(|e| {
@@ -236,7 +233,7 @@ impl LoggedWalk {
 
     /// The mean velocity of the same episodes (the same streams) run in `world`.
     pub fn velocity_in(&self, world: &World) -> f64 {
-        let task = NaoWalkEngine::new(world).with_time_limit(self.time_limit);
+        let task = NaoWalkEngine::new(world, self.time_limit);
         let velocities: Vec<f64> = (0..self.episodes)
             .into_par_iter()
             .map(|e| {
@@ -350,7 +347,7 @@ mod tests {
                 &WalkParams::default(),
                 3,
                 11,
-                None,
+                crate::sim::nao_walk_engine::SIM_TIME_LIMIT,
                 &WriteOptions::default(),
                 path,
             )
@@ -365,7 +362,7 @@ mod tests {
         let real = World::bundled("real").unwrap();
         let write = WriteOptions::default();
         let params = WalkParams::default();
-        let s = generate_walk_log(&real, &params, 2, 3, Some(1.5), &write, &path).unwrap();
+        let s = generate_walk_log(&real, &params, 2, 3, 1.5, &write, &path).unwrap();
         assert_eq!(s.steps, 300);
         for e in &s.episodes {
             assert!((e.time - 1.5).abs() < 1e-9, "{e:?}");
@@ -376,7 +373,7 @@ mod tests {
         assert!((walk.time_limit - 1.5).abs() < 1e-12);
         assert!((walk.velocity_in(&real) - s.mean_velocity).abs() < 1e-15);
         for bad in [0.0, -1.0, f64::NAN] {
-            let err = generate_walk_log(&real, &params, 2, 3, Some(bad), &write, &path);
+            let err = generate_walk_log(&real, &params, 2, 3, bad, &write, &path);
             assert!(err.unwrap_err().is_usage(), "{bad}");
         }
     }

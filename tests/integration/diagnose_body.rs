@@ -11,17 +11,17 @@ use ripe::diagnose::nao::read_log;
 use ripe::diagnose::{DiagnoseOptions, Diagnosis, diagnose};
 use ripe::io::write::WriteOptions;
 use ripe::io::{ColumnMap, LogSet, Needs};
+use ripe::sim::nao_walk_engine::SIM_TIME_LIMIT;
 use ripe::sim::walk_params::WalkParams;
 use ripe::sim::walk_rollouts::{LoggedWalk, generate_walk_log};
 use ripe::sim::world::World;
 
-/// π_0's walk in `real`, 8 episodes from `seed` of at most `time_limit` seconds (the task's
-/// default when `None`), logged and diagnosed against `sim`, and the log's walk as its
-/// metadata records it.
+/// π_0's walk in `real`, 8 episodes from `seed` of at most `time_limit` seconds, logged and
+/// diagnosed against `sim`, and the log's walk as its metadata records it.
 fn walk_log(
     real: &World,
     seed: u64,
-    time_limit: Option<f64>,
+    time_limit: f64,
     name: &str,
 ) -> (Diagnosis<World>, LoggedWalk) {
     let tmp = common::temp_dir(name);
@@ -55,9 +55,10 @@ fn walk_log(
     (d, LoggedWalk::from_metadata(&log.metadata.all).unwrap())
 }
 
-/// [`walk_log`]'s diagnosis, of episodes as long as the task lets them be.
+/// [`walk_log`]'s diagnosis of `sim` with an effect hidden in it, in SimSpark's episodes of
+/// at most 7.5 s.
 fn walk(real: &World, seed: u64, name: &str) -> Diagnosis<World> {
-    walk_log(real, seed, None, name).0
+    walk_log(real, seed, SIM_TIME_LIMIT, name).0
 }
 
 /// The one finding, which must be `effect` with parameters within `tolerance` (absolute) of
@@ -117,7 +118,12 @@ fn a_hidden_ground_friction_is_named_and_the_velocity_gap_closes() {
         let mu = rng.random_range(0.65..0.9);
         let mut real = World::bundled("sim").unwrap();
         real.ground.friction = mu;
-        let (d, logged) = walk_log(&real, 10 + trial, None, &format!("body_friction_{trial}"));
+        let (d, logged) = walk_log(
+            &real,
+            10 + trial,
+            SIM_TIME_LIMIT,
+            &format!("body_friction_{trial}"),
+        );
         assert_eq!(d.findings.len(), 1, "μ = {mu}: {:?}", d.findings);
         assert_named(&d, "ground friction", &[mu], &[0.02 * mu]);
         // The foot slides where sim's grip held: the logged walk is slower than sim says.
@@ -202,7 +208,7 @@ fn the_bundled_real_worlds_body_findings_are_in_its_file() {
         World::bundled("real").unwrap(),
     );
     // π_0 walks the whole 30 s in `real`; 3 s of each episode keep the test short.
-    let d = walk_log(&real, 2, Some(3.0), "body_real").0;
+    let d = walk_log(&real, 2, 3.0, "body_real").0;
     let body: Vec<_> = d
         .findings
         .iter()

@@ -12,7 +12,7 @@ use ripe::grounding::{ForwardFit, Grounded, Grounding, GroundingOptions, record_
 use ripe::learn::sampled::SampledBatch;
 use ripe::policy::{PolicySpec, load_policy};
 use ripe::sim::nao_arm::NaoArm;
-use ripe::sim::nao_walk_engine::NaoWalkEngine;
+use ripe::sim::nao_walk_engine::{NaoWalkEngine, REAL_TIME_LIMIT, SIM_TIME_LIMIT};
 use ripe::sim::nao_walk_linear::{FallPenalty, NaoWalkLinear};
 use ripe::sim::walk_params::WalkParams;
 use ripe::sim::world::World;
@@ -640,8 +640,8 @@ fn spec_theta(spec: &PolicySpec) -> Vec<f64> {
 #[test]
 fn grounding_the_walk_engine_moves_the_simulated_velocity_toward_real() {
     let (real, sim) = (
-        NaoWalkEngine::new(&world("real")),
-        NaoWalkEngine::new(&world("sim")),
+        NaoWalkEngine::new(&world("real"), REAL_TIME_LIMIT),
+        NaoWalkEngine::new(&world("sim"), SIM_TIME_LIMIT),
     );
     let start = family::nao_walk_engine();
     let pi0 = start.policy(start.initial());
@@ -713,4 +713,13 @@ fn ripe_gat_on_the_walk_engine_writes_a_policy_that_ripe_generate_walks() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success() && log.exists(), "{err}");
+    // The bundled `sim` plays the simulator: SimSpark's time limit unless --time-limit.
+    let opened = ripe::io::LogSet::open(
+        &[&log],
+        ripe::io::ColumnMap::new(),
+        ripe::io::Needs::default(),
+    )
+    .unwrap();
+    let cycles = (SIM_TIME_LIMIT / ripe::sim::walk_engine::CYCLE).round() as usize;
+    assert_eq!(opened.files[0].metadata.horizon, Some(cycles));
 }
