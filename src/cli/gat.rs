@@ -56,15 +56,12 @@ pub struct GatArgs {
     #[arg(long, default_value_t = GslOptions::default().grounding.history, value_name = "K")]
     pub history: usize,
 
-    /// The grounding models' candidate classes, chosen on held-out episodes: linear and
-    /// mlp:LAYERSxWIDTH, comma-separated (GAT).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "linear",
-        value_name = "MODEL,..."
-    )]
-    pub models: Vec<ModelSpec>,
+    /// The grounding models' candidate classes, chosen on held-out episodes: linear,
+    /// per-joint-linear (each joint's change or command from its own positions and commands
+    /// alone) and mlp:LAYERSxWIDTH, comma-separated (GAT) [default: linear;
+    /// per-joint-linear on nao-walk-engine].
+    #[arg(long, value_delimiter = ',', value_name = "MODEL,...")]
+    pub models: Option<Vec<ModelSpec>>,
 
     /// How the forward model f is fitted: one-step (least squares on one-step changes) or
     /// open-loop (then refined so that f run on its own predictions follows the real
@@ -84,7 +81,8 @@ pub struct GatArgs {
 
     /// σ (rad) of the current policy's actions while it collects the grounding data, where
     /// larger than its own: data farther from its mean for f and f_sim⁻¹ (GAT) [default: 0.05
-    /// on nao-arm; on the walks the policy's own σ, as in Algorithm 5].
+    /// on nao-arm, 0.02 on nao-walk-engine; on nao-walk-linear the policy's own σ, as in
+    /// Algorithm 5].
     #[arg(long, value_name = "SIGMA")]
     pub grounding_std: Option<f64>,
 
@@ -145,9 +143,12 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         noise_std: args.noise_std.unwrap_or(defaults.noise_std),
         grounding: GroundingOptions {
             history: args.history,
-            candidates: args.models.clone(),
+            candidates: args
+                .models
+                .clone()
+                .unwrap_or_else(|| defaults.grounding.candidates.clone()),
             forward_fit: args.forward_fit.unwrap_or(defaults.grounding.forward_fit),
-            ..GroundingOptions::default()
+            ..defaults.grounding.clone()
         },
         iterations: args.iterations.unwrap_or(defaults.iterations),
         real_episodes: args.real_episodes.unwrap_or(defaults.real_episodes),

@@ -363,21 +363,12 @@ fn compare(
         study.setting.into(),
         worlds_note(real, &sim),
         format!(
-            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, linear models, f fitted {} on {}; NOISE-ENVELOPE σ = {} rad",
+            "per trial: {} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {}; NOISE-ENVELOPE σ = {} rad",
             defaults.iterations,
             defaults.generations,
             defaults.population.unwrap_or(0),
             defaults.rollouts,
-            defaults.sim_episodes,
-            defaults.grounding_std.map_or_else(
-                || "the policy's own σ".to_string(),
-                |s| format!("σ = {s} rad")
-            ),
-            defaults.sim_data,
-            defaults.alpha,
-            defaults.grounding.history,
-            defaults.grounding.forward_fit,
-            defaults.real_data.description(),
+            grounding_note(&defaults, n),
             defaults.noise_std
         ),
         format!("final values: {FINAL_EPISODES} real trajectories on streams no run uses"),
@@ -389,6 +380,31 @@ fn compare(
         tables,
         files,
     ))
+}
+
+/// How GAT grounds under `o` with `n` real trajectories per grounding: its data, α, k, the
+/// model classes and f's fit, for an experiment's notes.
+pub(crate) fn grounding_note(o: &GslOptions, n: u64) -> String {
+    let models: Vec<String> = o
+        .grounding
+        .candidates
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    format!(
+        "{n} real + {} sim trajectories per grounding, {}, the simulator's from the {} simulator after the first; α = {}, k = {}, {} models, f fitted {} on {}",
+        o.sim_episodes,
+        o.grounding_std.map_or_else(
+            || "the policy's own σ".to_string(),
+            |s| format!("σ = {s} rad")
+        ),
+        o.sim_data,
+        o.alpha,
+        o.grounding.history,
+        models.join(" or "),
+        o.grounding.forward_fit,
+        o.real_data.description(),
+    )
 }
 
 /// The note naming the worlds: learned in `sim`, evaluated in `real`, with what each stands for.

@@ -19,7 +19,9 @@
 
 use std::fmt::Write as _;
 
-use super::gat::{FINAL_SEED, GatSettings, generation_files, real_or_bundled, worlds_note};
+use super::gat::{
+    FINAL_SEED, GatSettings, generation_files, grounding_note, real_or_bundled, worlds_note,
+};
 use super::svg::{Bar, bars};
 use super::table::mean_and_ci;
 use super::trials::{Scale, parallel_trials};
@@ -255,14 +257,11 @@ pub fn run(
         "task `nao-walk-engine` (Section 7.4.1.4): episodes of 7.5 s in the simulator and of 4 m, a fall or 30 s in the real world; the return is the average forward velocity, 0 for a fall".into(),
         worlds_note(&real, &sim),
         format!(
-            "per trial: {iterations} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {n} real + {} sim trajectories per grounding; α = {}, k = {}, linear models, f fitted on {}; NOISE-ENVELOPE σ = {} rad; the engine's own σ = {} rad",
+            "per trial: {iterations} GSL iterations at most, {} generations of {} candidates, {} rollout(s) each; {}; NOISE-ENVELOPE σ = {} rad; the engine's own σ = {} rad",
             defaults.generations,
             defaults.population.unwrap_or(0),
             defaults.rollouts,
-            defaults.sim_episodes,
-            defaults.alpha,
-            defaults.grounding.history,
-            defaults.real_data.description(),
+            grounding_note(&defaults, n),
             defaults.noise_std,
             family::ENGINE_EXPLORATION_STD,
         ),

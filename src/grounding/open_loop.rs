@@ -13,7 +13,8 @@
 //! Output-error identification (Ljung, *System Identification*, 2nd ed., 1999, Section 4.2):
 //! with the windows of [`super::history`], x̂_0 = x_0 and
 //! x̂_{t+1} = x̂_t + f_W(ŵ_t, a_t), where ŵ_t holds x̂_t, …, x̂_{t−k+1} and the logged commands,
-//! minimise L(W) = Σ_e Σ_t ‖x̂_{t+1} − x_{t+1}‖² over the linear map's coefficients W by
+//! minimise L(W) = Σ_e Σ_t ‖x̂_{t+1} − x_{t+1}‖² over the linear map's coefficients W (a
+//! per-joint map's free ones, [`Regressor::free_coefficients`]; the others stay 0) by
 //! Levenberg–Marquardt (Marquardt 1963: steps δ solving (JᵀJ + λ diag JᵀJ) δ = −Jᵀr, λ
 //! lowered ×3 after a step that lowers L and raised ×4 until one does), from the
 //! least-squares W, with a forward-difference Jacobian J of the residuals r. A prediction
@@ -151,10 +152,12 @@ pub fn refine(
             "an open-loop fit refines a linear forward model: use --models linear",
         ));
     };
-    let n = start.len();
+    // The coefficients the model's class lets differ from 0; the others stay 0.
+    let free = model.free_coefficients();
+    let n = free.len();
     if n > MAX_COEFFICIENTS {
         return Err(Error::usage(format!(
-            "an open-loop fit takes at most {MAX_COEFFICIENTS} coefficients (one pass over the log each per iteration); this forward model has {n}: fewer joints or a shorter history"
+            "an open-loop fit takes at most {MAX_COEFFICIENTS} coefficients (one pass over the log each per iteration); this forward model has {n} free: fewer joints or a shorter history"
         )));
     }
     let with = |w: &[f64]| {
@@ -175,9 +178,9 @@ pub fn refine(
         let m = r.len();
         // J column by column, in parallel; each column is computed alone, so J does not
         // depend on the thread count.
-        let columns: Vec<Vec<f64>> = (0..n)
-            .into_par_iter()
-            .map(|p| {
+        let columns: Vec<Vec<f64>> = free
+            .par_iter()
+            .map(|&p| {
                 let h = 1e-6 * w[p].abs().max(1e-2);
                 let mut wp = w.clone();
                 wp[p] += h;
@@ -203,7 +206,10 @@ pub fn refine(
             }
             let l = cholesky_with_ridge(&damped, n);
             let step = cholesky_solve(&l, n, &jtr);
-            let candidate: Vec<f64> = w.iter().zip(&step).map(|(a, s)| a - s).collect();
+            let mut candidate = w.clone();
+            for (&p, s) in free.iter().zip(&step) {
+                candidate[p] -= s;
+            }
             residuals(&with(&candidate), log, train, k, &mut trial);
             let c = sum_of_squares(&trial);
             if c < cost {
@@ -303,6 +309,33 @@ mod tests {
             (w[1] + 0.2).abs() < 0.02 && (w[2] - 0.2).abs() < 0.02,
             "{w:?}"
         );
+    }
+
+    #[test]
+    fn a_per_joint_model_is_refined_on_its_own_coefficients_only() {
+        // Two joints, each `first_order`'s (joint 2 from another noise draw): a per-joint f
+        // (W's rows: intercept, x₁, x₂, a₁, a₂) is refined with its cross terms kept at 0.
+        let (one, two) = (first_order(0.05, 10), first_order(0.05, 12));
+        let mut log = JointLog::new(2);
+        for e in 0..10 {
+            let (p1, c1) = one.episode(e);
+            let (p2, c2) = two.episode(e + 2);
+            let zip = |a: &[f64], b: &[f64]| -> Vec<f64> {
+                a.iter().zip(b).flat_map(|(x, y)| [*x, *y]).collect()
+            };
+            log.push(&zip(p1, p2), &zip(c1, c2)).unwrap();
+        }
+        let s = samples(&log, 1, Direction::Forward).unwrap();
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let f =
+            crate::grounding::regressor::fit_per_joint_linear(&s, &rows, Encoding::Raw).unwrap();
+        let (refined, score) = refine(&f, &log, (&[0, 1, 2, 3, 5, 6, 8, 9], &[4, 7]), 1).unwrap();
+        assert!(score.kept, "{score:?}");
+        let w = refined.coefficients().unwrap();
+        assert_eq!([w[3], w[4], w[7], w[8]], [0.0; 4], "{w:?}");
+        for (x, a) in [(w[2], w[6]), (w[5], w[9])] {
+            assert!((x + 0.2).abs() < 0.02 && (a - 0.2).abs() < 0.02, "{w:?}");
+        }
     }
 
     #[test]

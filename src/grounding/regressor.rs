@@ -74,6 +74,9 @@ impl Encoding {
 pub enum ModelSpec {
     /// Least squares.
     Linear,
+    /// Least squares of each joint's target on that joint's own inputs alone
+    /// ([`fit_per_joint_linear`]).
+    PerJointLinear,
     /// An MLP of this architecture.
     Mlp(MlpArchitecture),
 }
@@ -82,6 +85,7 @@ impl std::fmt::Display for ModelSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ModelSpec::Linear => f.write_str("linear"),
+            ModelSpec::PerJointLinear => f.write_str(PER_JOINT_LINEAR),
             ModelSpec::Mlp(a) => write!(f, "{a}"),
         }
     }
@@ -90,13 +94,17 @@ impl std::fmt::Display for ModelSpec {
 impl std::str::FromStr for ModelSpec {
     type Err = Error;
 
-    /// `linear` or `mlp:LAYERSxWIDTH`, as [`crate::ris::BehaviorClass`] reads them.
+    /// `linear` or `mlp:LAYERSxWIDTH`, as [`crate::ris::BehaviorClass`] reads them, or
+    /// `per-joint-linear`.
     fn from_str(s: &str) -> Result<Self> {
         let bad = || {
             Error::usage(format!(
-                "unknown model {s:?}: expected linear or mlp:LAYERSxWIDTH"
+                "unknown model {s:?}: expected linear, {PER_JOINT_LINEAR} or mlp:LAYERSxWIDTH"
             ))
         };
+        if s == PER_JOINT_LINEAR {
+            return Ok(ModelSpec::PerJointLinear);
+        }
         match s.parse::<crate::ris::BehaviorClass>().map_err(|_| bad())? {
             crate::ris::BehaviorClass::Linear { degree: 1 } => Ok(ModelSpec::Linear),
             crate::ris::BehaviorClass::Mlp(arch) => Ok(ModelSpec::Mlp(arch)),
@@ -105,6 +113,9 @@ impl std::str::FromStr for ModelSpec {
     }
 }
 
+/// [`ModelSpec::PerJointLinear`]'s name.
+const PER_JOINT_LINEAR: &str = "per-joint-linear";
+
 /// A fitted regression u ↦ ŷ.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Regressor {
@@ -112,6 +123,8 @@ pub struct Regressor {
     inputs: usize,
     targets: usize,
     kind: Kind,
+    /// For a linear map: whether each target reads only its own joint's inputs.
+    per_joint: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -146,6 +159,30 @@ impl Regressor {
             Kind::Linear(w) => Some(w),
             Kind::Mlp { .. } => None,
         }
+    }
+
+    /// The indices into [`Regressor::coefficients`] that its class lets differ from 0: all of
+    /// them for a linear map, those of each joint's own inputs for a per-joint one
+    /// ([`fit_per_joint_linear`]); none for an MLP.
+    pub fn free_coefficients(&self) -> Vec<usize> {
+        let Kind::Linear(w) = &self.kind else {
+            return Vec::new();
+        };
+        if !self.per_joint {
+            return (0..w.len()).collect();
+        }
+        let (j, width) = (self.targets, self.encoding.width(self.targets));
+        let per = width / j;
+        let mut free = Vec::new();
+        for row in 0..=self.inputs {
+            // Row 0 is the intercept; input i belongs to joint i mod J.
+            for c in 0..width {
+                if row == 0 || (row - 1) % j == c / per {
+                    free.push(row * width + c);
+                }
+            }
+        }
+        free
     }
 
     /// The linear regressor of the same shape and encoding with coefficients `w`; `None` for
@@ -337,6 +374,7 @@ pub fn select(
     for &spec in candidates {
         let model = match spec {
             ModelSpec::Linear => fit_linear(samples, &train_rows, encoding)?,
+            ModelSpec::PerJointLinear => fit_per_joint_linear(samples, &train_rows, encoding)?,
             ModelSpec::Mlp(arch) => fit_mlp(
                 samples,
                 (&train_rows, &validation_rows),
@@ -368,21 +406,91 @@ pub fn select(
 /// # Errors
 /// A usage error for no rows; an internal error if the SVD fails.
 pub fn fit_linear(samples: &Samples, rows: &[usize], encoding: Encoding) -> Result<Regressor> {
+    let (p, dt) = (samples.inputs_dim, samples.targets_dim);
+    let width = encoding.width(dt);
+    let columns: Vec<usize> = (0..p).collect();
+    let targets: Vec<usize> = (0..width).collect();
+    let w = least_squares(samples, rows, encoding, (&columns, &targets))?;
+    Ok(Regressor {
+        encoding,
+        inputs: p,
+        targets: dt,
+        kind: Kind::Linear(w),
+        per_joint: false,
+    })
+}
+
+/// Least squares on `rows` of each joint's targets on that joint's own inputs: with J
+/// targets and an input of blocks of J (the windows of [`super::history`]: x_t, …, a_t, one
+/// value per joint each), target j is fitted on the intercept and inputs j, J + j, 2J + j, …
+/// alone, and every other coefficient of W is 0. Where each joint's actuator answers only its
+/// own command, as every joint of the bundled worlds does, this is the model's true
+/// structure; a full linear map fitted on one gait also learns the gait's correlations between
+/// joints, which hold for no other gait.
+///
+/// # Errors
+/// A usage error for no rows or an input that is not blocks of J; an internal error if an SVD
+/// fails.
+pub fn fit_per_joint_linear(
+    samples: &Samples,
+    rows: &[usize],
+    encoding: Encoding,
+) -> Result<Regressor> {
+    let (p, dt) = (samples.inputs_dim, samples.targets_dim);
+    if dt == 0 || !p.is_multiple_of(dt) {
+        return Err(Error::usage(format!(
+            "a per-joint model needs inputs in blocks of its {dt} targets, got {p} inputs"
+        )));
+    }
+    let width = encoding.width(dt);
+    let per = width / dt;
+    let mut w = vec![0.0; (p + 1) * width];
+    for j in 0..dt {
+        let columns: Vec<usize> = (j..p).step_by(dt).collect();
+        let targets: Vec<usize> = (j * per..(j + 1) * per).collect();
+        let wj = least_squares(samples, rows, encoding, (&columns, &targets))?;
+        // wj has 1 + columns.len() rows (the intercept first) of targets.len() columns.
+        for (r, row) in wj.chunks_exact(per).enumerate() {
+            let at = if r == 0 { 0 } else { 1 + columns[r - 1] };
+            w[at * width + j * per..at * width + (j + 1) * per].copy_from_slice(row);
+        }
+    }
+    Ok(Regressor {
+        encoding,
+        inputs: p,
+        targets: dt,
+        kind: Kind::Linear(w),
+        per_joint: true,
+    })
+}
+
+/// The minimum-norm least-squares W of the encoded targets `targets` on the intercept and
+/// the inputs `columns`, over `rows` (module docs): 1 + columns.len() rows of
+/// targets.len() values, row-major.
+fn least_squares(
+    samples: &Samples,
+    rows: &[usize],
+    encoding: Encoding,
+    (columns, targets): (&[usize], &[usize]),
+) -> Result<Vec<f64>> {
     if rows.is_empty() {
         return Err(Error::usage("least squares needs at least one row"));
     }
-    let (p, dt) = (samples.inputs_dim, samples.targets_dim);
-    let width = encoding.width(dt);
+    let p = columns.len();
+    let width = targets.len();
     let x = Mat::from_fn(rows.len(), p + 1, |r, c| {
         if c == 0 {
             1.0
         } else {
-            samples.row(rows[r]).0[c - 1]
+            samples.row(rows[r]).0[columns[c - 1]]
         }
     });
+    let mut row_encoded = Vec::new();
     let mut encoded = Vec::with_capacity(rows.len() * width);
     for &i in rows {
-        encoding.encode(samples.row(i).1, &mut encoded);
+        row_encoded.clear();
+        encoding.encode(samples.row(i).1, &mut row_encoded);
+        encoded.extend(targets.iter().map(|&t| row_encoded[t]));
     }
     let svd = x
         .thin_svd()
@@ -403,12 +511,7 @@ pub fn fit_linear(samples: &Samples, rows: &[usize], encoding: Encoding) -> Resu
             }
         }
     }
-    Ok(Regressor {
-        encoding,
-        inputs: p,
-        targets: dt,
-        kind: Kind::Linear(w),
-    })
+    Ok(w)
 }
 
 /// Row-major `data` (`dim` columns) standardised column by column with the mean and the
@@ -540,6 +643,7 @@ pub fn fit_mlp(
             output_shift,
             output_scale,
         },
+        per_joint: false,
     })
 }
 
@@ -588,6 +692,89 @@ mod tests {
             }
         }
         assert!(fit.mse(&s, &rows) < 1e-24);
+    }
+
+    /// J = 2 and inputs in two blocks (u₁, u₃ joint 1's; u₂, u₄ joint 2's), with targets
+    /// y₁ = 0.5 + 2u₁ − u₃ and y₂ = −1 + 3u₂ + 0.5u₄; where `gait`, joint 2's inputs copy
+    /// joint 1's (u₂ = u₁, u₄ = u₃), as one gait's joints move together.
+    fn per_joint_samples(gait: bool) -> Samples {
+        let mut rng = EnvRng::seed_from_u64(11);
+        let mut s = Samples {
+            inputs_dim: 4,
+            targets_dim: 2,
+            ..Samples::default()
+        };
+        for e in 0..20 {
+            for _ in 0..10 {
+                let mut u: Vec<f64> = (0..4).map(|_| standard_normal(&mut rng)).collect();
+                if gait {
+                    (u[1], u[3]) = (u[0], u[2]);
+                }
+                s.targets
+                    .extend([0.5 + 2.0 * u[0] - u[2], -1.0 + 3.0 * u[1] + 0.5 * u[3]]);
+                s.inputs.extend(u);
+                s.episode.push(e);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn per_joint_least_squares_fits_each_joint_on_its_own_inputs() {
+        let s = per_joint_samples(false);
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let fit = fit_per_joint_linear(&s, &rows, Encoding::Raw).unwrap();
+        let w = fit.coefficients().unwrap();
+        // W's rows: intercept, u₁ … u₄; columns y₁, y₂. The cross terms are exactly 0.
+        let truth = [0.5, -1.0, 2.0, 0.0, 0.0, 3.0, -1.0, 0.0, 0.0, 0.5];
+        for (i, (a, b)) in w.iter().zip(truth).enumerate() {
+            assert!((a - b).abs() < 1e-12, "W[{i}] = {a}, expected {b}");
+        }
+        assert_eq!([w[3], w[4], w[7], w[8]], [0.0; 4]);
+        assert_eq!(fit.free_coefficients(), vec![0, 1, 2, 5, 6, 9]);
+        assert_eq!(
+            fit_linear(&s, &rows, Encoding::Raw)
+                .unwrap()
+                .free_coefficients(),
+            (0..10).collect::<Vec<_>>()
+        );
+        // Sine–cosine targets: two columns per joint.
+        let sc = fit_per_joint_linear(&s, &rows, Encoding::SinCos).unwrap();
+        assert_eq!(
+            sc.free_coefficients(),
+            vec![0, 1, 2, 3, 4, 5, 10, 11, 12, 13, 18, 19]
+        );
+        let mut bad = s.clone();
+        bad.inputs_dim = 3;
+        let err = fit_per_joint_linear(&bad, &rows, Encoding::Raw).unwrap_err();
+        assert!(err.to_string().contains("blocks of its 2 targets"), "{err}");
+    }
+
+    #[test]
+    fn per_joint_least_squares_carries_over_to_a_new_gait_where_a_full_map_does_not() {
+        // Fitted where joint 2 moves as joint 1 does, both classes predict the training data
+        // exactly; for inputs that break the correlation only the per-joint map is right.
+        let s = per_joint_samples(true);
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let per_joint = fit_per_joint_linear(&s, &rows, Encoding::Raw).unwrap();
+        let full = fit_linear(&s, &rows, Encoding::Raw).unwrap();
+        assert!(per_joint.mse(&s, &rows) < 1e-24 && full.mse(&s, &rows) < 1e-24);
+        let u = [1.0, -1.0, 0.5, 2.0];
+        let truth = [0.5 + 2.0 - 0.5, -1.0 - 3.0 + 1.0];
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        per_joint.predict(&u, &mut a);
+        full.predict(&u, &mut b);
+        assert!((a[0] - truth[0]).abs() < 1e-12 && (a[1] - truth[1]).abs() < 1e-12);
+        assert!((b[0] - truth[0]).abs() > 0.5, "{b:?}");
+    }
+
+    #[test]
+    fn model_names_round_trip() {
+        for name in ["linear", "per-joint-linear", "mlp:2x16"] {
+            assert_eq!(name.parse::<ModelSpec>().unwrap().to_string(), name);
+        }
+        let err = "quadratic".parse::<ModelSpec>().unwrap_err().to_string();
+        assert!(err.contains("per-joint-linear"), "{err}");
     }
 
     #[test]

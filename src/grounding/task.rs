@@ -8,6 +8,7 @@ use std::str::FromStr;
 use super::family::{self, PolicyFamily};
 use super::gsl::{self, BatchSink, GslOptions, GslResult, SimData, Source};
 use super::open_loop::ForwardFit;
+use super::regressor::ModelSpec;
 use super::transform::{GroundingOptions, JointEnvironment};
 use crate::domains::env::EnvInfo;
 use crate::error::{Error, Result};
@@ -37,6 +38,22 @@ pub const WALK_NOISE_STD: f64 = 0.005;
 /// the task's defaults, GAT's first-iteration policy beat π₀ in the loop's real evaluations in
 /// 4 trials at α = 0.5, in 2 at α = 1 and in 2 at α = 0.25.
 pub const ENGINE_ALPHA: f64 = WALK_ALPHA;
+
+/// GAT's model class on the walk engine: least squares per joint
+/// ([`ModelSpec::PerJointLinear`]). Each joint's actuator answers its own command alone, and
+/// a full linear map fitted on π₀'s gait learns its correlations between joints, which the
+/// candidates CMA-ES proposes break. Over 10 trials of `ripe gat --task nao-walk-engine
+/// --iterations 1` (seed 0), 5 of the 100 generations' best policies beat π₀ in real with No
+/// Ground, 9 with GAT's full linear maps, 11 per joint, 20 per joint with
+/// [`ENGINE_GROUNDING_STD`], and 30 with No Ground in an oracle simulator, `sim` with `real`'s
+/// actuators (the README's walk-engine section).
+pub const ENGINE_MODELS: ModelSpec = ModelSpec::PerJointLinear;
+
+/// σ (rad) of π_i's actions while it collects the walk engine's grounding data, ten times the
+/// engine's own [`family::ENGINE_EXPLORATION_STD`], so that the commands vary about π_i's own
+/// for f and f_sim⁻¹ to fit. Chosen on seed 0 with [`ENGINE_MODELS`] over the policy's own σ
+/// (11 of 100 generations' best beat π₀ in real), 0.05 (6) and 0.02 with α = 1 (3).
+pub const ENGINE_GROUNDING_STD: f64 = 0.02;
 
 /// NOISE-ENVELOPE's σ on the walk engine (rad): five times the engine's own exploration σ
 /// ([`family::ENGINE_EXPLORATION_STD`]); not tuned.
@@ -98,7 +115,8 @@ impl Task {
     /// trajectories for f (Section 7.4.1.4) and 50 simulator ones for f_sim⁻¹, two iterations
     /// (Table 7.2's π₁ and π₂) of 10 CMA-ES generations of 150 candidates (the dissertation's,
     /// one rollout each where it runs 20: `sim` is deterministic but for the policy's σ),
-    /// α = [`ENGINE_ALPHA`] and σ = [`ENGINE_NOISE_STD`].
+    /// α = [`ENGINE_ALPHA`], per-joint models ([`ENGINE_MODELS`]) on grounding data of σ
+    /// [`ENGINE_GROUNDING_STD`], and NOISE-ENVELOPE's σ = [`ENGINE_NOISE_STD`].
     pub fn default_options(self) -> GslOptions {
         match self {
             Task::NaoArm => {
@@ -120,15 +138,23 @@ impl Task {
                 noise_std: WALK_NOISE_STD,
                 ..GslOptions::default()
             },
-            Task::NaoWalkEngine => GslOptions {
-                real_episodes: 15,
-                sim_episodes: 50,
-                iterations: 2,
-                population: Some(150),
-                alpha: ENGINE_ALPHA,
-                noise_std: ENGINE_NOISE_STD,
-                ..GslOptions::default()
-            },
+            Task::NaoWalkEngine => {
+                let defaults = GslOptions::default();
+                GslOptions {
+                    real_episodes: 15,
+                    sim_episodes: 50,
+                    iterations: 2,
+                    population: Some(150),
+                    alpha: ENGINE_ALPHA,
+                    noise_std: ENGINE_NOISE_STD,
+                    grounding: GroundingOptions {
+                        candidates: vec![ENGINE_MODELS],
+                        ..defaults.grounding
+                    },
+                    grounding_std: Some(ENGINE_GROUNDING_STD),
+                    ..defaults
+                }
+            }
         }
     }
 

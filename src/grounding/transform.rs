@@ -70,19 +70,35 @@ impl Default for GroundingOptions {
 
 impl GroundingOptions {
     /// Checks, before any data is collected, that an open-loop fit can take f on `joints`
-    /// joints: where every candidate is linear, f has (2kJ + 1)·(encoded J) coefficients.
+    /// joints: where every candidate is linear, f has (2kJ + 1)·(encoded J) coefficients, or
+    /// (encoded J)·(2k + 1) free ones for a per-joint map.
     ///
     /// # Errors
-    /// A usage error where an all-linear f would have more than
+    /// A usage error where an all-linear f could have more than
     /// [`open_loop::MAX_COEFFICIENTS`] (an MLP candidate may win and be kept as trained).
     pub fn check(&self, joints: usize) -> Result<()> {
-        let linear = self.candidates.iter().all(|c| *c == ModelSpec::Linear);
-        let n = (input_width(joints, self.history) + 1) * self.encoding.width(joints);
-        if self.forward_fit == ForwardFit::OpenLoop && linear && n > open_loop::MAX_COEFFICIENTS {
+        let (p, width) = (
+            input_width(joints, self.history),
+            self.encoding.width(joints),
+        );
+        let counts: Option<Vec<usize>> = self
+            .candidates
+            .iter()
+            .map(|c| match c {
+                ModelSpec::Linear => Some((p + 1) * width),
+                ModelSpec::PerJointLinear => Some(width + p * width / joints),
+                ModelSpec::Mlp(_) => None,
+            })
+            .collect();
+        let n = counts.and_then(|c| c.into_iter().max());
+        if let Some(n) = n.filter(|&n| {
+            self.forward_fit == ForwardFit::OpenLoop && n > open_loop::MAX_COEFFICIENTS
+        }) {
             return Err(Error::usage(format!(
-                "an open-loop fit takes a forward model of at most {} coefficients; a linear one on {joints} joints with {} steps of history has {n}: use --forward-fit one-step, fewer joints or a shorter history",
+                "an open-loop fit takes a forward model of at most {} coefficients; a linear one on {joints} joints with {} steps of history has {n}: use --forward-fit one-step, --models {}, fewer joints or a shorter history",
                 open_loop::MAX_COEFFICIENTS,
-                self.history
+                self.history,
+                ModelSpec::PerJointLinear
             )));
         }
         Ok(())

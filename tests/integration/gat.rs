@@ -8,8 +8,9 @@ use ripe::grounding::family;
 use ripe::grounding::gsl::{GslOptions, GslResult, Method, RealData, SimData, Source};
 use ripe::grounding::history::{Direction, History, samples};
 use ripe::grounding::task::Task;
-use ripe::grounding::{ForwardFit, Grounded, Grounding, GroundingOptions, record_log};
+use ripe::grounding::{ForwardFit, Grounded, Grounding, GroundingOptions, ModelSpec, record_log};
 use ripe::learn::sampled::SampledBatch;
+use ripe::policies::Policy;
 use ripe::policy::{PolicySpec, load_policy};
 use ripe::sim::nao_arm::NaoArm;
 use ripe::sim::nao_walk_engine::{NaoWalkEngine, REAL_TIME_LIMIT, SIM_TIME_LIMIT};
@@ -635,8 +636,10 @@ fn spec_theta(spec: &PolicySpec) -> Vec<f64> {
     }
 }
 
-/// The Walk Engine task (Section 7.4.1.4): grounded with π₀'s data (15 real and 50 simulator
-/// trajectories, the task's defaults), the simulator's v(π₀) moves toward real's.
+/// The Walk Engine task (Section 7.4.1.4): grounded with π₀'s data as the loop collects it
+/// (15 real and 50 simulator trajectories, π₀'s σ raised to the task's grounding σ), the full
+/// transformation g (α = 1) moves the simulator's v(π₀) toward real's, with the task's
+/// per-joint models and with full linear maps alike.
 #[test]
 fn grounding_the_walk_engine_moves_the_simulated_velocity_toward_real() {
     let (real, sim) = (
@@ -646,19 +649,93 @@ fn grounding_the_walk_engine_moves_the_simulated_velocity_toward_real() {
     let start = family::nao_walk_engine();
     let pi0 = start.policy(start.initial());
     let options = Task::NaoWalkEngine.default_options();
-    let real_log = record_log(&real, &pi0, real.max_cycles(), 11, (0, 15)).unwrap();
-    let sim_log = record_log(&sim, &pi0, sim.max_cycles(), 12, (0, 50)).unwrap();
-    let grounding = Grounding::fit(&real_log, &sim_log, &options.grounding).unwrap();
-    let grounded = Grounded::new(sim.clone(), grounding, options.alpha).unwrap();
+    let wide = pi0
+        .to_spec()
+        .with_min_std(options.grounding_std.unwrap())
+        .unwrap()
+        .to_policy()
+        .unwrap();
+    let real_log = record_log(&real, &*wide, real.max_cycles(), 11, (0, 15)).unwrap();
+    let sim_log = record_log(&sim, &*wide, sim.max_cycles(), 12, (0, 50)).unwrap();
     let v_real = monte_carlo_value(&real, &pi0, 10, 0xFEED).0;
     let v_sim = monte_carlo_value(&sim, &pi0, 10, 0xFEED).0;
-    let v_grounded = monte_carlo_value(&grounded, &pi0, 10, 0xFEED).0;
-    println!("v(π₀): real {v_real:.4}, sim {v_sim:.4}, grounded sim {v_grounded:.4} m/s");
     assert!(v_real > 0.15 && v_sim > v_real + 0.03, "{v_real} {v_sim}");
-    assert!(
-        (v_grounded - v_real).abs() < 0.7 * (v_sim - v_real),
-        "grounded {v_grounded}, sim {v_sim}, real {v_real}"
+    assert_eq!(
+        options.grounding.candidates,
+        vec![ModelSpec::PerJointLinear]
     );
+    for models in [ModelSpec::PerJointLinear, ModelSpec::Linear] {
+        let grounding = GroundingOptions {
+            candidates: vec![models],
+            ..options.grounding.clone()
+        };
+        let grounding = Grounding::fit(&real_log, &sim_log, &grounding).unwrap();
+        let grounded = Grounded::new(sim.clone(), grounding, 1.0).unwrap();
+        let v_grounded = monte_carlo_value(&grounded, &pi0, 10, 0xFEED).0;
+        println!(
+            "v(π₀): real {v_real:.4}, sim {v_sim:.4}, grounded sim ({models}) {v_grounded:.4} m/s"
+        );
+        assert!(
+            (v_grounded - v_real).abs() < 0.7 * (v_sim - v_real),
+            "{models}: grounded {v_grounded}, sim {v_sim}, real {v_real}"
+        );
+    }
+}
+
+/// `ripe gat ARGS --out DIR` into a fresh temporary folder `DIR` (named after `name`),
+/// which it returns; panics unless the command succeeded.
+fn ripe_gat(name: &str, args: &str) -> tempfile::TempDir {
+    let tmp = common::temp_dir(name);
+    let o = common::ripe()
+        .arg("gat")
+        .args(args.split_whitespace())
+        .arg("--out")
+        .arg(tmp.path())
+        .output()
+        .unwrap();
+    common::assert_success(&o);
+    tmp
+}
+
+/// `ripe gat --task nao-walk-engine` grounds with the task's per-joint models: in the files of
+/// f and f_sim⁻¹, each joint's change or command has coefficients on that joint's own inputs
+/// alone.
+#[test]
+fn ripe_gat_on_the_walk_engine_fits_each_joint_on_its_own_inputs() {
+    let tmp = ripe_gat(
+        "gat_engine_per_joint",
+        "--task nao-walk-engine --real real --sim sim --iterations 1 --generations 1 \
+         --population 4 --eval-episodes 1 --real-episodes 3 --sim-episodes 3",
+    );
+    let out = tmp.path();
+    let models: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("models_trial0_iter0.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(models["forward_scores"][0]["spec"], "per_joint_linear");
+    let j = 15;
+    for side in ["forward", "inverse"] {
+        let w: Vec<f64> = models[side]["model"]["coefficients"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(w.len(), (2 * 6 * j + 1) * j, "{side}");
+        let (mut own, mut cross) = (0, 0);
+        for (i, c) in w.iter().enumerate().skip(j) {
+            if (i / j - 1) % j == i % j {
+                own += usize::from(*c != 0.0);
+            } else {
+                cross += usize::from(*c != 0.0);
+            }
+        }
+        assert_eq!(cross, 0, "{side}: coefficients across joints");
+        assert!(
+            own > 2 * 6 * j / 2,
+            "{side}: {own} of a joint's own coefficients are 0"
+        );
+    }
 }
 
 /// No Ground on the walk engine: CMA-ES in the plain simulator finds gaits faster there than
@@ -667,25 +744,12 @@ fn grounding_the_walk_engine_moves_the_simulated_velocity_toward_real() {
 /// nao-walk` runs.
 #[test]
 fn ripe_gat_on_the_walk_engine_writes_a_policy_that_ripe_generate_walks() {
-    let tmp = common::temp_dir("gat_engine_cli");
+    let tmp = ripe_gat(
+        "gat_engine_cli",
+        "--task nao-walk-engine --real real --sim sim --method no-ground --iterations 1 \
+         --generations 4 --population 12 --eval-episodes 2",
+    );
     let out = tmp.path();
-    let o = common::ripe()
-        .args(["gat", "--task", "nao-walk-engine", "--real", "real"])
-        .args(["--sim", "sim", "--method", "no-ground", "--iterations", "1"])
-        .args([
-            "--generations",
-            "4",
-            "--population",
-            "12",
-            "--eval-episodes",
-            "2",
-        ])
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv
         .lines()
