@@ -7,6 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use ripe::experiments::{self, Experiment};
 use ripe::grounding::gsl::RealData;
+use ripe::grounding::regressor::ModelSpec;
 use ripe::sim::world::World;
 
 /// Arguments of `ripe experiment`.
@@ -78,6 +79,19 @@ pub struct ExperimentArgs {
     /// (every real trajectory the run has used so far).
     #[arg(long, value_name = "DATA")]
     pub real_data: Option<RealData>,
+
+    /// GAT's grounding models' candidate classes in gat-arm, gat-walk-linear and
+    /// gat-walk-engine, chosen on held-out episodes: linear, per-joint-linear and
+    /// mlp:LAYERSxWIDTH, comma-separated, as in `ripe gat` (default: linear; per-joint-linear
+    /// on gat-walk-engine).
+    #[arg(long, value_delimiter = ',', value_name = "MODEL,...")]
+    pub models: Option<Vec<ModelSpec>>,
+
+    /// σ (rad) of the current policy's actions while GAT collects its grounding data in
+    /// gat-arm, gat-walk-linear and gat-walk-engine, where larger than its own (default: 0.05
+    /// on gat-arm, 0.02 on gat-walk-engine; on gat-walk-linear the policy's own σ).
+    #[arg(long, value_name = "SIGMA")]
+    pub grounding_std: Option<f64>,
 }
 
 /// Runs `ripe experiment`.
@@ -97,6 +111,8 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<()> {
     config.step_size = args.step_size.or(config.step_size);
     config.alpha = args.alpha;
     config.real_data = args.real_data;
+    config.models = args.models;
+    config.grounding_std = args.grounding_std;
     if let Some(world) = &args.real {
         config.real = Some(World::named_or_read(world)?);
     }

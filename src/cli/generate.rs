@@ -13,7 +13,7 @@ use ripe::domains::generate::GenerateOptions;
 use ripe::io::write::{Codec, WriteOptions};
 use ripe::policy::load_policy;
 use ripe::sim::joints::Joint;
-use ripe::sim::nao_walk_engine::{REAL_TIME_LIMIT, SIM_TIME_LIMIT};
+use ripe::sim::nao_walk_engine::time_limit_by_name;
 use ripe::sim::walk_params::WalkParams;
 use ripe::sim::walk_rollouts::generate_walk_log;
 use ripe::sim::world::World;
@@ -266,11 +266,8 @@ fn nao_walk(
         &params,
         args.episodes,
         args.seed,
-        args.time_limit.unwrap_or(if args.world == "sim" {
-            SIM_TIME_LIMIT
-        } else {
-            REAL_TIME_LIMIT
-        }),
+        args.time_limit
+            .unwrap_or_else(|| time_limit_by_name(&args.world)),
         write,
         output,
     )?;

@@ -11,7 +11,8 @@
 //! more measure on [`FINAL_EPISODES`] real trajectories of streams no run uses: on the arm the
 //! mean distance to the target ‖x_t − p*‖ (Fig. 7.5's y axis), on the walk the falls (its
 //! return is the forward distance, 0 for a fall). `--iterations` sets the GSL iterations,
-//! `--alpha` g's smoothing α ([`GatSettings`]), the dataset size m the real trajectories per
+//! `--alpha` g's smoothing α, `--models` the grounding models' classes and `--grounding-std`
+//! the σ of their data ([`GatSettings`]), the dataset size m the real trajectories per
 //! grounding; the other settings are [`Task::default_options`] (on the walk: 50 simulator
 //! trajectories for f_sim⁻¹, α = 0.5, NOISE-ENVELOPE's σ = 0.005 rad).
 
@@ -29,8 +30,9 @@ use crate::error::Result;
 use crate::grounding::family;
 use crate::grounding::gsl::{GslOptions, GslResult, Method, RealData, Source};
 use crate::grounding::record_log;
+use crate::grounding::regressor::ModelSpec;
 use crate::grounding::task::{self, Task, generations_csv, real_curve_svg, trial_seed};
-use crate::grounding::transform::JointEnvironment;
+use crate::grounding::transform::{GroundingOptions, JointEnvironment};
 use crate::sim::nao_arm::{GOAL, HORIZON, NaoArm};
 use crate::sim::nao_walk_linear::{self, NaoWalkLinear};
 use crate::sim::world::World;
@@ -57,18 +59,41 @@ pub struct GatSettings<'a> {
     pub alpha: Option<f64>,
     /// Which real trajectories f is fitted on (`--real-data`).
     pub real_data: Option<RealData>,
+    /// The grounding models' candidate classes (`--models`).
+    pub models: Option<&'a [ModelSpec]>,
+    /// σ of the current policy's actions while it collects the grounding data
+    /// (`--grounding-std`).
+    pub grounding_std: Option<f64>,
 }
 
 impl GatSettings<'_> {
-    /// `task`'s default GSL options with these iterations, α and real data.
-    pub(crate) fn options(&self, task: Task) -> GslOptions {
+    /// `task`'s default GSL options with these iterations, α, real data, model classes and
+    /// grounding σ, checked for GAT in the `sim` world.
+    ///
+    /// # Errors
+    /// A usage error where [`GslOptions::validate`] or [`GroundingOptions::check`] refuses
+    /// them.
+    pub(crate) fn options(&self, task: Task, sim: &World) -> Result<GslOptions> {
         let defaults = task.default_options();
-        GslOptions {
+        let grounding = GroundingOptions {
+            candidates: self
+                .models
+                .map_or_else(|| defaults.grounding.candidates.clone(), <[_]>::to_vec),
+            ..defaults.grounding.clone()
+        };
+        let options = GslOptions {
             iterations: self.iterations.unwrap_or(defaults.iterations),
             alpha: self.alpha.unwrap_or(defaults.alpha),
             real_data: self.real_data.unwrap_or(defaults.real_data),
+            grounding_std: self.grounding_std.or(defaults.grounding_std),
+            grounding,
             ..defaults
-        }
+        };
+        options.validate()?;
+        options
+            .grounding
+            .check(task.info(sim, Source::Sim).action.dim())?;
+        Ok(options)
     }
 }
 
@@ -249,7 +274,7 @@ fn compare(
     let sim = World::bundled("sim")?;
     let n = scale.sizes[0];
     let task = study.task;
-    let defaults = settings.options(task);
+    let defaults = settings.options(task, &sim)?;
     let mut outcomes = Vec::new();
     for method in Method::ALL {
         let label = format!("{} {method}", study.experiment);

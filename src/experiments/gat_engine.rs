@@ -121,7 +121,7 @@ pub fn run(
     );
     let real_task = task::engine(&real, Source::Real);
     let task = Task::NaoWalkEngine;
-    let defaults = settings.options(task);
+    let defaults = settings.options(task, &sim)?;
     let iterations = defaults.iterations;
     let n = scale.sizes[0];
     let theta0 = task.initial();

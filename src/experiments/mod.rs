@@ -63,6 +63,7 @@ use std::str::FromStr;
 use crate::error::{Error, Result};
 use crate::estimators::EstimatorKind;
 use crate::grounding::gsl::RealData;
+use crate::grounding::regressor::ModelSpec;
 use crate::io::write::write_text_atomic;
 use crate::sim::world::World;
 use table::Row;
@@ -267,6 +268,8 @@ impl Experiment {
             real: None,
             alpha: None,
             real_data: None,
+            models: None,
+            grounding_std: None,
         }
     }
 }
@@ -319,6 +322,12 @@ pub struct ExperimentConfig {
     /// Which real trajectories GAT's f is fitted on in the GAT experiments (`None`: the
     /// current policy's, Algorithm 5).
     pub real_data: Option<RealData>,
+    /// GAT's grounding models' candidate classes in the GAT experiments (`None`: each task's,
+    /// [`crate::grounding::task::Task::default_options`]).
+    pub models: Option<Vec<ModelSpec>>,
+    /// σ of the current policy's actions while GAT collects its grounding data in the GAT
+    /// experiments (`None`: each task's).
+    pub grounding_std: Option<f64>,
 }
 
 impl ExperimentConfig {
@@ -448,11 +457,15 @@ pub fn run(
         iterations: config.iterations,
         alpha: config.alpha,
         real_data: config.real_data,
+        models: config.models.as_deref(),
+        grounding_std: config.grounding_std,
     };
     for (option, given) in [
         ("--real", settings.real.is_some()),
         ("--alpha", settings.alpha.is_some()),
         ("--real-data", settings.real_data.is_some()),
+        ("--models", settings.models.is_some()),
+        ("--grounding-std", settings.grounding_std.is_some()),
     ] {
         if given && !experiment.has_real_world() {
             return Err(Error::usage(format!(

@@ -156,8 +156,9 @@ pub fn render(result: &ExperimentResult) -> String {
             let _ = writeln!(s, "{line}");
         }
     }
+    // One blank line before each section, whether or not it ends in a newline.
     for section in &result.sections {
-        let _ = writeln!(s, "\n{section}");
+        let _ = writeln!(s, "\n{}", section.trim_end_matches('\n'));
     }
     // The figures of the per-size experiments, then any other SVG among the files (the
     // learners' experiments render their own).

@@ -116,6 +116,36 @@ impl std::str::FromStr for ModelSpec {
 /// [`ModelSpec::PerJointLinear`]'s name.
 const PER_JOINT_LINEAR: &str = "per-joint-linear";
 
+impl ModelSpec {
+    /// The coefficients a model of this class with `inputs` inputs and `targets` targets,
+    /// encoded by `encoding`, fits: (1 + inputs)·width for a linear map, width·(1 + inputs/J)
+    /// for a per-joint one ([`fit_per_joint_linear`]); `None` for an MLP.
+    pub fn free_coefficient_count(
+        self,
+        inputs: usize,
+        targets: usize,
+        encoding: Encoding,
+    ) -> Option<usize> {
+        let width = encoding.width(targets);
+        match self {
+            ModelSpec::Linear => Some((inputs + 1) * width),
+            ModelSpec::PerJointLinear => Some(
+                (0..targets)
+                    .map(|j| (1 + own_inputs(j, inputs, targets).count()) * (width / targets))
+                    .sum(),
+            ),
+            ModelSpec::Mlp(_) => None,
+        }
+    }
+}
+
+/// The inputs j, J + j, 2J + j, … of joint `j` of `joints` in an input of `inputs` values in
+/// blocks of J (the windows of [`super::history`]): those a per-joint map fits joint j's
+/// targets on.
+fn own_inputs(j: usize, inputs: usize, joints: usize) -> impl Iterator<Item = usize> {
+    (j..inputs).step_by(joints)
+}
+
 /// A fitted regression u ↦ ŷ.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Regressor {
@@ -171,37 +201,53 @@ impl Regressor {
         if !self.per_joint {
             return (0..w.len()).collect();
         }
-        let (j, width) = (self.targets, self.encoding.width(self.targets));
-        let per = width / j;
+        let (joints, width) = (self.targets, self.encoding.width(self.targets));
+        let per = width / joints;
         let mut free = Vec::new();
-        for row in 0..=self.inputs {
-            // Row 0 is the intercept; input i belongs to joint i mod J.
-            for c in 0..width {
-                if row == 0 || (row - 1) % j == c / per {
-                    free.push(row * width + c);
-                }
+        for j in 0..joints {
+            // Row 0 is the intercept, row 1 + i input i.
+            for row in std::iter::once(0).chain(own_inputs(j, self.inputs, joints).map(|i| i + 1)) {
+                free.extend(row * width + j * per..row * width + (j + 1) * per);
             }
         }
+        free.sort_unstable();
         free
     }
 
     /// The linear regressor of the same shape and encoding with coefficients `w`; `None` for
-    /// an MLP or a `w` of another length.
+    /// an MLP or a `w` of another length. A per-joint map stays one while `w` is 0 off its
+    /// free coefficients, and becomes a full linear map otherwise.
     pub fn with_coefficients(&self, w: Vec<f64>) -> Option<Regressor> {
         match &self.kind {
-            Kind::Linear(old) if old.len() == w.len() => Some(Regressor {
-                kind: Kind::Linear(w),
-                ..self.clone()
-            }),
+            Kind::Linear(old) if old.len() == w.len() => {
+                let mut zero = w.iter().map(|&v| v == 0.0).collect::<Vec<_>>();
+                self.free_coefficients()
+                    .into_iter()
+                    .for_each(|i| zero[i] = true);
+                Some(Regressor {
+                    per_joint: self.per_joint && zero.into_iter().all(|z| z),
+                    kind: Kind::Linear(w),
+                    ..self.clone()
+                })
+            }
             _ => None,
         }
     }
 
-    /// ŷ(u) into `out` (`u.len() == inputs()`, `out.len() == targets()`).
+    /// ŷ(u) into `out` (`u.len() == inputs()`, `out.len() == targets()`). A per-joint map
+    /// reads only each joint's own inputs: the dense sum less its terms x·0, in the same order.
     pub fn predict(&self, u: &[f64], out: &mut [f64]) {
         let width = self.encoding.width(self.targets);
         let mut z = vec![0.0; width];
         match &self.kind {
+            Kind::Linear(w) if self.per_joint => {
+                let (joints, per) = (self.targets, width / self.targets);
+                for (c, zc) in z.iter_mut().enumerate() {
+                    // Column c's intercept, then its joint's inputs' rows in order.
+                    *zc = own_inputs(c / per, self.inputs, joints)
+                        .fold(w[c], |acc, i| acc + u[i] * w[(1 + i) * width + c]);
+                }
+            }
             Kind::Linear(w) => {
                 z.copy_from_slice(&w[..width]);
                 for (row, &x) in w[width..].chunks_exact(width).zip(u) {
@@ -446,7 +492,7 @@ pub fn fit_per_joint_linear(
     let per = width / dt;
     let mut w = vec![0.0; (p + 1) * width];
     for j in 0..dt {
-        let columns: Vec<usize> = (j..p).step_by(dt).collect();
+        let columns: Vec<usize> = own_inputs(j, p, dt).collect();
         let targets: Vec<usize> = (j * per..(j + 1) * per).collect();
         let wj = least_squares(samples, rows, encoding, (&columns, &targets))?;
         // wj has 1 + columns.len() rows (the intercept first) of targets.len() columns.
@@ -744,10 +790,59 @@ mod tests {
             sc.free_coefficients(),
             vec![0, 1, 2, 3, 4, 5, 10, 11, 12, 13, 18, 19]
         );
+        // The classes' counts, before any fit, are those of the fitted maps.
+        let count = |m: ModelSpec, e| m.free_coefficient_count(4, 2, e);
+        assert_eq!(count(ModelSpec::PerJointLinear, Encoding::Raw), Some(6));
+        assert_eq!(count(ModelSpec::PerJointLinear, Encoding::SinCos), Some(12));
+        assert_eq!(count(ModelSpec::Linear, Encoding::SinCos), Some(20));
+        let mlp: ModelSpec = "mlp:1x4".parse().unwrap();
+        assert_eq!(count(mlp, Encoding::Raw), None);
         let mut bad = s.clone();
         bad.inputs_dim = 3;
         let err = fit_per_joint_linear(&bad, &rows, Encoding::Raw).unwrap_err();
         assert!(err.to_string().contains("blocks of its 2 targets"), "{err}");
+    }
+
+    /// ŷ(u) from W as the dense sum: the intercept, then every input's row in order.
+    fn dense_prediction(w: &[f64], u: &[f64], width: usize) -> Vec<f64> {
+        let mut z = w[..width].to_vec();
+        for (row, x) in w[width..].chunks_exact(width).zip(u) {
+            z.iter_mut().zip(row).for_each(|(a, b)| *a += x * b);
+        }
+        z
+    }
+
+    #[test]
+    fn a_per_joint_map_predicts_the_dense_sum_and_keeps_a_cross_term_it_is_given() {
+        let s = per_joint_samples(false);
+        let rows: Vec<usize> = (0..s.len()).collect();
+        let fit = fit_per_joint_linear(&s, &rows, Encoding::Raw).unwrap();
+        let w = fit.coefficients().unwrap().to_vec();
+        let mut out = [0.0; 2];
+        for r in [0, 7, 99] {
+            let u = s.row(r).0;
+            fit.predict(u, &mut out);
+            assert_eq!(out.to_vec(), dense_prediction(&w, u, 2), "row {r}");
+        }
+        // Refined coefficients that keep the cross terms at 0 keep the map per-joint; a cross
+        // term (u₁ in y₂: W's row 1, column 2) is used, not skipped.
+        let same = fit.with_coefficients(w.clone()).unwrap();
+        assert_eq!(same.free_coefficients(), fit.free_coefficients());
+        let mut crossed = w.clone();
+        crossed[3] = 1.0;
+        let full = fit.with_coefficients(crossed.clone()).unwrap();
+        assert_eq!(full.free_coefficients(), (0..10).collect::<Vec<_>>());
+        let u = [1.0, -1.0, 0.5, 2.0];
+        full.predict(&u, &mut out);
+        assert_eq!(out.to_vec(), dense_prediction(&crossed, &u, 2));
+        let mut own = [0.0; 2];
+        fit.predict(&u, &mut own);
+        // y₂ = −1 + 3u₂ + 0.5u₄ = −3, and the cross term adds u₁ = 1.
+        assert!((own[1] + 3.0).abs() < 1e-12, "{own:?}");
+        assert!(
+            out[0] == own[0] && (out[1] - own[1] - 1.0).abs() < 1e-12,
+            "{out:?}"
+        );
     }
 
     #[test]

@@ -71,34 +71,37 @@ impl Default for GroundingOptions {
 impl GroundingOptions {
     /// Checks, before any data is collected, that an open-loop fit can take f on `joints`
     /// joints: where every candidate is linear, f has (2kJ + 1)·(encoded J) coefficients, or
-    /// (encoded J)·(2k + 1) free ones for a per-joint map.
+    /// (encoded J)·(2k + 1) free ones for a per-joint map
+    /// ([`ModelSpec::free_coefficient_count`]).
     ///
     /// # Errors
     /// A usage error where an all-linear f could have more than
-    /// [`open_loop::MAX_COEFFICIENTS`] (an MLP candidate may win and be kept as trained).
+    /// [`open_loop::MAX_COEFFICIENTS`] (an MLP candidate may win and be kept as trained),
+    /// naming the largest candidate and suggesting a per-joint map where that would fit.
     pub fn check(&self, joints: usize) -> Result<()> {
-        let (p, width) = (
-            input_width(joints, self.history),
-            self.encoding.width(joints),
-        );
-        let counts: Option<Vec<usize>> = self
+        let p = input_width(joints, self.history);
+        let count = |c: &ModelSpec| c.free_coefficient_count(p, joints, self.encoding);
+        // None where a candidate is an MLP.
+        let counts: Option<Vec<(usize, ModelSpec)>> = self
             .candidates
             .iter()
-            .map(|c| match c {
-                ModelSpec::Linear => Some((p + 1) * width),
-                ModelSpec::PerJointLinear => Some(width + p * width / joints),
-                ModelSpec::Mlp(_) => None,
-            })
+            .map(|c| Some((count(c)?, *c)))
             .collect();
-        let n = counts.and_then(|c| c.into_iter().max());
-        if let Some(n) = n.filter(|&n| {
+        let largest = counts.and_then(|c| c.into_iter().max_by_key(|&(n, _)| n));
+        if let Some((n, model)) = largest.filter(|&(n, _)| {
             self.forward_fit == ForwardFit::OpenLoop && n > open_loop::MAX_COEFFICIENTS
         }) {
+            let per_joint = ModelSpec::PerJointLinear;
+            let fits = count(&per_joint).is_some_and(|m| m <= open_loop::MAX_COEFFICIENTS);
+            let suggestion = if fits && model != per_joint {
+                format!("--models {per_joint}, ")
+            } else {
+                String::new()
+            };
             return Err(Error::usage(format!(
-                "an open-loop fit takes a forward model of at most {} coefficients; a linear one on {joints} joints with {} steps of history has {n}: use --forward-fit one-step, --models {}, fewer joints or a shorter history",
+                "an open-loop fit takes a forward model of at most {} coefficients; a {model} one on {joints} joints with {} steps of history has {n}: use --forward-fit one-step, {suggestion}fewer joints or a shorter history",
                 open_loop::MAX_COEFFICIENTS,
                 self.history,
-                ModelSpec::PerJointLinear
             )));
         }
         Ok(())

@@ -36,6 +36,17 @@ pub const SIM_TIME_LIMIT: f64 = 7.5;
 /// Time limit (s) in every other world: well past the 20.5 s π_0 needs for 4 m on the NAO.
 pub const REAL_TIME_LIMIT: f64 = 30.0;
 
+/// The time limit of the world named `world` where nothing else says which part it plays (as
+/// in `ripe generate nao-walk`): [`SIM_TIME_LIMIT`] for `sim`, [`REAL_TIME_LIMIT`] for any
+/// other name.
+pub fn time_limit_by_name(world: &str) -> f64 {
+    if world == "sim" {
+        SIM_TIME_LIMIT
+    } else {
+        REAL_TIME_LIMIT
+    }
+}
+
 /// Control cycles over which the commands blend from the robot's standing pose into the
 /// engine's (0.2 s).
 pub const BLEND_CYCLES: usize = 20;
@@ -359,11 +370,7 @@ mod tests {
     use crate::domains::sample::episode_rng;
 
     fn outcome(world: &str, params: &WalkParams, command: WalkCommand, seed: u64) -> Outcome {
-        let limit = if world == "sim" {
-            SIM_TIME_LIMIT
-        } else {
-            REAL_TIME_LIMIT
-        };
+        let limit = time_limit_by_name(world);
         let task = NaoWalkEngine::new(&World::bundled(world).unwrap(), limit).with_command(command);
         task.run(params, &mut episode_rng(seed, 0), |_, _| {})
     }

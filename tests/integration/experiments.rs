@@ -6,6 +6,7 @@ use crate::common;
 use common::ripe;
 use ripe::experiments::{self, Experiment, ExperimentConfig, ExperimentResult};
 use ripe::grounding::gsl::RealData;
+use ripe::grounding::regressor::ModelSpec;
 use ripe::sim::world::World;
 
 fn run(
@@ -24,6 +25,8 @@ fn run(
         real: None,
         alpha: None,
         real_data: None,
+        models: None,
+        grounding_std: None,
     };
     experiments::run(experiment, &config, &mut |_| {}).expect("the experiment runs")
 }
@@ -278,6 +281,8 @@ fn small_gsl_config(size: u64, real: Option<World>) -> ExperimentConfig {
         real,
         alpha: None,
         real_data: None,
+        models: None,
+        grounding_std: None,
     }
 }
 
@@ -313,13 +318,17 @@ fn gat_experiments_take_the_real_world_they_are_given() {
     );
 }
 
-/// `--alpha`: α reaches GAT's g and the summary's note, and only GAT's rows change (the
-/// baselines do not use g); an experiment without GAT, or an α outside [0, 1], is refused.
+/// `--alpha`, `--models` and `--grounding-std`: α, the model classes and the grounding σ
+/// reach GAT and the summary's note, and only GAT's rows change (the baselines neither ground
+/// nor collect grounding data); an experiment without GAT, an α outside [0, 1] or a σ that is
+/// not positive is refused.
 #[test]
-fn gat_experiments_take_alpha_and_only_gat_uses_it() {
+fn gat_experiments_take_grounding_settings_and_only_gat_uses_them() {
     let default = one_gsl_iteration(Experiment::GatWalkLinear, 10);
     let config = ExperimentConfig {
         alpha: Some(1.0),
+        models: Some(vec![ModelSpec::PerJointLinear]),
+        grounding_std: Some(0.02),
         ..small_gsl_config(10, None)
     };
     let full = experiments::run(Experiment::GatWalkLinear, &config, &mut |_| {}).unwrap();
@@ -340,12 +349,43 @@ fn gat_experiments_take_alpha_and_only_gat_uses_it() {
             "{baseline}"
         );
     }
-    let note = |result: &ExperimentResult| result.notes.iter().any(|n| n.contains("α = 1,"));
-    assert!(note(&full), "{:?}", full.notes);
-    assert!(!note(&default), "{:?}", default.notes);
+    for said in ["α = 1,", "per-joint-linear models", "σ = 0.02 rad"] {
+        let note = |result: &ExperimentResult| result.notes.iter().any(|n| n.contains(said));
+        assert!(note(&full), "{said}: {:?}", full.notes);
+        assert!(!note(&default), "{said}: {:?}", default.notes);
+    }
     let err = experiments::run(Experiment::RisGridworld, &config, &mut |_| {}).unwrap_err();
     assert!(
         err.to_string().contains("--alpha applies to gat-arm"),
+        "{err}"
+    );
+    for (option, only) in [
+        (
+            "--models",
+            ExperimentConfig {
+                models: Some(vec![ModelSpec::Linear]),
+                ..small_gsl_config(10, None)
+            },
+        ),
+        (
+            "--grounding-std",
+            ExperimentConfig {
+                grounding_std: Some(0.02),
+                ..small_gsl_config(10, None)
+            },
+        ),
+    ] {
+        let err = experiments::run(Experiment::RisGridworld, &only, &mut |_| {}).unwrap_err();
+        let said = format!("{option} applies to gat-arm");
+        assert!(err.is_usage() && err.to_string().contains(&said), "{err}");
+    }
+    let negative = ExperimentConfig {
+        grounding_std: Some(-0.02),
+        ..small_gsl_config(10, None)
+    };
+    let err = experiments::run(Experiment::GatWalkLinear, &negative, &mut |_| {}).unwrap_err();
+    assert!(
+        err.is_usage() && err.to_string().contains("positive and finite"),
         "{err}"
     );
     let pooled = ExperimentConfig {
@@ -528,6 +568,8 @@ fn chapter_3_experiments_write_their_figures_and_take_the_step_size() {
         real: None,
         alpha: None,
         real_data: None,
+        models: None,
+        grounding_std: None,
     };
     let cases = [
         (

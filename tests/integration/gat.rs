@@ -552,6 +552,25 @@ fn bad_options_are_usage_errors() {
         })
         .unwrap_err();
     assert!(err.is_usage() && err.to_string().contains("402"), "{err}");
+    // A per-joint f has 2·(1 + 100) = 202 free coefficients there: the error suggests it, and
+    // an open-loop fit takes it.
+    assert!(
+        err.to_string().contains("--models per-joint-linear"),
+        "{err}"
+    );
+    let per_joint = |history| GroundingOptions {
+        history,
+        candidates: vec![ModelSpec::PerJointLinear],
+        ..wide.grounding.clone()
+    };
+    assert!(per_joint(50).check(2).is_ok());
+    // At k = 100 the per-joint f itself has 2·(1 + 200) = 402: named, and not suggested.
+    let err = per_joint(100).check(2).unwrap_err().to_string();
+    assert!(
+        err.contains("a per-joint-linear one") && err.contains("402"),
+        "{err}"
+    );
+    assert!(!err.contains("--models"), "{err}");
     // No Ground collects no data: zero data episodes are fine there.
     let options = GslOptions {
         real_episodes: 0,
