@@ -162,12 +162,7 @@ pub fn run(args: GatArgs) -> anyhow::Result<()> {
         population: args.population.or(defaults.population),
         seed: args.seed,
     };
-    options.validate()?;
-    if options.method == Method::Gat {
-        options
-            .grounding
-            .check(args.task.info(&sim, Source::Sim).action.dim())?;
-    }
+    options.check(args.task.info(&sim, Source::Sim).action.dim())?;
     if args.trials == 0 {
         return Err(ripe::Error::usage("--trials must be at least 1").into());
     }

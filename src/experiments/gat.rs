@@ -71,8 +71,8 @@ impl GatSettings<'_> {
     /// grounding σ, checked for GAT in the `sim` world.
     ///
     /// # Errors
-    /// A usage error where [`GslOptions::validate`] or [`GroundingOptions::check`] refuses
-    /// them.
+    /// A usage error where [`GslOptions::check`] refuses them (every task's default method
+    /// is GAT, so the grounding options are checked too).
     pub(crate) fn options(&self, task: Task, sim: &World) -> Result<GslOptions> {
         let defaults = task.default_options();
         let grounding = GroundingOptions {
@@ -89,10 +89,7 @@ impl GatSettings<'_> {
             grounding,
             ..defaults
         };
-        options.validate()?;
-        options
-            .grounding
-            .check(task.info(sim, Source::Sim).action.dim())?;
+        options.check(task.info(sim, Source::Sim).action.dim())?;
         Ok(options)
     }
 }

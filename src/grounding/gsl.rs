@@ -299,6 +299,19 @@ impl GslOptions {
             None => Ok(()),
         }
     }
+
+    /// [`GslOptions::validate`], then, for GAT, [`GroundingOptions::check`] of f on `joints`
+    /// joints: everything that can be refused before any data is collected.
+    ///
+    /// # Errors
+    /// A usage error where either refuses the options.
+    pub fn check(&self, joints: usize) -> Result<()> {
+        self.validate()?;
+        if self.method == Method::Gat {
+            self.grounding.check(joints)?;
+        }
+        Ok(())
+    }
 }
 
 /// Which world a batch of trajectories was sampled in.
@@ -459,7 +472,6 @@ where
     S: JointEnvironment + Clone,
     P: Policy + Clone,
 {
-    options.validate()?;
     if real.joints() != sim.joints() {
         return Err(Error::usage(format!(
             "the real world has {} joints, the simulator {}",
@@ -467,9 +479,7 @@ where
             sim.joints()
         )));
     }
-    if options.method == Method::Gat {
-        options.grounding.check(real.joints())?;
-    }
+    options.check(real.joints())?;
     let mut ledger = Ledger {
         real: 0,
         sim: 0,

@@ -577,6 +577,13 @@ fn bad_options_are_usage_errors() {
         ..small(Method::NoGround, 0)
     };
     assert!(options.validate().is_ok());
+    // Nor does it fit f: the open-loop limit binds GAT's options alone.
+    let unfitted = GslOptions {
+        method: Method::NoGround,
+        ..wide.clone()
+    };
+    assert!(unfitted.check(2).is_ok());
+    assert!(wide.check(2).unwrap_err().to_string().contains("402"));
     assert!("gat-ish".parse::<Method>().unwrap_err().is_usage());
     for data in [SimData::Plain, SimData::Grounded] {
         assert_eq!(data.to_string().parse::<SimData>().unwrap(), data);
